@@ -1,0 +1,3 @@
+from dispersion.cli.main import main
+
+raise SystemExit(main())

@@ -1,0 +1,32 @@
+"""Exceptions raised for bad user input.
+
+Every message says where (file, key path, line) and what is wrong, so the CLI
+can print it on one line and exit with status 2.
+"""
+
+
+class DispersionError(Exception):
+    """Base class of the errors the CLI reports without a traceback."""
+
+
+class ScenarioError(DispersionError, ValueError):
+    """A scenario file is malformed or physically impossible.
+
+    Parameters
+    ----------
+    path : str
+        The scenario file.
+    key : str
+        Dotted key path inside the file, e.g. ``condition.maxq.autopilot.K_A``.
+    problem : str
+        What is wrong and, where it helps, how to fix it.
+    """
+
+    def __init__(self, path, key, problem):
+        self.path, self.key, self.problem = str(path), key, problem
+        where = f"{self.path}: {key}: " if key else f"{self.path}: "
+        super().__init__(where + problem)
+
+
+class ModelError(DispersionError, ValueError):
+    """A requested analysis does not fit the model (e.g. unknown parameter)."""

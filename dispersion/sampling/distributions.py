@@ -1,0 +1,208 @@
+"""Tolerances as random variates: sigmas, draws and the map to model parameters.
+
+A tolerance (section 4.2.3.4, step 1) becomes one independent *variate*:
+the parameter itself, or, where Figure 16 puts the physical tolerance on an
+end-to-end gain, the product with its partner (K_R' = K_A K_R of Table 3).
+Draws are inverse-CDF transforms of uniforms, so plain Monte Carlo, Latin
+hypercube and Sobol designs share one code path; a truncated normal is the
+exact truncated law (the inverse CDF of ``scipy.stats.truncnorm``, equal in
+law to resampling), never a clamp.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats
+
+from dispersion.errors import ModelError
+
+
+@dataclass(frozen=True)
+class Variate:
+    """One independent random input.
+
+    Attributes
+    ----------
+    name : str
+        The parameter path, or ``"<partner>*<path>"`` for an end-to-end product.
+    path : str
+        The model parameter it sets.
+    nominal, sigma : float
+        Nominal value and standard deviation, SI, of the variate itself.
+    half_width : float
+        Tolerance band half-width of the variate, SI (the worst-case extreme).
+    partner : str or None
+        For a product variate: parameter = variate / partner.
+    """
+
+    name: str
+    path: str
+    distribution: str
+    nominal: float
+    sigma: float
+    half_width: float
+    partner: object = None
+    truncate_at: float = 3.0
+    values: object = None
+    weights: object = None
+
+    def ppf(self, u):
+        """Variate values for uniforms ``u`` in (0, 1) (inverse CDF)."""
+        d, x0, tol = self.distribution, self.nominal, self.half_width
+        if d == "normal":
+            return x0 + self.sigma * stats.norm.ppf(u)
+        if d == "uniform":
+            return x0 + tol * (2.0 * u - 1.0)
+        if d == "truncated_normal":
+            k = self.truncate_at
+            return x0 + tol / 3.0 * stats.truncnorm.ppf(u, -k, k)
+        if d == "lognormal":
+            s = np.log1p(tol / x0) / 3.0
+            return x0 * np.exp(s * stats.norm.ppf(u))
+        if d == "choice":
+            cdf = np.cumsum(self.weights)
+            return np.asarray(self.values)[np.minimum(np.searchsorted(cdf, u, side="right"), len(cdf) - 1)]
+        raise ModelError(f"{self.name}: cannot sample distribution {d!r}")
+
+
+def _sigma(distribution, tol, nominal, tolerance):
+    if distribution == "normal":
+        return tol / 3.0
+    if distribution == "uniform":
+        return tol / np.sqrt(3.0)          # section 4.2.3.4, step 1
+    if distribution == "truncated_normal":
+        k = tolerance.truncate_at
+        return tol / 3.0 * float(stats.truncnorm.std(-k, k))
+    if distribution == "lognormal":
+        s = np.log1p(tol / nominal) / 3.0
+        return nominal * float(np.sqrt(np.expm1(s * s) * np.exp(s * s)))
+    if distribution == "choice":
+        v, w = np.asarray(tolerance.values), np.asarray(tolerance.weights if tolerance.weights else
+                                                        np.full(len(tolerance.values), 1 / len(tolerance.values)))
+        mean = w @ v
+        return float(np.sqrt(w @ (v - mean) ** 2))
+    raise ModelError(f"{tolerance.path}: no sigma for distribution {distribution!r}")
+
+
+def variates(tolerances, condition, units):
+    """The independent variates of a condition's sampled tolerances.
+
+    Parameters
+    ----------
+    tolerances : sequence of Tolerance
+    condition : Condition
+    units : UnitSystem
+        To convert absolute tolerances given in file units.
+
+    Returns
+    -------
+    list of Variate
+        Sweeps (analytical uncertainties, section 3.4.2) are left out: they
+        define sub-campaigns, not draws. Tolerances on parameters the
+        condition does not have are skipped.
+    """
+    from dispersion.scenario.load import parameter_dimension
+    by_path = {t.path: t for t in tolerances}
+    out = []
+    for tol in tolerances:
+        if tol.is_sweep or tol.path not in condition.params:
+            continue
+        x0 = condition.params[tol.path]
+        if tol.end_to_end_tolerance_percent is not None:        # eq 99: own tolerance derived
+            other = by_path[tol.end_to_end_with].tolerance_percent
+            pct = float(np.sqrt(tol.end_to_end_tolerance_percent**2 - other**2))
+            half, name, nominal, partner = pct / 100 * abs(x0), tol.path, x0, None
+        elif tol.end_to_end_with is not None:                    # Figure 16: variate is the product
+            partner = tol.end_to_end_with
+            nominal = x0 * condition.params[partner]
+            half, name = tol.tolerance_percent / 100 * abs(nominal), f"{partner}*{tol.path}"
+        else:
+            partner, nominal, name = None, x0, tol.path
+            if tol.tolerance_percent is not None:
+                half = tol.tolerance_percent / 100 * abs(x0)
+            elif tol.tolerance is not None:
+                half = tol.tolerance * units.factor(parameter_dimension(tol.path))
+            else:
+                half = 0.0
+        values = tol.values
+        weights = tol.weights or (None if values is None else tuple(np.full(len(values), 1 / len(values))))
+        if tol.distribution == "choice":
+            half = float(np.max(np.abs(np.asarray(values) - nominal)))
+        sigma = _sigma(tol.distribution, half, nominal, tol)
+        out.append(Variate(name, tol.path, tol.distribution, float(nominal), float(sigma), float(half),
+                           partner, tol.truncate_at, values, weights))
+    return out
+
+
+def covariance(variates_, correlations=()):
+    """Covariance matrix of the variates (diagonal unless correlated)."""
+    sigma = np.array([v.sigma for v in variates_])
+    corr = np.eye(len(variates_))
+    index = {v.path: i for i, v in enumerate(variates_)}
+    for c in correlations:
+        for a, pa in enumerate(c.parameters):
+            for b, pb in enumerate(c.parameters):
+                if pa in index and pb in index:
+                    corr[index[pa], index[pb]] = c.matrix[a][b]
+    return corr * np.outer(sigma, sigma)
+
+
+def draw(variates_, u, correlations=()):
+    """Variate values from uniforms (one column per variate).
+
+    Parameters
+    ----------
+    variates_ : sequence of Variate
+    u : ndarray, (N, m)
+        Uniforms in (0, 1): plain random, Latin hypercube or Sobol.
+    correlations : sequence of Correlation
+        Gaussian correlation among normal variates, applied by Cholesky.
+
+    Returns
+    -------
+    ndarray, (N, m)
+    """
+    u = np.asarray(u, float)
+    out = np.empty_like(u)
+    index = {v.path: i for i, v in enumerate(variates_)}
+    done = set()
+    for c in correlations:
+        cols = [index[p] for p in c.parameters if p in index]
+        if len(cols) < 2:
+            continue
+        sub = np.array(c.matrix)[np.ix_([c.parameters.index(variates_[i].path) for i in cols],
+                                        [c.parameters.index(variates_[i].path) for i in cols])]
+        z = stats.norm.ppf(u[:, cols]) @ np.linalg.cholesky(sub).T
+        for k, i in enumerate(cols):
+            out[:, i] = variates_[i].nominal + variates_[i].sigma * z[:, k]
+        done.update(cols)
+    for i, v in enumerate(variates_):
+        if i not in done:
+            out[:, i] = v.ppf(u[:, i])
+    return out
+
+
+def variates_to_parameters(condition, variates_, values, dtype=float):
+    """Batch of model parameters from variate values.
+
+    Parameters
+    ----------
+    condition : Condition
+    variates_ : sequence of Variate
+    values : ndarray, (N, m)
+        May be complex (complex-step derivatives).
+
+    Returns
+    -------
+    dict of str to ndarray, each (N,)
+    """
+    values = np.asarray(values)
+    n = values.shape[0]
+    dtype = np.result_type(values, dtype)
+    p = {k: np.full(n, v, dtype) for k, v in condition.params.items()}
+    for i, v in enumerate(variates_):
+        if v.partner is None:
+            p[v.path] = values[:, i].astype(dtype)
+    for i, v in enumerate(variates_):
+        if v.partner is not None:
+            p[v.path] = values[:, i] / p[v.partner]
+    return p

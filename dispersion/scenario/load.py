@@ -1,0 +1,552 @@
+"""Read and validate scenario TOML files into typed, SI-valued objects.
+
+Everything is checked before any computation; the first problem found is
+raised as a :class:`~dispersion.errors.ScenarioError` naming the file, the
+key path and what is wrong.
+"""
+import copy
+import hashlib
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from dispersion.errors import ScenarioError
+from dispersion.scenario.schema import (
+    CONDITION_KEYS, CORRELATION, FILTER, LOAD_RELIEF, MODE_SECTIONS, REQUIRED,
+    SECTIONS, TOLERANCE,
+)
+from dispersion.units import UNIT_SYSTEMS, UnitSystem
+
+
+@dataclass(frozen=True)
+class Structure:
+    """The non-numeric shape of a flight condition: what blocks the model has.
+
+    Two parameter sets with the same structure assemble into matrices of the
+    same size, so a batch shares one structure.
+    """
+
+    infinite_velocity: bool
+    actuator: str                      # "first_order" | "servo3"
+    tail_wags_dog: bool
+    integrator: bool
+    filter_zpk: tuple                  # (zeros, poles, gain), complex tuples, rad/s
+    load_relief: object                # None | "angle_of_attack" | "accelerometer"
+    minimum_drift: bool                # K_y = 1/A_x (eq 112)
+    rate_gyro_dynamics: bool
+    slosh: tuple                       # mode names
+    bending: tuple                     # mode names
+    slosh_pendulum: tuple = ()         # per slosh mode: pendulum (True) or spring-mass
+
+
+@dataclass(frozen=True)
+class Condition:
+    """One named flight condition: structure plus SI parameter values.
+
+    Attributes
+    ----------
+    params : dict of str to float
+        Flat parameter paths (``rigid_body.M``, ``slosh.lox.omega``...) to SI
+        values. Only keys given in the file (or with defaults) appear.
+    """
+
+    name: str
+    description: str
+    structure: Structure
+    params: dict
+
+
+@dataclass(frozen=True)
+class Tolerance:
+    """The declared dispersion of one parameter (sections 3.4, 4.2.3.4).
+
+    ``sigma`` is absolute, in SI; ``relative_sigma`` is sigma over nominal
+    when the tolerance was given in percent. For ``end_to_end_with`` (Figure
+    16), the random variate is the product of this parameter and the other;
+    its relative sigma is ``relative_sigma``.
+    """
+
+    path: str
+    distribution: str
+    tolerance: object = None           # absolute half-width, file units, or None
+    tolerance_percent: object = None
+    truncate_at: float = 3.0
+    end_to_end_with: object = None
+    end_to_end_tolerance_percent: object = None
+    values: object = None              # SI
+    weights: object = None
+    note: str = ""
+
+    @property
+    def is_sweep(self):
+        """Analytical uncertainty swept over a range, not sampled (section 3.4.2)."""
+        return self.distribution == "sweep"
+
+
+@dataclass(frozen=True)
+class Correlation:
+    parameters: tuple
+    matrix: tuple
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A parsed scenario file."""
+
+    path: str
+    name: str
+    description: str
+    units: UnitSystem
+    content_hash: str
+    conditions: dict
+    tolerances: tuple
+    correlations: tuple
+    raw: dict = field(repr=False, compare=False)
+
+    def condition(self, name=None):
+        """The named condition, or the first one when ``name`` is None."""
+        if name is None:
+            return next(iter(self.conditions.values()))
+        try:
+            return self.conditions[name]
+        except KeyError:
+            raise ScenarioError(self.path, "condition", f"no condition named {name!r}; "
+                                f"the file has {', '.join(self.conditions)}") from None
+
+    def tolerance(self, path):
+        for tol in self.tolerances:
+            if tol.path == path:
+                return tol
+        return None
+
+
+def read_scenario(path):
+    """Read, validate and convert a scenario file.
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ScenarioError
+        On any syntax, key, type, unit or physical-range problem.
+    """
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as e:
+        raise ScenarioError(path, "", f"cannot read file: {e.strerror}") from e
+    try:
+        doc = tomllib.loads(data.decode("utf-8"))
+    except UnicodeDecodeError as e:
+        raise ScenarioError(path, "", f"not a UTF-8 text file (byte {e.start})") from e
+    except tomllib.TOMLDecodeError as e:
+        raise ScenarioError(path, "", f"TOML syntax error: {e}") from e
+    return parse_scenario(doc, path, hashlib.sha256(data).hexdigest())
+
+
+def parse_scenario(doc, path="<scenario>", content_hash=""):
+    """Validate an already-parsed TOML document (see :func:`read_scenario`)."""
+    p = _Parser(str(path))
+    unknown = set(doc) - {"scenario", "condition", "tolerances", "correlation"}
+    if unknown:
+        p.fail(sorted(unknown)[0], "unknown top-level key; expected scenario, condition, tolerances, correlation")
+    head = p.table(doc, "scenario", "scenario", required=True)
+    p.only(head, "scenario", {"name", "description", "units", "source"})
+    units = head.get("units")
+    if units not in UNIT_SYSTEMS:
+        p.fail("scenario.units", f"must be one of {', '.join(UNIT_SYSTEMS)} (got {units!r})")
+    unit_system = UnitSystem(units)
+    name = p.string(head, "scenario.name", head.get("name", path.stem if hasattr(path, "stem") else "scenario"))
+
+    raw_conditions = doc.get("condition")
+    if not isinstance(raw_conditions, list) or not raw_conditions:
+        p.fail("condition", "at least one [[condition]] table is required")
+    conditions, raws = {}, {}
+    for i, raw in enumerate(raw_conditions):
+        cname = raw.get("name") if isinstance(raw, dict) else None
+        where = f"condition[{i}]"
+        if not isinstance(cname, str) or not cname:
+            p.fail(f"{where}.name", "every condition needs a non-empty string name")
+        if cname in raws:
+            p.fail(f"condition.{cname}", "duplicate condition name")
+        merged = raw
+        if "based_on" in raw:
+            base = raw["based_on"]
+            if base not in raws:
+                p.fail(f"condition.{cname}.based_on", f"no earlier condition named {base!r}")
+            merged = _merge(raws[base], raw)
+        raws[cname] = merged
+        conditions[cname] = p.condition(merged, cname, unit_system)
+
+    tolerances = p.tolerances(doc.get("tolerances", {}), conditions, unit_system)
+    correlations = p.correlations(doc.get("correlation", []), tolerances)
+    return Scenario(str(path), name, head.get("description", ""), unit_system, content_hash,
+                    conditions, tolerances, correlations, doc)
+
+
+def _merge(base, over):
+    out = copy.deepcopy(base)
+    for key, value in over.items():
+        if key == "based_on":
+            continue
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+class _Parser:
+    """Validation helpers that know the file path for messages."""
+
+    def __init__(self, path):
+        self.path = path
+
+    def fail(self, key, problem):
+        raise ScenarioError(self.path, key, problem)
+
+    def table(self, doc, key, where, required=False):
+        value = doc.get(key)
+        if value is None:
+            if required:
+                self.fail(where, "missing table")
+            return {}
+        if not isinstance(value, dict):
+            self.fail(where, f"must be a table, got {type(value).__name__}")
+        return value
+
+    def only(self, table, where, allowed):
+        for key in table:
+            if key not in allowed:
+                self.fail(f"{where}.{key}", f"unknown key; allowed: {', '.join(sorted(allowed))}")
+
+    def string(self, table, where, value):
+        if not isinstance(value, str):
+            self.fail(where, "must be a string")
+        return value
+
+    def number(self, value, where, check):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            self.fail(where, f"must be a number, got {type(value).__name__} {value!r}")
+        value = float(value)
+        if not math.isfinite(value):
+            self.fail(where, f"must be finite, got {value}")
+        if check == "positive" and value <= 0:
+            self.fail(where, f"must be > 0, got {value}")
+        if check == "nonnegative" and value < 0:
+            self.fail(where, f"must be >= 0, got {value}")
+        return value
+
+    def fields(self, table, schema, where, units, prefix):
+        """Check a section against its schema; return (SI params, non-numeric values)."""
+        self.only(table, where, set(schema))
+        params, flags = {}, {}
+        for key, spec in schema.items():
+            value = table.get(key, spec.default)
+            if value is REQUIRED:
+                self.fail(f"{where}.{key}", f"missing required key ({spec.doc})")
+            if value is None:
+                continue
+            if spec.dim is None:
+                flags[key] = self.flag(value, f"{where}.{key}", spec.check)
+            elif isinstance(value, str) and key == "K_y" and value == "minimum_drift":
+                flags[key] = value
+            else:
+                params[f"{prefix}{key}"] = self.number(value, f"{where}.{key}", spec.check) * units.factor(spec.dim)
+        return params, flags
+
+    def flag(self, value, where, check):
+        if check == "bool":
+            if not isinstance(value, bool):
+                self.fail(where, f"must be true or false, got {value!r}")
+        elif check == "str":
+            if not isinstance(value, str) or not value:
+                self.fail(where, "must be a non-empty string")
+        elif check.startswith("choice:"):
+            options = check[len("choice:"):].split("|")
+            if value not in options:
+                self.fail(where, f"must be one of {', '.join(options)}, got {value!r}")
+        return value
+
+    def condition(self, raw, name, units):
+        where = f"condition.{name}"
+        self.only(raw, where, CONDITION_KEYS)
+        params, flags = {}, {}
+        for section, schema in SECTIONS.items():
+            table = self.table(raw, section, f"{where}.{section}", required=section in ("rigid_body", "actuator", "autopilot"))
+            sub = {k: v for k, v in table.items() if k not in ("filter", "load_relief")}
+            if section != "autopilot":
+                self.only(table, f"{where}.{section}", set(schema))
+            got, fl = self.fields(sub, schema, f"{where}.{section}", units, f"{section}.")
+            params.update(got)
+            flags[section] = fl
+        auto = raw["autopilot"]
+        self.only(auto, f"{where}.autopilot", set(SECTIONS["autopilot"]) | {"filter", "load_relief"})
+        filter_zpk = self.filter(auto.get("filter"), f"{where}.autopilot.filter")
+
+        relief, minimum_drift = None, False
+        if "load_relief" in auto:
+            lr = self.table(auto, "load_relief", f"{where}.autopilot.load_relief")
+            got, fl = self.fields(lr, LOAD_RELIEF, f"{where}.autopilot.load_relief", units, "autopilot.load_relief.")
+            relief = fl["kind"]
+            params.update(got)
+            need = ("K_beta",) if relief == "angle_of_attack" else ("K_y", "l_a")
+            for key in need:
+                if f"autopilot.load_relief.{key}" not in params and fl.get(key) is None:
+                    self.fail(f"{where}.autopilot.load_relief.{key}", f"required for kind = {relief!r}")
+            minimum_drift = fl.get("K_y") == "minimum_drift"
+
+        modes, pendulum = {}, []
+        for section, schema in MODE_SECTIONS.items():
+            entries = raw.get(section, [])
+            if not isinstance(entries, list):
+                self.fail(f"{where}.{section}", "must be an array of tables [[...]]")
+            names = []
+            for i, entry in enumerate(entries):
+                if not isinstance(entry, dict):
+                    self.fail(f"{where}.{section}[{i}]", "must be a table")
+                mname = entry.get("name")
+                if not isinstance(mname, str) or not mname or "." in mname:
+                    self.fail(f"{where}.{section}[{i}].name", "every mode needs a name without dots")
+                if mname in names:
+                    self.fail(f"{where}.{section}.{mname}", "duplicate mode name")
+                mwhere = f"{where}.{section}.{mname}"
+                got, fl = self.fields(entry, schema, mwhere, units, f"{section}.{mname}.")
+                if section == "slosh":
+                    need = ("L", "l") if fl["model"] == "pendulum" else ("l_s",)
+                    for key in need:
+                        if f"slosh.{mname}.{key}" not in got:
+                            self.fail(f"{mwhere}.{key}", f"required for model = {fl['model']!r}")
+                    pendulum.append(fl["model"] == "pendulum")
+                params.update(got)
+                names.append(mname)
+            modes[section] = tuple(names)
+
+        act = flags["actuator"]
+        need = ("tau_c",) if act["model"] == "first_order" else ("K_c", "K_0", "omega_c", "zeta_c")
+        for key in need:
+            if f"actuator.{key}" not in params:
+                self.fail(f"{where}.actuator.{key}", f"required for model = {act['model']!r}")
+        twd = act["model"] == "servo3" and act["tail_wags_dog"] and params.get("actuator.M_R", 0.0) > 0
+        if twd and params.get("actuator.I_R", 0.0) <= 0:
+            self.fail(f"{where}.actuator.I_R", "must be > 0 with tail_wags_dog: the load torque of eq 127 divides by I_R")
+
+        rb = flags["rigid_body"]
+        structure = Structure(
+            infinite_velocity=rb["infinite_velocity"],
+            actuator=act["model"],
+            tail_wags_dog=twd,
+            integrator=params.get("autopilot.K_I", 0.0) != 0.0,
+            filter_zpk=filter_zpk,
+            load_relief=relief,
+            minimum_drift=minimum_drift,
+            rate_gyro_dynamics="sensors.rate_gyro_omega" in params,
+            slosh=modes["slosh"],
+            bending=modes["bending"],
+            slosh_pendulum=tuple(pendulum),
+        )
+        self.rigid_body(params, structure, where)
+        return Condition(name, raw.get("description", ""), structure, params)
+
+    def rigid_body(self, p, s, where):
+        """Check that the model can derive every rigid-body coefficient it needs."""
+        rb = f"{where}.rigid_body"
+        if "rigid_body.mu_alpha" not in p and not {"rigid_body.F_alpha", "rigid_body.l_alpha", "rigid_body.I"} <= p.keys():
+            self.fail(f"{rb}.mu_alpha", "give mu_alpha, or F_alpha, l_alpha and I")
+        if "rigid_body.mu_c" not in p and not {"rigid_body.T_c", "rigid_body.l_c", "rigid_body.I"} <= p.keys():
+            self.fail(f"{rb}.mu_c", "give mu_c, or T_c, l_c and I")
+        translation = (not s.infinite_velocity) or s.slosh or s.load_relief == "accelerometer"
+        if translation:
+            for key in ("M", "T_c"):
+                if f"rigid_body.{key}" not in p:
+                    self.fail(f"{rb}.{key}", "required for drift, slosh or accelerometer feedback")
+            if "rigid_body.F_alpha" not in p and not {"rigid_body.I", "rigid_body.l_alpha"} <= p.keys():
+                self.fail(f"{rb}.F_alpha", "give F_alpha, or I and l_alpha so it can be derived from mu_alpha")
+        if not s.infinite_velocity:
+            for key in ("V", "A_x"):
+                if f"rigid_body.{key}" not in p:
+                    self.fail(f"{rb}.{key}", "required unless infinite_velocity = true")
+        if s.minimum_drift and "rigid_body.A_x" not in p:
+            self.fail(f"{rb}.A_x", "required for K_y = 'minimum_drift' (eq 112)")
+        if s.slosh or s.bending or s.tail_wags_dog:
+            for key in ("I", "M", "l_c", "T_c"):
+                if f"rigid_body.{key}" not in p:
+                    self.fail(f"{rb}.{key}", "required when slosh, bending or engine inertia are modelled")
+
+    def filter(self, spec, where):
+        if spec is None:
+            return ((), (), 1.0)
+        if not isinstance(spec, dict):
+            self.fail(where, "must be a table with num/den or zeros/poles/gain")
+        self.only(spec, where, set(FILTER))
+        if "num" in spec or "den" in spec:
+            if set(spec) - {"num", "den"}:
+                self.fail(where, "give either num/den or zeros/poles/gain, not both")
+            num = [self.number(c, f"{where}.num[{i}]", "finite") for i, c in enumerate(spec.get("num", [1.0]))]
+            den = [self.number(c, f"{where}.den[{i}]", "finite") for i, c in enumerate(spec.get("den", []))]
+            if not den or den[0] == 0:
+                self.fail(f"{where}.den", "needs a non-zero leading coefficient")
+            if len(num) > len(den):
+                self.fail(f"{where}.num", "F(s) must be proper: numerator degree above denominator's")
+            import numpy as np
+            zeros = tuple(complex(z) for z in np.roots(num)) if len(num) > 1 else ()
+            poles = tuple(complex(z) for z in np.roots(den))
+            k = num[0] / den[0] if len(num) == len(den) else float(np.trim_zeros(num, "f")[0]) / den[0]
+            return self.stable_filter(zeros, poles, k, where)
+        zeros = self.roots(spec.get("zeros", []), f"{where}.zeros")
+        poles = self.roots(spec.get("poles", []), f"{where}.poles")
+        if len(zeros) > len(poles):
+            self.fail(f"{where}.zeros", "F(s) must be proper: more zeros than poles")
+        k = self.number(spec.get("gain", 1.0), f"{where}.gain", "finite")
+        return self.stable_filter(zeros, poles, k, where)
+
+    def stable_filter(self, zeros, poles, k, where):
+        for pole in poles:
+            if pole.real >= 0:
+                self.fail(f"{where}.poles", f"filter pole {pole:.4g} is not in the left half-plane")
+        return (tuple(zeros), tuple(poles), float(k))
+
+    def roots(self, values, where):
+        out = []
+        for i, v in enumerate(values):
+            if isinstance(v, list):
+                if len(v) != 2:
+                    self.fail(f"{where}[{i}]", "a complex root is written [re, im]")
+                re = self.number(v[0], f"{where}[{i}][0]", "finite")
+                im = self.number(v[1], f"{where}[{i}][1]", "finite")
+                out.append(complex(re, im))
+                if im != 0:
+                    out.append(complex(re, -im))
+            else:
+                out.append(complex(self.number(v, f"{where}[{i}]", "finite")))
+        return tuple(out)
+
+    def tolerances(self, table, conditions, units):
+        if not isinstance(table, dict):
+            self.fail("tolerances", "must be a table of parameter path -> tolerance table")
+        dims = _parameter_dimensions()
+        out = []
+        for path, spec in table.items():
+            where = f"tolerances.{path}"
+            if not isinstance(spec, dict):
+                self.fail(where, "must be a table")
+            self.only(spec, where, set(TOLERANCE))
+            if not any(path in c.params for c in conditions.values()):
+                known = sorted({k for c in conditions.values() for k in c.params})
+                self.fail(where, f"no condition has parameter {path!r}; known: {', '.join(known)}")
+            kind = self.flag(spec.get("distribution"), f"{where}.distribution", TOLERANCE["distribution"].check)
+            factor = units.factor(dims[_schema_key(path)])
+            tol = spec.get("tolerance")
+            pct = spec.get("tolerance_percent")
+            if kind in ("normal", "uniform", "truncated_normal", "lognormal"):
+                if (tol is None) == (pct is None) and spec.get("end_to_end_tolerance_percent") is None:
+                    self.fail(where, f"{kind} needs exactly one of tolerance or tolerance_percent")
+                if tol is not None:
+                    tol = self.number(tol, f"{where}.tolerance", "positive")
+                if pct is not None:
+                    pct = self.number(pct, f"{where}.tolerance_percent", "positive")
+                if kind == "lognormal" and pct is None:
+                    self.fail(f"{where}.tolerance_percent", "lognormal tolerances are given in percent")
+            values = weights = None
+            if kind == "choice":
+                values = self.number_list(spec.get("values"), f"{where}.values", factor)
+                weights = spec.get("weights")
+                if weights is not None:
+                    weights = self.number_list(weights, f"{where}.weights", 1.0)
+                    if len(weights) != len(values) or abs(sum(weights) - 1) > 1e-9 or min(weights) < 0:
+                        self.fail(f"{where}.weights", "must be as many non-negative numbers as values, summing to 1")
+            if kind == "sweep":
+                if "values" in spec:
+                    values = self.number_list(spec["values"], f"{where}.values", factor)
+                elif "range" in spec:
+                    lo, hi = self.number_list(spec["range"], f"{where}.range", factor)
+                    count = spec.get("count", 3)
+                    if not isinstance(count, int) or count < 2:
+                        self.fail(f"{where}.count", "must be an integer >= 2")
+                    values = tuple(lo + (hi - lo) * i / (count - 1) for i in range(count))
+                else:
+                    self.fail(where, "sweep needs values or range")
+            e2e = spec.get("end_to_end_with")
+            e2e_pct = spec.get("end_to_end_tolerance_percent")
+            if e2e is not None:
+                if e2e not in table:
+                    self.fail(f"{where}.end_to_end_with", f"{e2e!r} has no tolerance of its own")
+                if e2e_pct is not None:
+                    e2e_pct = self.number(e2e_pct, f"{where}.end_to_end_tolerance_percent", "positive")
+                    if pct is not None or tol is not None:
+                        self.fail(where, "give end_to_end_tolerance_percent or tolerance_percent, not both")
+                    other = table[e2e].get("tolerance_percent")
+                    if other is None:
+                        self.fail(f"{where}.end_to_end_with", f"{e2e!r} must have tolerance_percent for eq 99")
+                    if e2e_pct <= other:
+                        self.fail(f"{where}.end_to_end_tolerance_percent",
+                                  f"eq 99 needs the product's tolerance ({e2e_pct}%) above {e2e}'s ({other}%)")
+                elif pct is None:
+                    self.fail(f"{where}.tolerance_percent", "an end-to-end tolerance is given in percent")
+            elif e2e_pct is not None:
+                self.fail(f"{where}.end_to_end_with", "end_to_end_tolerance_percent needs end_to_end_with")
+            trunc = self.number(spec.get("truncate_at", 3.0), f"{where}.truncate_at", "positive")
+            out.append(Tolerance(path, kind, tol, pct, trunc, e2e, e2e_pct, values, weights, spec.get("note", "")))
+        return tuple(out)
+
+    def number_list(self, values, where, factor):
+        if not isinstance(values, list) or not values:
+            self.fail(where, "must be a non-empty list of numbers")
+        return tuple(self.number(v, f"{where}[{i}]", "finite") * factor for i, v in enumerate(values))
+
+    def correlations(self, entries, tolerances):
+        import numpy as np
+        if not isinstance(entries, list):
+            self.fail("correlation", "must be an array of tables [[correlation]]")
+        kinds = {t.path: t.distribution for t in tolerances}
+        out = []
+        for i, entry in enumerate(entries):
+            where = f"correlation[{i}]"
+            self.only(entry, where, set(CORRELATION))
+            names = entry.get("parameters")
+            matrix = entry.get("matrix")
+            if not isinstance(names, list) or len(names) < 2:
+                self.fail(f"{where}.parameters", "list at least two parameter paths")
+            for name in names:
+                if kinds.get(name) != "normal":
+                    self.fail(f"{where}.parameters", f"{name!r} must have a normal tolerance to be correlated")
+            try:
+                m = np.array(matrix, dtype=float)
+            except (TypeError, ValueError):
+                self.fail(f"{where}.matrix", "must be a square list of lists of numbers")
+            if m.shape != (len(names), len(names)) or not np.allclose(m, m.T) or not np.allclose(np.diag(m), 1):
+                self.fail(f"{where}.matrix", f"must be a symmetric {len(names)}x{len(names)} matrix with unit diagonal")
+            if np.linalg.eigvalsh(m).min() <= 0:
+                self.fail(f"{where}.matrix", "must be positive definite")
+            out.append(Correlation(tuple(names), tuple(map(tuple, m))))
+        return tuple(out)
+
+
+def _schema_key(path):
+    """Section schema key of a flat parameter path (modes drop their name)."""
+    parts = path.split(".")
+    if parts[0] in MODE_SECTIONS:
+        return f"{parts[0]}.{parts[-1]}"
+    return path
+
+
+def _parameter_dimensions():
+    dims = {}
+    for section, schema in SECTIONS.items():
+        dims.update({f"{section}.{k}": f.dim for k, f in schema.items() if f.dim})
+    dims.update({f"autopilot.load_relief.{k}": f.dim for k, f in LOAD_RELIEF.items() if f.dim})
+    for section, schema in MODE_SECTIONS.items():
+        dims.update({f"{section}.{k}": f.dim for k, f in schema.items() if f.dim})
+    return dims
+
+
+def parameter_dimension(path):
+    """Dimension of a parameter path, e.g. ``"1/time^2"`` for ``rigid_body.mu_alpha``."""
+    return _parameter_dimensions()[_schema_key(path)]

@@ -1,0 +1,148 @@
+"""The scenario schema: every key, its dimension, default and check, in one place.
+
+A scenario describes a vehicle at named flight conditions (monograph section
+4.2) and the tolerances of its parameters (sections 3.4 and 4.2.3.4). The
+loader (:mod:`dispersion.scenario.load`) refuses anything not listed here.
+
+Symbols follow the monograph, written for the pitch plane as in the issue
+text: ``alpha`` is the angle of attack (the yaw-plane examples' beta), ``c``
+the control (``mu_c`` is the monograph's mu_xi or mu_delta). A glossary is in
+``docs`` of each field and in the README.
+"""
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class Field:
+    """One scenario key.
+
+    Parameters
+    ----------
+    dim : str or None
+        Dimension for unit conversion (see :data:`dispersion.units.DIMENSIONS`);
+        ``None`` for a non-numeric key.
+    doc : str
+        Meaning, with the monograph's symbol and equation.
+    default : object
+        Value when the key is absent; ``REQUIRED`` if it must be given,
+        ``None`` if optional without a default.
+    check : str
+        ``"positive"``, ``"nonnegative"``, ``"finite"`` or a kind for
+        non-numeric keys: ``"bool"``, ``"str"``, ``"choice:a|b"``.
+    """
+
+    dim: object
+    doc: str
+    default: object = None
+    check: str = "finite"
+
+
+REQUIRED = object()
+
+RIGID_BODY = {
+    "M": Field("mass", "vehicle (reduced) mass M, M_0 [eq 1, 157]", None, "positive"),
+    "I": Field("inertia", "pitch/yaw moment of inertia I, I_0 about the (reduced) centre of gravity", None, "positive"),
+    "F_alpha": Field("force/angle", "aerodynamic normal-force slope F_alpha (F_beta) [eq 1]", None, "nonnegative"),
+    "l_alpha": Field("length", "centre of pressure forward of the centre of gravity, l_alpha [eq 2]", None, "finite"),
+    "l_c": Field("length", "gimbal aft of the centre of gravity, l_c [eq 2]", None, "positive"),
+    "T_c": Field("force", "gimballed (control) thrust T_c [eq 1]", None, "positive"),
+    "T_f": Field("force", "fixed (non-gimballed) thrust T_f [eq 125]", 0.0, "nonnegative"),
+    "V": Field("velocity", "flight velocity V [eq 1]", None, "positive"),
+    "A_x": Field("acceleration", "axial acceleration A_x [eq 1]", None, "positive"),
+    "mu_alpha": Field("1/time^2", "aerodynamic moment coefficient mu_alpha = F_alpha l_alpha / I [eq 4]", None, "finite"),
+    "mu_c": Field("1/time^2", "control moment coefficient mu_c = T_c l_c / I (mu_xi) [eq 4]", None, "positive"),
+    "infinite_velocity": Field(None, "use the V -> infinity simplification of eq 4/5 (no drift terms)", False, "bool"),
+}
+
+ACTUATOR = {
+    "model": Field(None, "'first_order' (lag tau_c, Figure 2) or 'servo3' (eqs 127, 148)", REQUIRED, "choice:first_order|servo3"),
+    "tau_c": Field("time", "first-order actuation lag tau_c [eq 5]", None, "positive"),
+    "K_c": Field("1/time", "servo loop gain K_c [eq 127]", None, "positive"),
+    "K_0": Field("1/time", "load-torque feedback corner K_0 [eq 127]", None, "nonnegative"),
+    "omega_c": Field("1/time", "servo natural frequency omega_c [eqs 127, 147]", None, "positive"),
+    "zeta_c": Field("-", "servo damping ratio zeta_c [eq 127]", None, "nonnegative"),
+    "tail_wags_dog": Field(None, "include engine inertia reactions (TWD zero, eq 131) and load torque (eq 179)", True, "bool"),
+    "M_R": Field("mass", "gimballed engine mass M_R [eq 125]", 0.0, "nonnegative"),
+    "l_R": Field("length", "engine centre of mass aft of the gimbal l_R [eq 125]", 0.0, "nonnegative"),
+    "I_R": Field("inertia", "engine inertia about the gimbal I_R [eq 125]", 0.0, "nonnegative"),
+}
+
+AUTOPILOT = {
+    "K_A": Field("-", "forward (position) gain K_A [eq 5, Figure 2]", REQUIRED, "positive"),
+    "K_R": Field("time", "rate gain K_R [eq 5]", REQUIRED, "nonnegative"),
+    "K_I": Field("1/time", "integral gain K_I [eq 5]; 0 removes the integrator", 0.0, "nonnegative"),
+    "K_psi": Field("-", "gain on the attitude (position) signal K_psi, 1 for the conventional autopilot [eq 120]", 1.0, "finite"),
+}
+
+LOAD_RELIEF = {
+    "kind": Field(None, "'angle_of_attack' (eq 107) or 'accelerometer' (eqs 109-111)", REQUIRED, "choice:angle_of_attack|accelerometer"),
+    "K_beta": Field("-", "angle-of-attack loop gain over position gain K_beta [eq 107]", None, "finite"),
+    "K_y": Field("angle/acceleration", "accelerometer loop gain over position gain K_y [eq 110]; 'minimum_drift' gives 1/A_x [eq 112]", None, "finite"),
+    "l_a": Field("length", "accelerometer station forward of the centre of gravity l_a [eq 109]", None, "finite"),
+}
+
+FILTER = {
+    "num": Field(None, "numerator coefficients of F(s), highest power first", None, "list"),
+    "den": Field(None, "denominator coefficients of F(s), highest power first", None, "list"),
+    "zeros": Field(None, "zeros of F(s) [1/s]; a pair [re, im] stands for a conjugate pair", None, "list"),
+    "poles": Field(None, "poles of F(s) [1/s]; a pair [re, im] stands for a conjugate pair", None, "list"),
+    "gain": Field(None, "gain of the zeros/poles form of F(s)", None, "float"),
+}
+
+SENSORS = {
+    "position_gyro_station": Field("length", "position reference station (informational)", None, "finite"),
+    "rate_gyro_station": Field("length", "rate gyro station (informational)", None, "finite"),
+    "accelerometer_station": Field("length", "accelerometer station (informational)", None, "finite"),
+    "rate_gyro_omega": Field("1/time", "rate gyro natural frequency (section 4.2.5.4.1); absent: ideal gyro", None, "positive"),
+    "rate_gyro_zeta": Field("-", "rate gyro damping ratio", 0.5, "nonnegative"),
+}
+
+SLOSH = {
+    "name": Field(None, "mode name, used in parameter paths slosh.<name>.<key>", REQUIRED, "str"),
+    "model": Field(None, "'pendulum' (eq 157, Table 7) or 'spring_mass' (eq 184, Table 8)", "pendulum", "choice:pendulum|spring_mass"),
+    "M": Field("mass", "slosh mass M_i [eq 157]", REQUIRED, "nonnegative"),
+    "omega": Field("1/time", "slosh natural frequency omega_i [eq 157]", REQUIRED, "positive"),
+    "zeta": Field("-", "slosh damping ratio zeta_i [eq 184]", 0.0, "nonnegative"),
+    "L": Field("length", "pendulum length L_i [eq 157]", None, "positive"),
+    "l": Field("length", "pendulum hinge station l_i forward of the centre of gravity [eq 157]", None, "finite"),
+    "l_s": Field("length", "spring-mass station l_ls forward of the centre of gravity [eq 184]", None, "finite"),
+    "m_z": Field("force", "moment coefficient m'_z [eq 182, Table 8]", 0.0, "finite"),
+    "m_q": Field("mass*length", "moment coefficient m'_q [eq 184, Table 8]", 0.0, "finite"),
+}
+
+BENDING = {
+    "name": Field(None, "mode name, used in parameter paths bending.<name>.<key>", REQUIRED, "str"),
+    "omega": Field("1/time", "modal frequency omega^(k) [eq 126]", REQUIRED, "positive"),
+    "zeta": Field("-", "modal damping ratio zeta^(k) [eq 126]", 0.0, "nonnegative"),
+    "m": Field("mass", "generalized mass m^(k) [eq 126]", REQUIRED, "positive"),
+    "phi_T": Field("-", "modal deflection at the gimbal phi_xT [eq 125], normalised length/length", REQUIRED, "finite"),
+    "sigma_T": Field("1/length", "modal slope at the gimbal sigma_xT [eq 125]", REQUIRED, "finite"),
+    "sigma_PG": Field("1/length", "modal slope at the position gyro sigma_PG [eq 128]", 0.0, "finite"),
+    "sigma_RG": Field("1/length", "modal slope at the rate gyro sigma_RG [eq 128]", 0.0, "finite"),
+    "phi_a": Field("-", "modal deflection at the accelerometer phi_xa [eq 133]", 0.0, "finite"),
+}
+
+CONDITION_KEYS = {"name", "description", "based_on", "rigid_body", "actuator", "autopilot", "sensors", "slosh", "bending"}
+
+TOLERANCE = {
+    "distribution": Field(None, "normal | uniform | truncated_normal | lognormal | choice | sweep", REQUIRED,
+                          "choice:normal|uniform|truncated_normal|lognormal|choice|sweep"),
+    "tolerance": Field(None, "tolerance band half-width in file units (normal: 3 sigma; uniform: sigma = tol/sqrt(3))", None, "float"),
+    "tolerance_percent": Field(None, "tolerance band half-width in percent of nominal", None, "float"),
+    "truncate_at": Field(None, "truncated_normal: truncation in sigmas (resampled, never clamped)", 3.0, "float"),
+    "end_to_end_with": Field(None, "Figure 16: the physical tolerance sits on the product with this parameter", None, "str"),
+    "end_to_end_tolerance_percent": Field(None, "eq 99: tolerance of the product; the parameter's own is derived", None, "float"),
+    "values": Field(None, "choice or sweep: the values, in file units", None, "list"),
+    "weights": Field(None, "choice: probabilities of the values", None, "list"),
+    "range": Field(None, "sweep: [low, high] in file units", None, "list"),
+    "count": Field(None, "sweep: number of evenly spaced values over range", 3, "int"),
+    "note": Field(None, "why this tolerance (free text)", None, "str"),
+}
+
+CORRELATION = {
+    "parameters": Field(None, "parameter paths of normally distributed tolerances", REQUIRED, "list"),
+    "matrix": Field(None, "correlation matrix (symmetric, positive definite, unit diagonal)", REQUIRED, "list"),
+}
+
+SECTIONS = {"rigid_body": RIGID_BODY, "actuator": ACTUATOR, "autopilot": AUTOPILOT, "sensors": SENSORS}
+MODE_SECTIONS = {"slosh": SLOSH, "bending": BENDING}

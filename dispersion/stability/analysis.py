@@ -1,0 +1,216 @@
+"""Batched linear stability analysis of N dispersed vehicles at one flight condition.
+
+For every sample: closed-loop roots with mode labels, the open-loop poles,
+the open-loop frequency response at the autopilot loop break (eq 195), gain
+margins on both sides and the phase margin, the Nyquist count (eq 76) and
+the complex gain margin against a zone of exclusion (eqs 79/80 or 103).
+"""
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from dispersion.stability.frequency import frequency_grid, indent_axis_poles, loop_gain
+from dispersion.stability.margins import (
+    Margins, find_crossings, nyquist_encirclements, stability_margins,
+)
+from dispersion.stability.roots import Roots, closed_loop_roots
+from dispersion.stability.zone import complex_gain_margin, zone_from_sensitivities
+from dispersion.sampling.distributions import covariance, variates_to_parameters
+from dispersion.vehicle.assembly import open_loop
+
+#: samples per internal block: bounds memory at about 100 MB for 20 states
+BLOCK = 2048
+
+
+@dataclass
+class StabilityResult:
+    """Per-sample stability of a batch; every array has the batch first.
+
+    Attributes
+    ----------
+    roots : Roots
+        Closed-loop roots (N, n) with mode labels.
+    open_loop_poles : ndarray, complex, (N, n)
+        Poles of GH(s) (vehicle, actuator, autopilot).
+    margins : Margins
+    open_loop_rhp_poles, closed_loop_rhp_roots, encirclements : ndarray, int, (N,)
+        P, Z and the clockwise encirclements N of -1 counted on the Nyquist
+        curve; ``nyquist_consistent`` is N == Z - P (eq 76).
+    complex_gain_margin, complex_gain_margin_omega : ndarray, (N,)
+        Smallest normalised distance of GH(j omega) from the zone of
+        exclusion (> 1: clear of it) and where [rad/s].
+    omega, response : ndarray or None
+        The frequency grid (N, K) [rad/s] and GH(j omega), when kept.
+    """
+
+    roots: Roots
+    open_loop_poles: np.ndarray
+    margins: Margins
+    open_loop_rhp_poles: np.ndarray
+    closed_loop_rhp_roots: np.ndarray
+    encirclements: np.ndarray
+    complex_gain_margin: np.ndarray
+    complex_gain_margin_omega: np.ndarray
+    omega: object = None
+    response: object = None
+
+    @property
+    def stable(self):
+        return self.roots.stable
+
+    @property
+    def nyquist_consistent(self):
+        return self.encirclements == self.closed_loop_rhp_roots - self.open_loop_rhp_poles
+
+    def mode_table(self):
+        """Per-sample frequency [rad/s] and damping [-] of each mode's least damped root.
+
+        Returns
+        -------
+        dict of str to ndarray (N,)
+        """
+        out = {}
+        for name in dict.fromkeys(self.roots.names):
+            r = self.roots.mode(name)
+            if np.all(np.isnan(r)):
+                continue
+            w = np.abs(r)
+            out[f"{name}.frequency"] = w
+            with np.errstate(invalid="ignore", divide="ignore"):
+                out[f"{name}.damping"] = np.where(w > 0, -r.real / w, 1.0)
+        return out
+
+
+def stability_analysis(structure, params, zone="eq79", keep_response=False):
+    """Stability analysis of a batch of parameter sets (vectorised).
+
+    Parameters
+    ----------
+    structure : Structure
+    params : dict of str to ndarray
+        SI parameters, each (N,) (see
+        :func:`~dispersion.vehicle.parameters.batch_parameters`).
+    zone : "eq79", "eq80" or Ellipse
+        Zone of exclusion for the complex gain margin test.
+    keep_response : bool
+        Keep the frequency grid and GH(j omega) (memory: N x ~300 complex).
+
+    Returns
+    -------
+    StabilityResult
+    """
+    n = next(iter(params.values())).shape[0]
+    parts = [_analyze_block(structure, {k: v[i:i + BLOCK] for k, v in params.items()}, zone, keep_response)
+             for i in range(0, n, BLOCK)]
+    return _concatenate(parts)
+
+
+def _analyze_block(structure, p, zone, keep_response):
+    loop = open_loop(structure, p)
+    roots = closed_loop_roots(loop.closed_loop(), loop.layout)
+    n_p = loop.n_plant
+    poles = np.concatenate([np.linalg.eigvals(loop.A[:, :n_p, :n_p]),
+                            np.linalg.eigvals(loop.A[:, n_p:, n_p:])], axis=-1)
+    indented = indent_axis_poles(poles)
+    omega = frequency_grid(roots.values, indented)
+    gh = loop_gain(1j * omega, roots.values, indented, loop.D)
+    phase = find_crossings(omega, gh, roots.values, indented, loop.D, "phase")
+    gain = find_crossings(omega, gh, roots.values, indented, loop.D, "gain")
+    N = omega.shape[0]
+    margins = stability_margins(phase, gain, gh[:, 0], N)
+    enc = nyquist_encirclements(phase, gh[:, 0], gh[:, 1], N)
+    cgm, cgm_w = complex_gain_margin(omega, gh, zone)
+    return StabilityResult(
+        roots, poles, margins,
+        open_loop_rhp_poles=np.sum(indented.real > 0, axis=-1),
+        closed_loop_rhp_roots=np.sum(roots.values.real > 0, axis=-1),
+        encirclements=enc, complex_gain_margin=cgm, complex_gain_margin_omega=cgm_w,
+        omega=omega if keep_response else None, response=gh if keep_response else None)
+
+
+def _concatenate(parts):
+    if len(parts) == 1:
+        return parts[0]
+    cat = lambda xs: np.concatenate(xs, axis=0)
+    first = parts[0]
+    roots = Roots(cat([p.roots.values for p in parts]), cat([p.roots.labels for p in parts]), first.roots.names)
+    margins = Margins(*[cat([getattr(p.margins, f) for p in parts]) for f in Margins.__dataclass_fields__])
+    keep = first.omega is not None
+    width = max(p.omega.shape[1] for p in parts) if keep else 0
+    pad = lambda a, fill: np.pad(a, ((0, 0), (0, width - a.shape[1])), constant_values=fill)
+    return StabilityResult(
+        roots, cat([p.open_loop_poles for p in parts]), margins,
+        cat([p.open_loop_rhp_poles for p in parts]), cat([p.closed_loop_rhp_roots for p in parts]),
+        cat([p.encirclements for p in parts]), cat([p.complex_gain_margin for p in parts]),
+        cat([p.complex_gain_margin_omega for p in parts]),
+        cat([pad(p.omega, np.nan) for p in parts]) if keep else None,
+        cat([pad(p.response, np.nan) for p in parts]) if keep else None)
+
+
+def loop_sensitivities(condition, variates_, s):
+    """d ln GH(s) / d x_i for each variate x_i at the nominal, exactly.
+
+    The loop matrices are differentiated by complex step (exact to rounding,
+    the assembly being real-analytic in the parameters), then
+    ``dGH = C R dA R B + dC R B + C R dB + dD`` with ``R = (sI - A)^-1``.
+
+    Parameters
+    ----------
+    condition : Condition
+    variates_ : sequence of Variate
+    s : complex
+        Point of the s-plane, e.g. a nominal closed-loop root (eq 89).
+
+    Returns
+    -------
+    gh : complex
+        GH(s) at the nominal (-1 at a closed-loop root).
+    dlngh : ndarray, complex, (m,)
+        g_i + j h_i of eq 89.
+    """
+    m = len(variates_)
+    x0 = np.array([v.nominal for v in variates_])
+    step = 1e-30 * np.maximum(np.abs(x0), 1e-30)
+    values = np.tile(x0.astype(complex), (m + 1, 1))
+    values[1 + np.arange(m), np.arange(m)] += 1j * step
+    p = variates_to_parameters(condition, variates_, values, complex)
+    loop = open_loop(condition.structure, p)
+    A0, B0, C0, D0 = loop.A[0].real, loop.B[0].real, loop.C[0].real, loop.D[0].real
+    dA = loop.A[1:].imag / step[:, None, None]
+    dB = loop.B[1:].imag / step[:, None]
+    dC = loop.C[1:].imag / step[:, None]
+    dD = loop.D[1:].imag / step
+    R = s * np.eye(A0.shape[0]) - A0
+    x = np.linalg.solve(R, B0)
+    y = np.linalg.solve(R.T, C0)
+    gh = C0 @ x + D0
+    dgh = np.einsum("i,kij,j->k", y, dA, x) + dC @ x + dB @ y + dD
+    return gh, dgh / gh
+
+
+def statistical_zone(condition, variates_, mode, correlations=(), root=None):
+    """The statistical zone of exclusion of one mode (eqs 87-97, 103).
+
+    Parameters
+    ----------
+    condition : Condition
+    variates_ : sequence of Variate
+        Independent random parameters (Table 3 read through Figure 16).
+    mode : str
+        Mode label, e.g. ``"rigid_body"`` or ``"bending:first"``.
+    correlations : sequence of Correlation
+    root : complex, optional
+        s_bar; default the nominal least damped root of ``mode``.
+
+    Returns
+    -------
+    StatisticalZone
+    """
+    if root is None:
+        nominal = stability_analysis(condition.structure, variates_to_parameters(
+            condition, variates_, np.array([[v.nominal for v in variates_]])))
+        root = complex(nominal.roots.mode(mode)[0])
+    _, d = loop_sensitivities(condition, variates_, root)
+    cov = covariance(variates_, correlations)
+    return zone_from_sensitivities(mode, root, [v.name for v in variates_], d.real, d.imag,
+                                   np.sqrt(np.diag(cov)), cov)

@@ -1,0 +1,69 @@
+"""One internal unit system (SI: m, kg, s, N, rad) and conversion from files.
+
+Scenario files declare ``units = "SI"`` or ``units = "US"`` (ft, slug, lbf,
+s, rad; the monograph's system). Both are coherent, so a quantity's
+conversion factor follows from its dimension, written as exponents of
+length, mass and time. Angles are always radians and carry no factor.
+"""
+from dataclasses import dataclass
+
+#: Exponents (length, mass, time) of the dimensions the schema uses.
+DIMENSIONS = {
+    "-": (0, 0, 0),
+    "length": (1, 0, 0),
+    "1/length": (-1, 0, 0),
+    "mass": (0, 1, 0),
+    "inertia": (2, 1, 0),
+    "mass*length": (1, 1, 0),
+    "force": (1, 1, -2),
+    "force/angle": (1, 1, -2),
+    "velocity": (1, 0, -1),
+    "acceleration": (1, 0, -2),
+    "time": (0, 0, 1),
+    "1/time": (0, 0, -1),
+    "1/time^2": (0, 0, -2),
+    "angle/acceleration": (-1, 0, 2),
+}
+
+UNIT_SYSTEMS = {
+    "SI": {"length": 1.0, "mass": 1.0, "names": ("m", "kg", "s", "N")},
+    "US": {"length": 0.3048, "mass": 14.593902937, "names": ("ft", "slug", "s", "lbf")},
+}
+
+
+@dataclass(frozen=True)
+class UnitSystem:
+    """Conversion between a file's unit system and SI.
+
+    Parameters
+    ----------
+    name : {"SI", "US"}
+    """
+
+    name: str
+
+    def factor(self, dimension):
+        """Multiply a file value of ``dimension`` by this to get SI."""
+        lexp, mexp, _ = DIMENSIONS[dimension]
+        system = UNIT_SYSTEMS[self.name]
+        return system["length"] ** lexp * system["mass"] ** mexp
+
+    def symbol(self, dimension):
+        """Human-readable unit of ``dimension`` in this system, e.g. ``ft/s^2``."""
+        length, mass, time, force = UNIT_SYSTEMS[self.name]["names"]
+        return {
+            "-": "-",
+            "length": length,
+            "1/length": f"1/{length}",
+            "mass": mass,
+            "inertia": f"{mass}*{length}^2",
+            "mass*length": f"{mass}*{length}",
+            "force": force,
+            "force/angle": f"{force}/rad",
+            "velocity": f"{length}/s",
+            "acceleration": f"{length}/s^2",
+            "time": "s",
+            "1/time": "1/s",
+            "1/time^2": "1/s^2",
+            "angle/acceleration": f"rad/({length}/s^2)",
+        }[dimension]

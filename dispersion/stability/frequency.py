@@ -34,14 +34,14 @@ def indent_axis_poles(poles):
     Returns
     -------
     ndarray, complex, (N, n)
-        Poles at the origin become ``-tol/1000``; poles with
+        Poles at the origin become ``-1e-6 tol``; poles with
         |Re| <= 1e-9 |s| get Re = -AXIS_SHIFT |s|.
     """
     tol = origin_tolerance(poles)[:, None]
     mag = np.abs(poles)
     at_origin = mag < tol
     on_axis = (np.abs(poles.real) <= 1e-9 * mag) & ~at_origin
-    out = np.where(at_origin, -1e-3 * tol + 0j, poles)
+    out = np.where(at_origin, -1e-6 * tol + 0j, poles)
     return np.where(on_axis, -AXIS_SHIFT * mag + 1j * poles.imag, out)
 
 

@@ -28,6 +28,7 @@ With ``infinite_velocity`` the lateral velocity ``v`` is dropped and
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 import scipy.signal
 
 from dispersion.vehicle.parameters import (
@@ -327,6 +328,25 @@ class Controller:
     labels: tuple            # block label per state
 
 
+def filter_realization(zeros, poles, gain):
+    """A well-scaled state-space (a, b, c, d) of F(s) = gain prod(s - z)/prod(s - p).
+
+    The controllable canonical form of ``zpk2ss`` puts the whole gain in one
+    entry of c (7840 for eq 146); a diagonal similarity balances a, then b
+    and c are brought to the same size, so eigenvalues and frequency
+    responses of the loop do not lose digits to scaling.
+    """
+    if not poles:
+        return np.zeros((0, 0)), np.zeros(0), np.zeros(0), float(gain)
+    a, b, c, d = (np.real_if_close(x) for x in scipy.signal.zpk2ss(list(zeros), list(poles), gain))
+    a, b, c, d = a.astype(float), b[:, 0].astype(float), c[0].astype(float), float(d[0, 0])
+    _, (scale, _) = scipy.linalg.matrix_balance(a, permute=False, separate=True)
+    a = a * scale[None, :] / scale[:, None]
+    b, c = b / scale, c * scale
+    k = np.sqrt(np.linalg.norm(c) / np.linalg.norm(b)) if np.any(b) and np.any(c) else 1.0
+    return a, b * k, c / k, d
+
+
 def autopilot_controller(structure, p):
     """Batched state-space of ``xi_c / e = K_A (s + K_I)/s * F(s)`` (eqs 5, 135).
 
@@ -341,11 +361,7 @@ def autopilot_controller(structure, p):
     dtype = np.result_type(*p.values(), float)
     K_A = p["autopilot.K_A"]
     zeros, poles, gain = structure.filter_zpk
-    if poles:
-        af, bf, cf, df = (np.real_if_close(x) for x in scipy.signal.zpk2ss(list(zeros), list(poles), gain))
-        af, bf, cf, df = af.astype(float), bf[:, 0].astype(float), cf[0].astype(float), float(df[0, 0])
-    else:
-        af, bf, cf, df = np.zeros((0, 0)), np.zeros(0), np.zeros(0), float(gain)
+    af, bf, cf, df = filter_realization(zeros, poles, gain)
     nf = af.shape[0]
     ni = 1 if structure.integrator else 0
     m = ni + nf

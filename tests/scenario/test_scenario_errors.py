@@ -1,0 +1,115 @@
+"""Bad scenarios are refused before any computation, naming file, key path and problem."""
+import textwrap
+
+import pytest
+
+from dispersion.errors import ScenarioError
+from dispersion.scenario import read_scenario
+
+GOOD = """
+[scenario]
+name = "t"
+units = "US"
+[[condition]]
+name = "c"
+[condition.rigid_body]
+mu_alpha = 3.407
+mu_c = 3.901
+infinite_velocity = true
+M = 5720.0
+I = 3.2e6
+T_c = 362000.0
+l_c = 34.1
+l_alpha = 36.3
+[condition.actuator]
+model = "first_order"
+tau_c = 0.054
+[condition.autopilot]
+K_A = 1.75
+K_R = 0.31
+[[condition.slosh]]
+name = "lox"
+M = 100.0
+omega = 5.0
+zeta = 0.01
+L = 2.0
+l = 10.0
+[tolerances."autopilot.K_A"]
+distribution = "normal"
+tolerance_percent = 15
+"""
+
+
+def write(tmp_path, text):
+    path = tmp_path / "s.toml"
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+def test_good_scenario_loads(tmp_path):
+    sc = read_scenario(write(tmp_path, GOOD))
+    c = sc.condition("c")
+    assert c.structure.slosh == ("lox",)
+    # US -> SI: a slug is 14.593903 kg
+    assert c.params["rigid_body.M"] == pytest.approx(5720.0 * 14.593902937)
+
+
+@pytest.mark.parametrize("old, new, key, message", [
+    ("K_A = 1.75", "K_A = 1.75 =", "", "TOML syntax error"),
+    ("K_R = 0.31", "", "condition.c.autopilot.K_R", "missing required key"),
+    ("K_R = 0.31", "K_R = 0.31\nK_Q = 1.0", "condition.c.autopilot.K_Q", "unknown key"),
+    ("tau_c = 0.054", 'tau_c = "fast"', "condition.c.actuator.tau_c", "must be a number"),
+    ("tau_c = 0.054", "tau_c = nan", "condition.c.actuator.tau_c", "must be finite"),
+    ("M = 5720.0", "M = -5720.0", "condition.c.rigid_body.M", "must be > 0"),
+    ("I = 3.2e6", "I = 0.0", "condition.c.rigid_body.I", "must be > 0"),
+    ("zeta = 0.01", "zeta = -0.01", "condition.c.slosh.lox.zeta", "must be >= 0"),
+    ('distribution = "normal"', 'distribution = "gaussian"', "tolerances.autopilot.K_A.distribution", "must be one of"),
+    ('model = "first_order"', 'model = "second_order"', "condition.c.actuator.model", "must be one of"),
+    ('[tolerances."autopilot.K_A"]', '[tolerances."autopilot.K_X"]', "tolerances.autopilot.K_X", "no condition has parameter"),
+    ('units = "US"', 'units = "furlongs"', "scenario.units", "must be one of"),
+])
+def test_bad_scenario_names_key_and_problem(tmp_path, old, new, key, message):
+    path = write(tmp_path, GOOD.replace(old, new, 1))
+    with pytest.raises(ScenarioError, match=message) as info:
+        read_scenario(path)
+    assert info.value.key == key
+    assert str(path) in str(info.value)
+
+
+def test_syntax_error_gives_line(tmp_path):
+    path = write(tmp_path, GOOD.replace("K_A = 1.75", "K_A = = 1.75"))
+    with pytest.raises(ScenarioError, match=r"line \d+"):
+        read_scenario(path)
+
+
+def test_not_text_and_missing_file(tmp_path):
+    binary = tmp_path / "b.toml"
+    binary.write_bytes(b"\xff\xfe\x00\x81")
+    with pytest.raises(ScenarioError, match="not a UTF-8"):
+        read_scenario(binary)
+    with pytest.raises(ScenarioError, match="cannot read file"):
+        read_scenario(tmp_path / "absent.toml")
+
+
+def test_eq99_needs_larger_product_tolerance(tmp_path):
+    text = GOOD + """
+[tolerances."autopilot.K_R"]
+distribution = "normal"
+end_to_end_with = "autopilot.K_A"
+end_to_end_tolerance_percent = 10
+"""
+    with pytest.raises(ScenarioError, match="eq 99 needs"):
+        read_scenario(write(tmp_path, text))
+
+
+def test_tail_wags_dog_needs_engine_inertia(tmp_path):
+    text = GOOD.replace('model = "first_order"\ntau_c = 0.054',
+                        'model = "servo3"\nK_c = 23.6\nK_0 = 67.5\nomega_c = 70.0\nzeta_c = 0.48\nM_R = 30.8\nl_R = 2.52')
+    with pytest.raises(ScenarioError, match="I_R"):
+        read_scenario(write(tmp_path, text))
+
+
+def test_every_shipped_scenario_loads():
+    from pathlib import Path
+    for path in sorted((Path(__file__).parents[2] / "scenarios").glob("*.toml")):
+        assert read_scenario(path).conditions

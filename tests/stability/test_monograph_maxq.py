@@ -213,6 +213,9 @@ def test_eq111_accelerometer_characteristic_equation(maxq):
 def test_eq124_d_decomposition(maxq):
     """Boundaries K_psi = a + b K_y of eqs 122-124 (K_R = 0.45, as the printed numbers need).
 
+    Here: K_psi = 0.4444 - 99.92 K_y and 7.718 + 1797.8 K_y (K_y per rad/(ft/s^2); -100.10 with the
+    page's F/M (1 + l_b/l_c) = 107.56 in place of the model's F/M + (mu_b/mu_xi) T_c/M = 107.37).
+
     Eq 122 with Tables 1-2 and K_R = 0.45 is 0.054 w^4 - 2.7031 w^2 + 0.5252 = 0, whose roots are
     w^2 = 0.1950 and 49.862. The page prints 0.2046 and 49.852: the small root of this ill-conditioned
     quadratic was computed short (its sum, 50.057, matches; its product does not). With the page's

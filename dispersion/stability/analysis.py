@@ -109,8 +109,11 @@ def _analyze_block(structure, p, zone, keep_response):
     loop = open_loop(structure, p)
     roots = closed_loop_roots(loop.closed_loop(), loop.layout)
     n_p = loop.n_plant
+    # A_ol is block triangular: vehicle poles, then the autopilot's (integrator at 0, filter poles)
+    _, filter_poles, _ = structure.filter_zpk
+    fixed = np.array(([0.0] if structure.integrator else []) + list(filter_poles), complex)
     poles = np.concatenate([np.linalg.eigvals(loop.A[:, :n_p, :n_p]),
-                            np.linalg.eigvals(loop.A[:, n_p:, n_p:])], axis=-1)
+                            np.broadcast_to(fixed, (loop.A.shape[0], fixed.size))], axis=-1)
     indented = indent_axis_poles(poles)
     omega = frequency_grid(roots.values, indented)
     gh = loop_gain(1j * omega, roots.values, indented, loop.D)

@@ -16,7 +16,7 @@ import numpy as np
 #: relative shift that indents open-loop poles on the imaginary axis
 AXIS_SHIFT = 1e-7
 #: local frequency offsets around each lightly damped root, in units of |Re s|
-LOCAL_OFFSETS = np.array([-3.0, -1.0, -0.3, 0.0, 0.3, 1.0, 3.0])
+LOCAL_OFFSETS = np.array([-1.0, 0.0, 1.0])
 
 
 def origin_tolerance(poles):
@@ -66,13 +66,15 @@ def loop_gain(s, roots_cl, poles_ol, d):
     return (1.0 + d)[:, None] * ratio - 1.0
 
 
-def frequency_grid(roots_cl, poles_ol, points_per_decade=30):
+def frequency_grid(roots_cl, poles_ol, points_per_decade=20):
     """Per-sample frequencies [rad/s] that resolve every lightly damped root.
 
     A log grid from well below the slowest to well above the fastest root,
     plus ``LOCAL_OFFSETS`` of |Re s| around the frequency of every root and
-    pole in the upper half-plane, so a bending pole with 0.5 % damping gets
-    points across its half-power width. The first column is omega = 0.
+    pole in the upper half-plane (the middle one on the damped frequency,
+    where a lightly damped pole peaks), so a bending pole with 0.5 %
+    damping gets points across its half-power width. The first column is
+    omega = 0.
 
     Parameters
     ----------
@@ -97,7 +99,7 @@ def frequency_grid(roots_cl, poles_ol, points_per_decade=30):
     # a few points per decade below the slowest root, down to the indentation scale
     floor = np.geomspace(1e-4, 1.0, 9)[None, :] * w_lo[:, None]
     # local points around every upper-half-plane root and pole
-    h = both.shape[-1] // 2 + 2
+    h = both.shape[-1] // 2 + 1
     top = -np.sort(-both.imag, axis=-1)[:, :h]
     idx = np.argsort(-both.imag, axis=-1)[:, :h]
     sigma = np.abs(np.take_along_axis(both.real, idx, axis=-1))

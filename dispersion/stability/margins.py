@@ -26,24 +26,51 @@ class Crossings:
     omega: np.ndarray        # (M,) [rad/s]
     value: np.ndarray        # (M,) complex GH at the crossing
     direction: np.ndarray    # (M,) +1 where the crossing quantity increases with omega
+    refined: np.ndarray      # (M,) bool: refined to rounding (else linear interpolation)
 
 
 def _refine(row, lo, hi, f_lo, f_hi, fun, iterations=40):
-    """Illinois regula falsi on brackets [lo, hi], vectorised over brackets."""
+    """Illinois regula falsi on brackets [lo, hi], vectorised over brackets.
+
+    The grid brackets each crossing closely, so most converge in a few
+    iterations; only the brackets still moving are evaluated again, until
+    every estimate has settled to 1e-14.
+    """
+    lo, hi, f_lo, f_hi = (np.array(a, float) for a in (lo, hi, f_lo, f_hi))
+    x = np.full(lo.shape, np.nan)
+    side = np.zeros(lo.shape, int)          # which end was kept last: -1 lo, +1 hi
+    act = np.arange(lo.size)
     for _ in range(iterations):
-        x = hi - f_hi * (hi - lo) / (f_hi - f_lo)
-        x = np.where(np.isfinite(x) & (x > lo) & (x < hi), x, 0.5 * (lo + hi))
-        fx = fun(row, x)
-        left = np.sign(fx) == np.sign(f_lo)
-        lo, f_lo, f_hi = np.where(left, x, lo), np.where(left, fx, f_lo), np.where(left, 0.5 * f_hi, f_hi)
-        hi, f_hi, f_lo = np.where(left, hi, x), np.where(left, f_hi, fx), np.where(left, f_lo, 0.5 * f_lo)
-        if np.all(hi - lo <= 1e-12 * hi):
+        a, b, fa, fb = lo[act], hi[act], f_lo[act], f_hi[act]
+        new = (a * fb - b * fa) / (fb - fa)
+        new = np.where(np.isfinite(new) & (new > a) & (new < b), new, 0.5 * (a + b))
+        moving = ~(np.abs(new - x[act]) <= 1e-14 * new)
+        x[act] = new
+        act, new = act[moving], new[moving]
+        if act.size == 0:
             break
-    return 0.5 * (lo + hi)
+        fx = fun(row[act], new)
+        at_hi = np.sign(fx) == np.sign(f_hi[act])
+        s = side[act]
+        f_lo[act] = np.where(at_hi & (s == -1), 0.5 * f_lo[act], f_lo[act])
+        f_hi[act] = np.where(~at_hi & (s == 1), 0.5 * f_hi[act], f_hi[act])
+        hi[act] = np.where(at_hi, new, hi[act])
+        f_hi[act] = np.where(at_hi, fx, f_hi[act])
+        lo[act] = np.where(at_hi, lo[act], new)
+        f_lo[act] = np.where(at_hi, f_lo[act], fx)
+        side[act] = np.where(at_hi, -1, 1)
+    return x
+
+
+def _candidates(row, key, n, slack):
+    """Brackets whose key is within ``slack`` of their sample's smallest key."""
+    best = np.full(n, np.inf)
+    np.minimum.at(best, row, key)
+    return key <= best[row] + slack
 
 
 def find_crossings(omega, gh, roots_cl, poles_ol, d, kind):
-    """Crossings of the sampled response, refined to machine precision.
+    """Crossings of the sampled response; those that decide a margin refined to rounding.
 
     Parameters
     ----------
@@ -59,25 +86,44 @@ def find_crossings(omega, gh, roots_cl, poles_ol, d, kind):
     Returns
     -------
     Crossings
+        Every crossing found on the grid. Those that can decide a margin (per
+        sample: the gain crossovers within 5 deg of the smallest interpolated
+        phase margin; the phase crossovers within 0.1 neper of the nearest
+        above and below -1, or within 0.05 neper of -1) are refined by
+        regula falsi; the others keep their linear interpolation, which is
+        all the Nyquist count needs from them.
     """
     def quantity(z):
         return z.imag / np.abs(z) if kind == "phase" else np.log(np.abs(z))
 
     f = quantity(gh)
+    n = omega.shape[0]
     # omega = 0 is a crossing of its own (see nyquist_encirclements), not a bracket
     change = (np.sign(f[:, :-1]) * np.sign(f[:, 1:]) < 0) & (omega[:, 1:] > omega[:, :-1]) & (omega[:, :-1] > 0)
     if kind == "phase":
         change &= (gh.real[:, :-1] < 0) | (gh.real[:, 1:] < 0)
     row, j = np.nonzero(change)
+    f0, f1 = f[row, j], f[row, j + 1]
+    t = f0 / (f0 - f1)
+    w = omega[row, j] + t * (omega[row, j + 1] - omega[row, j])
+    value = gh[row, j] + t * (gh[row, j + 1] - gh[row, j])
+    if kind == "gain":
+        pick = _candidates(row, np.abs(np.angle(-value)), n, np.radians(5.0))
+    else:
+        loga = np.log(np.maximum(-value.real, 1e-300))
+        pick = (_candidates(row, np.where(loga > 0, loga, np.inf), n, 0.1)
+                | _candidates(row, np.where(loga < 0, -loga, np.inf), n, 0.1) | (np.abs(loga) < 0.05))
 
     def fun(r, x):
         return quantity(loop_gain(1j * x[:, None], roots_cl[r], poles_ol[r], d[r])[:, 0])
 
-    w = _refine(row, omega[row, j], omega[row, j + 1], f[row, j], f[row, j + 1], fun)
-    value = loop_gain(1j * w[:, None], roots_cl[row], poles_ol[row], d[row])[:, 0]
+    r = row[pick]
+    jj = j[pick]
+    w[pick] = _refine(r, omega[r, jj], omega[r, jj + 1], f0[pick], f1[pick], fun)
+    value[pick] = loop_gain(1j * w[pick][:, None], roots_cl[r], poles_ol[r], d[r])[:, 0]
     keep = value.real < 0 if kind == "phase" else np.ones(len(w), bool)
-    direction = np.sign(f[row, j + 1] - f[row, j]).astype(int)
-    return Crossings(row[keep], w[keep], value[keep], direction[keep])
+    direction = np.sign(f1 - f0).astype(int)
+    return Crossings(row[keep], w[keep], value[keep], direction[keep], pick[keep])
 
 
 @dataclass
@@ -135,14 +181,14 @@ def stability_margins(phase, gain, gh0, n):
     a = np.concatenate([-phase.value.real, -gh0.real])
     w = np.concatenate([phase.omega, np.zeros(n)])
     sample = np.concatenate([phase.sample, np.arange(n)])
-    valid = np.concatenate([np.ones(len(phase.omega), bool), gh0.real < 0]) & (a < HUGE) & (a > 1 / HUGE)
+    valid = np.concatenate([phase.refined, gh0.real < 0]) & (a < HUGE) & (a > 1 / HUGE)
     db = 20 * np.log10(np.where(a > 0, a, 1.0))
     low, w_low = _nearest(sample, db, w, valid & (a > 1), n)
     high, w_high = _nearest(sample, -db, w, valid & (a < 1), n)
     pm = np.degrees(np.angle(-gain.value))                   # 180 + arg GH, wrapped
-    best, w_pm = _nearest(gain.sample, np.abs(pm), gain.omega, np.ones(len(pm), bool), n)
+    best, w_pm = _nearest(gain.sample, np.abs(pm), gain.omega, gain.refined, n)
     signed = np.full(n, np.nan)
-    hit = np.abs(pm) == best[gain.sample]
+    hit = gain.refined & (np.abs(pm) == best[gain.sample])
     signed[gain.sample[hit]] = pm[hit]
     return Margins(low, w_low, high, w_high, signed, w_pm)
 

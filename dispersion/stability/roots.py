@@ -75,8 +75,10 @@ def participation_labels(vectors, layout):
     """
     left = np.linalg.inv(vectors)
     part = np.abs(vectors * np.swapaxes(left, -1, -2))        # (N, state, mode)
-    per_block = np.stack([part[:, list(idx), :].sum(axis=1) for _, idx in layout.blocks], axis=1)
-    return np.argmax(per_block, axis=1)                      # (N, mode)
+    member = np.zeros((len(layout.blocks), vectors.shape[-1]))
+    for b, (_, idx) in enumerate(layout.blocks):
+        member[b, list(idx)] = 1.0
+    return np.argmax(member @ part, axis=1)                  # (N, block, mode) -> (N, mode)
 
 
 def closed_loop_roots(A_cl, layout):

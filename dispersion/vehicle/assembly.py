@@ -81,8 +81,9 @@ class _Builder:
 class Descriptor:
     """``E z' = A z + B_u u + B_w alpha_w`` for a batch, with named outputs.
 
-    ``outputs`` maps a name to ``(C, C_dot)``: the output is
-    ``C z + C_dot z'`` (accelerations enter through ``C_dot``).
+    ``outputs`` maps a name to ``(C, C_dot, D_w)``: the output is
+    ``C z + C_dot z' + D_w alpha_w`` (accelerations enter through ``C_dot``,
+    the wind angle of attack directly through ``D_w``).
     """
 
     E: np.ndarray
@@ -99,12 +100,16 @@ class Descriptor:
         n = self.A.shape[-1]
         return sol[..., :n], sol[..., n], sol[..., n + 1]
 
-    def output(self, name, A, B_u):
-        """Output row ``c`` (N, n) and feedthrough ``d`` (N,) of ``name`` for ``u``."""
-        C, C_dot = self.outputs[name]
+    def output(self, name, A, B_u, B_w):
+        """Output row ``c`` (N, n) and feedthroughs ``d_u``, ``d_w`` (N,) of ``name``.
+
+        ``A, B_u, B_w`` are the standard form (:meth:`standard`).
+        """
+        C, C_dot, D_w = self.outputs[name]
         c = C + np.einsum("ki,kij->kj", C_dot, A)
-        d = np.einsum("ki,ki->k", C_dot, B_u)
-        return c, d
+        d_u = np.einsum("ki,ki->k", C_dot, B_u)
+        d_w = D_w + np.einsum("ki,ki->k", C_dot, B_w)
+        return c, d_u, d_w
 
 
 def plant_descriptor(structure, p, actuator="model"):
@@ -245,15 +250,17 @@ def plant_descriptor(structure, p, actuator="model"):
         for bk, (_, qd) in zip(bend, qs):
             A[:, gd, qd] += w**2 * bk.sigma_RG
 
+    none, zero = np.zeros((N, n), dtype), np.zeros(N, dtype)
     outputs = {
-        "psi": (_unit(N, n, psi, dtype), np.zeros((N, n), dtype)),
-        "alpha": (alpha_row, np.zeros((N, n), dtype)),
-        "xi": (_unit(N, n, xi, dtype), np.zeros((N, n), dtype)),
-        "lateral_acceleration": (yb_row, yb_acc),
-        "feedback": _feedback(structure, p, rb, bend, qs, psi, psi_d, gyro, alpha_row, yb_row, yb_acc, N, n, dtype),
+        "psi": (_unit(N, n, psi, dtype), none, zero),
+        "alpha": (alpha_row, none, np.ones(N, dtype)),
+        "xi": (_unit(N, n, xi, dtype), none, zero),
+        "lateral_acceleration": (yb_row, yb_acc, yb_w),
+        "feedback": _feedback(structure, p, rb, bend, qs, psi, psi_d, gyro, alpha_row, yb_row, yb_acc, yb_w,
+                              N, n, dtype),
     }
     if v is not None:
-        outputs["drift_rate"] = (_unit(N, n, v, dtype), np.zeros((N, n), dtype))
+        outputs["drift_rate"] = (_unit(N, n, v, dtype), none, zero)
     return Descriptor(E, A, B_u, B_w, layout, outputs)
 
 
@@ -284,10 +291,11 @@ def _servo3(structure, p, eng, bend, qs, psi_d, act, E, A, B_u):
             E[:, pp, col] -= (K_0 - a2) * coef
 
 
-def _feedback(structure, p, rb, bend, qs, psi, psi_d, gyro, alpha_row, yb_row, yb_acc, N, n, dtype):
+def _feedback(structure, p, rb, bend, qs, psi, psi_d, gyro, alpha_row, yb_row, yb_acc, yb_w, N, n, dtype):
     """The feedback signal of the error channel (eqs 107, 110, 120, 128, 133)."""
     C = np.zeros((N, n), dtype)
     C_dot = np.zeros((N, n), dtype)
+    D_w = np.zeros(N, dtype)
     K_R = p["autopilot.K_R"]
     K_psi = p["autopilot.K_psi"]
     C[:, psi] += K_psi
@@ -301,14 +309,16 @@ def _feedback(structure, p, rb, bend, qs, psi, psi_d, gyro, alpha_row, yb_row, y
             C[:, qd] += K_R * bk.sigma_RG
     if structure.load_relief == "angle_of_attack":
         C += p["autopilot.load_relief.K_beta"][:, None] * alpha_row
+        D_w += p["autopilot.load_relief.K_beta"]
     elif structure.load_relief == "accelerometer":
         K_y = 1.0 / rb.A_x if structure.minimum_drift else p["autopilot.load_relief.K_y"]
         C += K_y[:, None] * yb_row
         C_dot += K_y[:, None] * yb_acc
+        D_w += K_y * yb_w
         C_dot[:, psi_d] += K_y * p["autopilot.load_relief.l_a"]
         for bk, (_, qd) in zip(bend, qs):
             C_dot[:, qd] += K_y * bk.phi_a
-    return C, C_dot
+    return C, C_dot, D_w
 
 
 def _unit(N, n, i, dtype):
@@ -396,10 +406,16 @@ class Loop:
     D: np.ndarray
     layout: StateLayout
     n_plant: int
+    B_w: np.ndarray = None      # (N, n) wind angle of attack into the open-loop states
+    D_w: np.ndarray = None      # (N,) wind straight into the feedback signal
 
     def closed_loop(self):
         """Closed-loop state matrix ``A - B (1 + D)^-1 C``, (N, n, n)."""
         return self.A - self.B[..., None] * (self.C / (1.0 + self.D)[:, None])[:, None, :]
+
+    def closed_loop_wind(self):
+        """Closed-loop input vector of the wind angle of attack alpha_w, (N, n)."""
+        return self.B_w - self.B * (self.D_w / (1.0 + self.D))[:, None]
 
 
 def open_loop(structure, p):
@@ -416,8 +432,8 @@ def open_loop(structure, p):
     Loop
     """
     desc = plant_descriptor(structure, p)
-    Ap, Bp, _ = desc.standard()
-    cp, dp = desc.output("feedback", Ap, Bp)
+    Ap, Bp, Bwp = desc.standard()
+    cp, dp, dwp = desc.output("feedback", Ap, Bp, Bwp)
     k = autopilot_controller(structure, p)
     N, n_p = Ap.shape[:2]
     m = k.A.shape[-1]
@@ -433,4 +449,7 @@ def open_loop(structure, p):
     blocks = desc.layout.blocks + tuple(
         (lab, tuple(n_p + i for i, l2 in enumerate(k.labels) if l2 == lab))
         for lab in dict.fromkeys(k.labels))
-    return Loop(A, B, C, D, StateLayout(names, blocks), n_p)
+    # the wind enters the vehicle states directly and the autopilot only through the sensed
+    # signal, y = C x + D e + D_w alpha_w (see Loop.closed_loop_wind)
+    B_w = np.concatenate([Bwp, np.zeros((N, m), Bwp.dtype)], axis=1)
+    return Loop(A, B, C, D, StateLayout(names, blocks), n_p, B_w, dwp)

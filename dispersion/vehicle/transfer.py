@@ -58,8 +58,8 @@ def vehicle_transfer(structure, p, output="psi"):
     reports, not the Monte Carlo hot path.
     """
     desc = plant_descriptor(structure, p, actuator="input")
-    A, b, _ = desc.standard()
-    c, d = desc.output(output, A, b)
+    A, b, bw = desc.standard()
+    c, d, _ = desc.output(output, A, b, bw)
     chain = desc.layout.blocks[[lab for lab, _ in desc.layout.blocks].index("actuator")][1]
     keep = [i for i in range(A.shape[-1]) if i not in chain]
     n = A.shape[-1]

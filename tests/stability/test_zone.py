@@ -15,10 +15,14 @@ def test_ellipse_constant():
 
 
 def test_eq79_and_eq80_boundaries():
-    """Both zones pass through -1/2 and -2 (+-6 dB at zero phase) and -e^{+-j30deg} (+-30 deg at unit gain)."""
+    """Both zones pass through -1/2 and -2 (+-6 dB at zero phase) and -e^{+-j30deg} (+-30 deg at unit gain).
+
+    Eq 79 is exact in dB (a factor 10^(6/20) = 1.995); eq 80 rounds it to 2.
+    """
     e = Ellipse.from_margins(6.0, 30.0)
-    for gh in (-0.5 + 0j, -2.0 + 0j, -np.exp(1j * np.radians(30)), -np.exp(-1j * np.radians(30))):
-        assert e.distance(*margin_coordinates(np.array([gh])))[0] == pytest.approx(1.0, abs=1e-3)
+    g = 10 ** (6 / 20)
+    for gh in (-1 / g + 0j, -g + 0j, -np.exp(1j * np.radians(30)), -np.exp(-1j * np.radians(30))):
+        assert e.distance(*margin_coordinates(np.array([gh])))[0] == pytest.approx(1.0, abs=1e-12)
     np.testing.assert_allclose(eq80_distance(np.array([-0.5, -2.0])), 1.0, atol=1e-12)
     # eq 80's semi-axis 0.5815 makes the +-30 deg points lie on it to 0.1 %
     np.testing.assert_allclose(eq80_distance(-np.exp(1j * np.radians([30, -30]))), 1.0, atol=2e-3)

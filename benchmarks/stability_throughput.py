@@ -1,6 +1,6 @@
 """Samples per second of the whole batched stability analysis, against two baselines.
 
-    python benchmarks/stability_throughput.py [--samples 100000] [--loop-samples 200]
+    python benchmarks/stability_throughput.py [--samples 100000] [--loop-samples 200] [--repeat 2]
 
 Model: ``scenarios/maxq_full.toml`` (max-q rigid body with drift, three slosh modes, one bending
 mode, the eq 148 servo with tail-wags-dog, the eq 146 filter; 18 states). Measured in one run:
@@ -58,19 +58,25 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--samples", type=int, default=100_000)
     ap.add_argument("--loop-samples", type=int, default=200)
+    ap.add_argument("--repeat", type=int, default=2, help="runs of each measurement; the best counts")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
 
     c, p = dispersed(args.samples)
-    t0 = time.perf_counter()
-    res = stability_analysis(c.structure, p)
-    t_batch = time.perf_counter() - t0
+    # best of repeated runs for both, so a busy moment on the machine does not skew the ratio
+    t_batch = np.inf
+    for _ in range(args.repeat):
+        t0 = time.perf_counter()
+        res = stability_analysis(c.structure, p)
+        t_batch = min(t_batch, time.perf_counter() - t0)
 
     A_cl = np.concatenate([open_loop(c.structure, {k: v[i:i + 4096] for k, v in p.items()}).closed_loop()
                            for i in range(0, args.samples, 4096)])
-    t0 = time.perf_counter()
-    np.linalg.eigvals(A_cl)
-    t_floor = time.perf_counter() - t0
+    t_floor = np.inf
+    for _ in range(args.repeat + 1):
+        t0 = time.perf_counter()
+        np.linalg.eigvals(A_cl)
+        t_floor = min(t_floor, time.perf_counter() - t0)
 
     sub = {k: v[:args.loop_samples] for k, v in p.items()}
     t_loop = per_sample_loop(open_loop(c.structure, sub), args.loop_samples)

@@ -9,11 +9,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dispersion.stability.frequency import frequency_grid, indent_axis_poles, loop_gain
+from dispersion.stability.frequency import frequency_grid, frequency_response, indent, modal_residues
 from dispersion.stability.margins import (
     Margins, find_crossings, nyquist_encirclements, stability_margins,
 )
-from dispersion.stability.roots import Roots, closed_loop_roots
+from dispersion.stability.roots import Roots, closed_loop_modes
 from dispersion.stability.zone import complex_gain_margin, zone_from_sensitivities
 from dispersion.sampling.distributions import covariance, variates_to_parameters
 from dispersion.vehicle.assembly import open_loop
@@ -107,18 +107,19 @@ def stability_analysis(structure, params, zone="eq79", keep_response=False):
 
 def _analyze_block(structure, p, zone, keep_response):
     loop = open_loop(structure, p)
-    roots = closed_loop_roots(loop.closed_loop(), loop.layout)
+    roots, wb, cv = closed_loop_modes(loop.closed_loop(), loop.layout, loop.B, loop.C)
+    residues = modal_residues(wb, cv, loop.D)
     n_p = loop.n_plant
     # A_ol is block triangular: vehicle poles, then the autopilot's (integrator at 0, filter poles)
     _, filter_poles, _ = structure.filter_zpk
     fixed = np.array(([0.0] if structure.integrator else []) + list(filter_poles), complex)
     poles = np.concatenate([np.linalg.eigvals(loop.A[:, :n_p, :n_p]),
                             np.broadcast_to(fixed, (loop.A.shape[0], fixed.size))], axis=-1)
-    indented = indent_axis_poles(poles)
-    omega = frequency_grid(roots.values, indented)
-    gh = loop_gain(1j * omega, roots.values, indented, loop.D)
-    phase = find_crossings(omega, gh, roots.values, indented, loop.D, "phase")
-    gain = find_crossings(omega, gh, roots.values, indented, loop.D, "gain")
+    roots_i, indented = indent(roots.values, poles)
+    omega = frequency_grid(roots_i, indented, pairs=oscillatory_pairs(structure))
+    gh = frequency_response(omega, roots_i, residues, loop.D, indented)
+    phase = find_crossings(omega, gh, roots_i, residues, loop.D, indented, "phase")
+    gain = find_crossings(omega, gh, roots_i, residues, loop.D, indented, "gain")
     N = omega.shape[0]
     margins = stability_margins(phase, gain, gh[:, 0], N)
     enc = nyquist_encirclements(phase, gh[:, 0], gh[:, 1], N)
@@ -126,9 +127,16 @@ def _analyze_block(structure, p, zone, keep_response):
     return StabilityResult(
         roots, poles, margins,
         open_loop_rhp_poles=np.sum(indented.real > 0, axis=-1),
-        closed_loop_rhp_roots=np.sum(roots.values.real > 0, axis=-1),
+        closed_loop_rhp_roots=np.sum(roots_i.real > 0, axis=-1),
         encirclements=enc, complex_gain_margin=cgm, complex_gain_margin_omega=cgm_w,
         omega=omega if keep_response else None, response=gh if keep_response else None)
+
+
+def oscillatory_pairs(structure):
+    """Most complex root pairs the loop can have: rigid body, slosh, bending, servo, gyro, filter."""
+    filt = sum(1 for p in structure.filter_zpk[1] if p.imag > 0)
+    return (1 + len(structure.slosh) + len(structure.bending) + (structure.actuator == "servo3")
+            + structure.rate_gyro_dynamics + filt)
 
 
 def _concatenate(parts):

@@ -26,15 +26,14 @@ class Crossings:
     omega: np.ndarray        # (M,) [rad/s]
     value: np.ndarray        # (M,) complex GH at the crossing
     direction: np.ndarray    # (M,) +1 where the crossing quantity increases with omega
-    refined: np.ndarray      # (M,) bool: refined to rounding (else linear interpolation)
 
 
-def _refine(row, lo, hi, f_lo, f_hi, fun, iterations=40):
+def _refine(lo, hi, f_lo, f_hi, fun, iterations=60):
     """Illinois regula falsi on brackets [lo, hi], vectorised over brackets.
 
     The grid brackets each crossing closely, so most converge in a few
     iterations; only the brackets still moving are evaluated again, until
-    every estimate has settled to 1e-14.
+    every estimate has settled to 1e-10 relative (margins to ~1e-8 dB).
     """
     lo, hi, f_lo, f_hi = (np.array(a, float) for a in (lo, hi, f_lo, f_hi))
     x = np.full(lo.shape, np.nan)
@@ -44,12 +43,12 @@ def _refine(row, lo, hi, f_lo, f_hi, fun, iterations=40):
         a, b, fa, fb = lo[act], hi[act], f_lo[act], f_hi[act]
         new = (a * fb - b * fa) / (fb - fa)
         new = np.where(np.isfinite(new) & (new > a) & (new < b), new, 0.5 * (a + b))
-        moving = ~(np.abs(new - x[act]) <= 1e-14 * new)
+        moving = ~(np.abs(new - x[act]) <= 1e-10 * new)
         x[act] = new
         act, new = act[moving], new[moving]
         if act.size == 0:
             break
-        fx = fun(row[act], new)
+        fx = fun(act, new)
         at_hi = np.sign(fx) == np.sign(f_hi[act])
         s = side[act]
         f_lo[act] = np.where(at_hi & (s == -1), 0.5 * f_lo[act], f_lo[act])
@@ -62,22 +61,21 @@ def _refine(row, lo, hi, f_lo, f_hi, fun, iterations=40):
     return x
 
 
-def _candidates(row, key, n, slack):
-    """Brackets whose key is within ``slack`` of their sample's smallest key."""
+def _per_sample_min(row, key, n):
     best = np.full(n, np.inf)
     np.minimum.at(best, row, key)
-    return key <= best[row] + slack
+    return best
 
 
-def find_crossings(omega, gh, roots_cl, poles_ol, d, kind):
-    """Crossings of the sampled response; those that decide a margin refined to rounding.
+def find_crossings(omega, gh, roots, residues, d, poles, kind):
+    """Crossings of the sampled response; every one that can decide a result refined.
 
     Parameters
     ----------
     omega : ndarray, (N, K)
     gh : ndarray, complex, (N, K)
         GH(j omega) on ``omega``.
-    roots_cl, poles_ol, d
+    roots, residues, d, poles
         As for :func:`~dispersion.stability.frequency.loop_gain`.
     kind : {"phase", "gain"}
         ``"phase"``: GH crosses the negative real axis (sin arg GH = 0 with
@@ -86,12 +84,16 @@ def find_crossings(omega, gh, roots_cl, poles_ol, d, kind):
     Returns
     -------
     Crossings
-        Every crossing found on the grid. Those that can decide a margin (per
-        sample: the gain crossovers within 5 deg of the smallest interpolated
-        phase margin; the phase crossovers within 0.1 neper of the nearest
-        above and below -1, or within 0.05 neper of -1) are refined by
-        regula falsi; the others keep their linear interpolation, which is
-        all the Nyquist count needs from them.
+
+    Notes
+    -----
+    Crossings start at their linear interpolation on the grid. Refined by
+    regula falsi, in rounds until none is left that could change a result,
+    are: gain crossovers whose interpolated phase margin is within 30 deg of
+    the sample's smallest; phase crossovers within 1 neper of the nearest
+    on either side of -1, and any whose side of -1 is not clear from the
+    grid (the Nyquist count needs it). A bracket that refines to Re GH >= 0
+    is no phase crossover and is dropped, and the selection is made again.
     """
     def quantity(z):
         return z.imag / np.abs(z) if kind == "phase" else np.log(np.abs(z))
@@ -103,27 +105,43 @@ def find_crossings(omega, gh, roots_cl, poles_ol, d, kind):
     if kind == "phase":
         change &= (gh.real[:, :-1] < 0) | (gh.real[:, 1:] < 0)
     row, j = np.nonzero(change)
+    rc, rr, dd, pp = roots[row], residues[row], d[row], poles[row]
+
+    def gain_at(k, x):
+        return loop_gain(1j * x[:, None], rc[k], rr[k], dd[k], pp[k])[:, 0]
+
+    def fun(k, x):
+        return quantity(gain_at(k, x))
+
     f0, f1 = f[row, j], f[row, j + 1]
+    g0, g1 = gh[row, j], gh[row, j + 1]
     t = f0 / (f0 - f1)
     w = omega[row, j] + t * (omega[row, j + 1] - omega[row, j])
-    value = gh[row, j] + t * (gh[row, j + 1] - gh[row, j])
-    if kind == "gain":
-        pick = _candidates(row, np.abs(np.angle(-value)), n, np.radians(5.0))
-    else:
-        loga = np.log(np.maximum(-value.real, 1e-300))
-        pick = (_candidates(row, np.where(loga > 0, loga, np.inf), n, 0.1)
-                | _candidates(row, np.where(loga < 0, -loga, np.inf), n, 0.1) | (np.abs(loga) < 0.05))
-
-    def fun(r, x):
-        return quantity(loop_gain(1j * x[:, None], roots_cl[r], poles_ol[r], d[r])[:, 0])
-
-    r = row[pick]
-    jj = j[pick]
-    w[pick] = _refine(r, omega[r, jj], omega[r, jj + 1], f0[pick], f1[pick], fun)
-    value[pick] = loop_gain(1j * w[pick][:, None], roots_cl[r], poles_ol[r], d[r])[:, 0]
-    keep = value.real < 0 if kind == "phase" else np.ones(len(w), bool)
+    value = g0 + t * (g1 - g0)
+    refined = np.zeros(len(w), bool)
+    alive = np.ones(len(w), bool)
+    unclear = (np.sign(g0.real + 1) != np.sign(g1.real + 1)) if kind == "phase" else np.zeros(len(w), bool)
+    for _ in range(6):
+        if kind == "gain":
+            key = np.abs(np.angle(-value))
+            pick = key <= _per_sample_min(row, key, n)[row] + np.radians(30.0)
+        else:
+            loga = np.log(np.maximum(-value.real, 1e-300))
+            up = np.where(alive & (loga >= 0), loga, np.inf)
+            down = np.where(alive & (loga < 0), -loga, np.inf)
+            pick = ((up <= _per_sample_min(row, up, n)[row] + 1.0)
+                    | (down <= _per_sample_min(row, down, n)[row] + 1.0) | unclear | (np.abs(loga) < 0.5))
+        pick &= alive & ~refined
+        if not pick.any():
+            break
+        k = np.nonzero(pick)[0]
+        w[k] = _refine(omega[row[k], j[k]], omega[row[k], j[k] + 1], f0[k], f1[k], lambda a, x: fun(k[a], x))
+        value[k] = gain_at(k, w[k])
+        refined[k] = True
+        if kind == "phase":
+            alive[k] = value[k].real < 0
     direction = np.sign(f1 - f0).astype(int)
-    return Crossings(row[keep], w[keep], value[keep], direction[keep], pick[keep])
+    return Crossings(row[alive], w[alive], value[alive], direction[alive])
 
 
 @dataclass
@@ -181,14 +199,14 @@ def stability_margins(phase, gain, gh0, n):
     a = np.concatenate([-phase.value.real, -gh0.real])
     w = np.concatenate([phase.omega, np.zeros(n)])
     sample = np.concatenate([phase.sample, np.arange(n)])
-    valid = np.concatenate([phase.refined, gh0.real < 0]) & (a < HUGE) & (a > 1 / HUGE)
+    valid = np.concatenate([np.ones(len(phase.omega), bool), gh0.real < 0]) & (a < HUGE) & (a > 1 / HUGE)
     db = 20 * np.log10(np.where(a > 0, a, 1.0))
     low, w_low = _nearest(sample, db, w, valid & (a > 1), n)
     high, w_high = _nearest(sample, -db, w, valid & (a < 1), n)
     pm = np.degrees(np.angle(-gain.value))                   # 180 + arg GH, wrapped
-    best, w_pm = _nearest(gain.sample, np.abs(pm), gain.omega, gain.refined, n)
+    best, w_pm = _nearest(gain.sample, np.abs(pm), gain.omega, np.ones(len(pm), bool), n)
     signed = np.full(n, np.nan)
-    hit = gain.refined & (np.abs(pm) == best[gain.sample])
+    hit = np.abs(pm) == best[gain.sample]
     signed[gain.sample[hit]] = pm[hit]
     return Margins(low, w_low, high, w_high, signed, w_pm)
 

@@ -54,13 +54,15 @@ class Roots:
         return np.where(mask.any(axis=-1), out, np.nan + 0j)
 
 
-def participation_labels(vectors, layout):
+def participation_labels(vectors, left, layout):
     """Mode label of each eigenvector by participation factors.
 
     Parameters
     ----------
     vectors : ndarray, complex, (N, n, n)
         Right eigenvectors in columns.
+    left : ndarray, complex, (N, n, n)
+        Their inverse (left eigenvectors in rows).
     layout : StateLayout
 
     Returns
@@ -73,12 +75,40 @@ def participation_labels(vectors, layout):
     (left eigenvectors); it does not depend on the states' units, so a
     filter state and an attitude angle compare fairly.
     """
-    left = np.linalg.inv(vectors)
     part = np.abs(vectors * np.swapaxes(left, -1, -2))        # (N, state, mode)
     member = np.zeros((len(layout.blocks), vectors.shape[-1]))
     for b, (_, idx) in enumerate(layout.blocks):
         member[b, list(idx)] = 1.0
     return np.argmax(member @ part, axis=1)                  # (N, block, mode) -> (N, mode)
+
+
+def closed_loop_modes(A_cl, layout, B=None, C=None):
+    """Roots, mode labels and, optionally, the modal projections of B and C.
+
+    Parameters
+    ----------
+    A_cl : ndarray, (N, n, n)
+    layout : StateLayout
+    B, C : ndarray, (N, n), optional
+        Loop input and output vectors; when given, ``W B`` and ``C V`` are
+        returned in the order of the roots (V the right eigenvectors, W = V^-1).
+
+    Returns
+    -------
+    roots : Roots
+    wb, cv : ndarray, complex, (N, n), or None
+    """
+    values, vectors = np.linalg.eig(A_cl)
+    left = np.linalg.inv(vectors)
+    labels = participation_labels(vectors, left, layout)
+    order = np.lexsort((np.abs(values), labels), axis=-1)
+    take = lambda a: np.take_along_axis(a, order, axis=-1)
+    roots = Roots(take(values), take(labels), layout.labels)
+    if B is None:
+        return roots, None, None
+    wb = np.einsum("kij,kj->ki", left, B)
+    cv = np.einsum("kj,kji->ki", C, vectors)
+    return roots, take(wb), take(cv)
 
 
 def closed_loop_roots(A_cl, layout):
@@ -103,9 +133,4 @@ def closed_loop_roots(A_cl, layout):
     >>> r.values.real.tolist(), [r.names[i] for i in r.labels[0]]
     ([[-1.0, -2.0]], ['a', 'b'])
     """
-    values, vectors = np.linalg.eig(A_cl)
-    labels = participation_labels(vectors, layout)
-    order = np.lexsort((np.abs(values), labels), axis=-1)
-    values = np.take_along_axis(values, order, axis=-1)
-    labels = np.take_along_axis(labels, order, axis=-1)
-    return Roots(values, labels, layout.labels)
+    return closed_loop_modes(A_cl, layout)[0]

@@ -8,7 +8,8 @@ import pytest
 from dispersion.sampling import draw, variates, variates_to_parameters
 from dispersion.scenario import parse_scenario
 from dispersion.stability import stability_analysis
-from dispersion.stability.frequency import loop_gain
+from dispersion.stability.frequency import loop_gain, modal_residues
+from dispersion.stability.roots import closed_loop_modes
 from dispersion.vehicle import batch_parameters, open_loop
 
 
@@ -111,8 +112,16 @@ def test_unstable_sample_is_flagged_with_finite_numbers(maxq):
     assert r.nyquist_consistent.all()
 
 
-def test_loop_gain_is_minus_one_at_closed_loop_roots(maxq):
-    c = maxq.condition("maxq")
-    r = stability_analysis(c.structure, batch_parameters(c, 1))
-    gh = loop_gain(r.roots.values[:, :1], r.roots.values, r.open_loop_poles, np.zeros(1))
-    assert gh[0, 0] == pytest.approx(-1.0)
+def test_loop_gain_from_modes_matches_state_space_off_the_axis(maxq):
+    """At arbitrary s (not only j omega) the modal form equals C (sI - A)^-1 B + D."""
+    c = maxq.condition("maxq_drift")
+    p = batch_parameters(c, 1)
+    loop = open_loop(c.structure, p)
+    roots, wb, cv = closed_loop_modes(loop.closed_loop(), loop.layout, loop.B, loop.C)
+    rho = modal_residues(wb, cv, loop.D)
+    s = np.array([[0.3 + 2.0j, -0.5 + 0.7j, 5.0 - 1.0j]])
+    poles = np.linalg.eigvals(loop.A)
+    gh = loop_gain(s, roots.values, rho, loop.D, poles)
+    A, B, C, D = loop.A[0], loop.B[0], loop.C[0], loop.D[0]
+    exact = [C @ np.linalg.solve(z * np.eye(A.shape[0]) - A, B) + D for z in s[0]]
+    np.testing.assert_allclose(gh[0], exact, rtol=1e-10)

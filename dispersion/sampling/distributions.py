@@ -100,7 +100,7 @@ def variates(tolerances, condition, units):
         define sub-campaigns, not draws. Tolerances on parameters the
         condition does not have are skipped.
     """
-    from dispersion.scenario.load import parameter_dimension
+    from dispersion.scenario.load import parameter_check, parameter_dimension
     by_path = {t.path: t for t in tolerances}
     out = []
     for tol in tolerances:
@@ -123,6 +123,16 @@ def variates(tolerances, condition, units):
                 half = tol.tolerance * units.factor(parameter_dimension(tol.path))
             else:
                 half = 0.0
+        where = f"tolerances.{tol.path} in condition {condition.name!r}"
+        if half == 0 and tol.distribution != "choice":
+            raise ModelError(f"{where}: a percentage of a zero nominal is no tolerance; give an absolute tolerance")
+        if tol.distribution == "lognormal" and nominal <= 0:
+            raise ModelError(f"{where}: a log-normal tolerance needs a positive nominal (got {nominal:g})")
+        reach = {"normal": 1.0, "uniform": 1.0, "truncated_normal": tol.truncate_at / 3.0}.get(tol.distribution)
+        if reach and tol.end_to_end_with is None and parameter_check(tol.path) in ("positive", "nonnegative") \
+                and half * reach >= abs(nominal):
+            raise ModelError(f"{where}: the tolerance band reaches zero for a parameter that must stay positive; "
+                             "narrow it or use a log-normal or truncated normal distribution")
         values = tol.values
         weights = tol.weights or (None if values is None else tuple(np.full(len(values), 1 / len(values))))
         if tol.distribution == "choice":

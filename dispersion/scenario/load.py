@@ -179,7 +179,7 @@ def parse_scenario(doc, path="<scenario>", content_hash=""):
         merged = raw
         if "based_on" in raw:
             base = raw["based_on"]
-            if base not in raws:
+            if not isinstance(base, str) or base not in raws:
                 p.fail(f"condition.{cname}.based_on", f"no earlier condition named {base!r}")
             merged = _merge(raws[base], raw)
         raws[cname] = merged
@@ -324,6 +324,8 @@ class _Parser:
                     for key in need:
                         if f"slosh.{mname}.{key}" not in got:
                             self.fail(f"{mwhere}.{key}", f"required for model = {fl['model']!r}")
+                    if fl["model"] == "spring_mass" and got[f"slosh.{mname}.M"] <= 0:
+                        self.fail(f"{mwhere}.M", "must be > 0 for a spring-mass (m_z, m_q are per unit mass)")
                     pendulum.append(fl["model"] == "pendulum")
                 params.update(got)
                 names.append(mname)
@@ -334,7 +336,8 @@ class _Parser:
         for key in need:
             if f"actuator.{key}" not in params:
                 self.fail(f"{where}.actuator.{key}", f"required for model = {act['model']!r}")
-        twd = act["model"] == "servo3" and act["tail_wags_dog"] and params.get("actuator.M_R", 0.0) > 0
+        twd = (act["model"] == "servo3" and act["tail_wags_dog"]
+               and (params.get("actuator.M_R", 0.0) > 0 or params.get("actuator.I_R", 0.0) > 0))
         if twd and params.get("actuator.I_R", 0.0) <= 0:
             self.fail(f"{where}.actuator.I_R", "must be > 0 with tail_wags_dog: the load torque of eq 127 divides by I_R")
 
@@ -369,6 +372,8 @@ class _Parser:
                     self.fail(f"{rb}.{key}", "required for drift, slosh or accelerometer feedback")
             if "rigid_body.F_alpha" not in p and not {"rigid_body.I", "rigid_body.l_alpha"} <= p.keys():
                 self.fail(f"{rb}.F_alpha", "give F_alpha, or I and l_alpha so it can be derived from mu_alpha")
+            if "rigid_body.F_alpha" not in p and p["rigid_body.l_alpha"] == 0:
+                self.fail(f"{rb}.l_alpha", "must be non-zero to derive F_alpha = mu_alpha I / l_alpha")
         if not s.infinite_velocity:
             for key in ("V", "A_x"):
                 if f"rigid_body.{key}" not in p:
@@ -381,6 +386,7 @@ class _Parser:
                     self.fail(f"{rb}.{key}", "required when slosh, bending or engine inertia are modelled")
 
     def filter(self, spec, where):
+        import numpy as np
         if spec is None:
             return ((), (), 1.0)
         if not isinstance(spec, dict):
@@ -389,22 +395,24 @@ class _Parser:
         if "num" in spec or "den" in spec:
             if set(spec) - {"num", "den"}:
                 self.fail(where, "give either num/den or zeros/poles/gain, not both")
-            num = [self.number(c, f"{where}.num[{i}]", "finite") for i, c in enumerate(spec.get("num", [1.0]))]
-            den = [self.number(c, f"{where}.den[{i}]", "finite") for i, c in enumerate(spec.get("den", []))]
-            if not den or den[0] == 0:
-                self.fail(f"{where}.den", "needs a non-zero leading coefficient")
+            num = list(np.trim_zeros(self.number_list(spec.get("num", [1.0]), f"{where}.num", 1.0), "f"))
+            den = list(np.trim_zeros(self.number_list(spec.get("den"), f"{where}.den", 1.0), "f"))
+            if not num:
+                self.fail(f"{where}.num", "F(s) = 0 would open the loop")
+            if not den:
+                self.fail(f"{where}.den", "needs a non-zero coefficient")
             if len(num) > len(den):
                 self.fail(f"{where}.num", "F(s) must be proper: numerator degree above denominator's")
-            import numpy as np
             zeros = tuple(complex(z) for z in np.roots(num)) if len(num) > 1 else ()
             poles = tuple(complex(z) for z in np.roots(den))
-            k = num[0] / den[0] if len(num) == len(den) else float(np.trim_zeros(num, "f")[0]) / den[0]
-            return self.stable_filter(zeros, poles, k, where)
+            return self.stable_filter(zeros, poles, num[0] / den[0], where)
         zeros = self.roots(spec.get("zeros", []), f"{where}.zeros")
         poles = self.roots(spec.get("poles", []), f"{where}.poles")
         if len(zeros) > len(poles):
             self.fail(f"{where}.zeros", "F(s) must be proper: more zeros than poles")
         k = self.number(spec.get("gain", 1.0), f"{where}.gain", "finite")
+        if k == 0:
+            self.fail(f"{where}.gain", "F(s) = 0 would open the loop")
         return self.stable_filter(zeros, poles, k, where)
 
     def stable_filter(self, zeros, poles, k, where):
@@ -414,6 +422,8 @@ class _Parser:
         return (tuple(zeros), tuple(poles), float(k))
 
     def roots(self, values, where):
+        if not isinstance(values, list):
+            self.fail(where, "must be a list of roots (numbers or [re, im] pairs)")
         out = []
         for i, v in enumerate(values):
             if isinstance(v, list):
@@ -466,9 +476,12 @@ class _Parser:
                 if "values" in spec:
                     values = self.number_list(spec["values"], f"{where}.values", factor)
                 elif "range" in spec:
-                    lo, hi = self.number_list(spec["range"], f"{where}.range", factor)
+                    bounds = self.number_list(spec["range"], f"{where}.range", factor)
+                    if len(bounds) != 2 or bounds[0] >= bounds[1]:
+                        self.fail(f"{where}.range", "must be [low, high] with low < high")
+                    lo, hi = bounds
                     count = spec.get("count", 3)
-                    if not isinstance(count, int) or count < 2:
+                    if not isinstance(count, int) or isinstance(count, bool) or count < 2:
                         self.fail(f"{where}.count", "must be an integer >= 2")
                     values = tuple(lo + (hi - lo) * i / (count - 1) for i in range(count))
                 else:
@@ -476,15 +489,24 @@ class _Parser:
             e2e = spec.get("end_to_end_with")
             e2e_pct = spec.get("end_to_end_tolerance_percent")
             if e2e is not None:
-                if e2e not in table:
-                    self.fail(f"{where}.end_to_end_with", f"{e2e!r} has no tolerance of its own")
+                if not isinstance(e2e, str) or e2e not in table or e2e == path:
+                    self.fail(f"{where}.end_to_end_with", f"{e2e!r} is not another parameter with a tolerance")
+                partner = table[e2e]
+                if not isinstance(partner, dict) or partner.get("end_to_end_with") is not None:
+                    self.fail(f"{where}.end_to_end_with", f"{e2e!r} is itself end-to-end; chains are not supported")
+                if kind not in ("normal", "uniform", "truncated_normal", "lognormal"):
+                    self.fail(f"{where}.end_to_end_with", f"end-to-end tolerances must be continuous, not {kind!r}")
+                missing = [c.name for c in conditions.values() if path in c.params and e2e not in c.params]
+                if missing:
+                    self.fail(f"{where}.end_to_end_with", f"condition {missing[0]!r} has {path} but not {e2e}")
                 if e2e_pct is not None:
                     e2e_pct = self.number(e2e_pct, f"{where}.end_to_end_tolerance_percent", "positive")
                     if pct is not None or tol is not None:
                         self.fail(where, "give end_to_end_tolerance_percent or tolerance_percent, not both")
-                    other = table[e2e].get("tolerance_percent")
+                    other = partner.get("tolerance_percent")
                     if other is None:
                         self.fail(f"{where}.end_to_end_with", f"{e2e!r} must have tolerance_percent for eq 99")
+                    other = self.number(other, f"tolerances.{e2e}.tolerance_percent", "positive")
                     if e2e_pct <= other:
                         self.fail(f"{where}.end_to_end_tolerance_percent",
                                   f"eq 99 needs the product's tolerance ({e2e_pct}%) above {e2e}'s ({other}%)")
@@ -505,18 +527,26 @@ class _Parser:
         import numpy as np
         if not isinstance(entries, list):
             self.fail("correlation", "must be an array of tables [[correlation]]")
-        kinds = {t.path: t.distribution for t in tolerances}
-        out = []
+        kinds = {t.path: t for t in tolerances}
+        out, seen = [], set()
         for i, entry in enumerate(entries):
             where = f"correlation[{i}]"
+            if not isinstance(entry, dict):
+                self.fail(where, "must be a table with parameters and matrix")
             self.only(entry, where, set(CORRELATION))
             names = entry.get("parameters")
             matrix = entry.get("matrix")
-            if not isinstance(names, list) or len(names) < 2:
-                self.fail(f"{where}.parameters", "list at least two parameter paths")
+            if not isinstance(names, list) or len(names) < 2 or not all(isinstance(n, str) for n in names):
+                self.fail(f"{where}.parameters", "list at least two parameter paths (strings)")
+            if len(set(names)) != len(names):
+                self.fail(f"{where}.parameters", "lists a parameter twice")
             for name in names:
-                if kinds.get(name) != "normal":
-                    self.fail(f"{where}.parameters", f"{name!r} must have a normal tolerance to be correlated")
+                t = kinds.get(name)
+                if t is None or t.distribution != "normal" or t.end_to_end_with is not None:
+                    self.fail(f"{where}.parameters", f"{name!r} must have a plain normal tolerance to be correlated")
+                if name in seen:
+                    self.fail(f"{where}.parameters", f"{name!r} is already in an earlier correlation group")
+                seen.add(name)
             try:
                 m = np.array(matrix, dtype=float)
             except (TypeError, ValueError):
@@ -545,6 +575,14 @@ def _parameter_dimensions():
     for section, schema in MODE_SECTIONS.items():
         dims.update({f"{section}.{k}": f.dim for k, f in schema.items() if f.dim})
     return dims
+
+
+def parameter_check(path):
+    """The schema's range check of a parameter path (``"positive"``, ``"nonnegative"``, ``"finite"``)."""
+    key = _schema_key(path)
+    section, name = key.rsplit(".", 1)
+    schemas = {**SECTIONS, **MODE_SECTIONS, "autopilot.load_relief": LOAD_RELIEF}
+    return schemas[section][name].check
 
 
 def parameter_dimension(path):

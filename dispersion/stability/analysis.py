@@ -35,7 +35,9 @@ class StabilityResult:
     margins : Margins
     open_loop_rhp_poles, closed_loop_rhp_roots, encirclements : ndarray, int, (N,)
         P, Z and the clockwise encirclements N of -1 counted on the Nyquist
-        curve; ``nyquist_consistent`` is N == Z - P (eq 76).
+        curve; ``nyquist_consistent`` is N == Z - P (eq 76). GH comes from the
+        closed-loop modes and P from the separately computed open-loop poles,
+        so the equality is a real check of both (and of the frequency grid).
     complex_gain_margin, complex_gain_margin_omega : ndarray, (N,)
         Smallest normalised distance of GH(j omega) from the zone of
         exclusion (> 1: clear of it) and where [rad/s].
@@ -100,6 +102,8 @@ def stability_analysis(structure, params, zone="eq79", keep_response=False):
     StabilityResult
     """
     n = next(iter(params.values())).shape[0]
+    if n == 0:
+        raise ValueError("stability_analysis needs at least one parameter set")
     parts = [_analyze_block(structure, {k: v[i:i + BLOCK] for k, v in params.items()}, zone, keep_response)
              for i in range(0, n, BLOCK)]
     return _concatenate(parts)
@@ -158,6 +162,35 @@ def _concatenate(parts):
         cat([pad(p.response, np.nan) for p in parts]) if keep else None)
 
 
+def _perturbed_loops(condition, variates_):
+    """Loop matrices at the nominal (row 0) and with each variate complex-stepped (rows 1..m)."""
+    m = len(variates_)
+    x0 = np.array([v.nominal for v in variates_])
+    step = 1e-30 * np.maximum(np.abs(x0), 1e-30)
+    values = np.tile(x0.astype(complex), (m + 1, 1))
+    values[1 + np.arange(m), np.arange(m)] += 1j * step
+    p = variates_to_parameters(condition, variates_, values, complex)
+    return open_loop(condition.structure, p), step
+
+
+def ineffective_variates(condition, variates_):
+    """Names of variates that change nothing in the loop of ``condition``.
+
+    A tolerance on a parameter the model does not use here (a rate-gyro
+    damping without gyro dynamics, V with V -> infinity, engine inertia
+    without tail-wags-dog, K_I when the nominal has no integrator) would be
+    drawn and silently ignored; the caller refuses it.
+    """
+    if not variates_:
+        return []
+    loop, _ = _perturbed_loops(condition, variates_)
+    mats = [loop.A, loop.B, loop.C, loop.D, loop.B_w, loop.D_w]
+    moved = np.zeros(len(variates_), bool)
+    for m in mats:
+        moved |= np.any(m[1:].imag != 0, axis=tuple(range(1, m.ndim)))
+    return [v.name for v, ok in zip(variates_, moved) if not ok]
+
+
 def loop_sensitivities(condition, variates_, s):
     """d ln GH(s) / d x_i for each variate x_i at the nominal, exactly.
 
@@ -179,13 +212,7 @@ def loop_sensitivities(condition, variates_, s):
     dlngh : ndarray, complex, (m,)
         g_i + j h_i of eq 89.
     """
-    m = len(variates_)
-    x0 = np.array([v.nominal for v in variates_])
-    step = 1e-30 * np.maximum(np.abs(x0), 1e-30)
-    values = np.tile(x0.astype(complex), (m + 1, 1))
-    values[1 + np.arange(m), np.arange(m)] += 1j * step
-    p = variates_to_parameters(condition, variates_, values, complex)
-    loop = open_loop(condition.structure, p)
+    loop, step = _perturbed_loops(condition, variates_)
     A0, B0, C0, D0 = loop.A[0].real, loop.B[0].real, loop.C[0].real, loop.D[0].real
     dA = loop.A[1:].imag / step[:, None, None]
     dB = loop.B[1:].imag / step[:, None]

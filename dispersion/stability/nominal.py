@@ -9,7 +9,8 @@ import numpy as np
 from dispersion import __version__
 from dispersion.sampling.distributions import variates
 from dispersion.scenario.load import parameter_dimension
-from dispersion.stability.analysis import stability_analysis, statistical_zone
+from dispersion.errors import ModelError
+from dispersion.stability.analysis import ineffective_variates, stability_analysis, statistical_zone
 from dispersion.vehicle.parameters import batch_parameters
 from dispersion.vehicle.transfer import vehicle_transfer
 
@@ -53,6 +54,10 @@ def analyze_condition(scenario, name):
     tf = vehicle_transfer(cond.structure, p)
     zones = []
     var = variates(scenario.tolerances, cond, scenario.units)
+    idle = ineffective_variates(cond, var)
+    if idle:
+        raise ModelError(f"{scenario.path}: tolerances.{idle[0]}: has no effect in condition {cond.name!r} "
+                         "(the model does not use this parameter there); remove it or change the condition")
     if var:
         for mode in dict.fromkeys(res.roots.names):
             if mode in ("actuator", "integrator", "filter", "rate_gyro"):

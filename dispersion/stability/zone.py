@@ -76,6 +76,8 @@ def complex_gain_margin(omega, gh, zone="eq79"):
     distance, omega_min : ndarray, (N,)
         Distance > 1: the curve stays out by that factor; < 1: it enters.
     """
+    if isinstance(zone, str) and zone not in ("eq79", "eq80"):
+        raise ValueError(f"zone must be 'eq79', 'eq80' or an Ellipse, not {zone!r}")
     if isinstance(zone, str) and zone == "eq80":
         rho = eq80_distance(gh)
     else:

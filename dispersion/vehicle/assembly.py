@@ -139,6 +139,8 @@ def plant_descriptor(structure, p, actuator="model"):
     slosh = [slosh_coefficients(p, name, pend) for name, pend in zip(structure.slosh, structure.slosh_pendulum)]
     bend = [bending_coefficients(p, name) for name in structure.bending]
     translation = (not structure.infinite_velocity) or bool(slosh) or structure.load_relief == "accelerometer"
+    # the lateral specific force is an output whenever the forces are known, a state input only with translation
+    forces = translation or (rb.Fa_M is not None and rb.Tc_M is not None)
 
     b = _Builder()
     rigid = b.block("rigid_body", "psi", "psi_dot", *(() if structure.infinite_velocity else ("v",)))
@@ -176,7 +178,7 @@ def plant_descriptor(structure, p, actuator="model"):
     # lateral specific force y_b: state part and the engine-acceleration part
     yb_row = np.zeros((N, n), dtype)
     yb_acc = np.zeros((N, n), dtype)
-    if translation:
+    if forces:
         yb_row += rb.Fa_M[:, None] * alpha_row
         yb_row[:, xi] -= rb.Tc_M
         for s, (e, ed) in zip(slosh, eta):
@@ -186,7 +188,7 @@ def plant_descriptor(structure, p, actuator="model"):
             yb_row[:, q] += (rb.T_c + rb.T_f) * bk.sigma_T / rb.M
         if eng.on:
             yb_acc[:, xi_d] = -eng.M_R * eng.l_R / rb.M
-    yb_w = rb.Fa_M if translation else np.zeros(N, dtype)
+    yb_w = rb.Fa_M if forces else np.zeros(N, dtype)
 
     # rigid-body rotation, eqs 1 and 125
     A[:, psi, psi_d] = 1.0

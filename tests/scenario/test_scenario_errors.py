@@ -113,3 +113,60 @@ def test_every_shipped_scenario_loads():
     from pathlib import Path
     for path in sorted((Path(__file__).parents[2] / "scenarios").glob("*.toml")):
         assert read_scenario(path).conditions
+
+
+@pytest.mark.parametrize("edit, key, message", [
+    ({"based_on": ["c"]}, "condition.d.based_on", "no earlier condition"),
+    ({"autopilot": {"filter": {"num": 5.0, "den": [1.0, 1.0]}}}, "condition.d.autopilot.filter.num", "non-empty list"),
+    ({"autopilot": {"filter": {"num": [0.0], "den": [1.0, 1.0]}}}, "condition.d.autopilot.filter.num", "open the loop"),
+    ({"autopilot": {"filter": {"zeros": 1.0, "poles": [-1.0]}}}, "condition.d.autopilot.filter.zeros", "must be a list"),
+    ({"autopilot": {"filter": {"poles": [1.0]}}}, "condition.d.autopilot.filter.poles", "left half-plane"),
+])
+def test_bad_conditions_are_refused(tmp_path, edit, key, message):
+    import tomllib
+    doc = tomllib.loads(GOOD)
+    cond = {"name": "d", "based_on": "c"}
+    cond.update(edit)
+    if isinstance(edit.get("based_on"), list):
+        cond["based_on"] = edit["based_on"]
+    doc["condition"].append(cond)
+    from dispersion.scenario import parse_scenario
+    with pytest.raises(ScenarioError, match=message) as info:
+        parse_scenario(doc, "x.toml")
+    assert info.value.key == key
+
+
+@pytest.mark.parametrize("tolerances, key, message", [
+    ({"autopilot.K_A": {"distribution": "normal", "tolerance_percent": 15, "end_to_end_with": "autopilot.K_A"}},
+     "tolerances.autopilot.K_A.end_to_end_with", "not another parameter"),
+    ({"autopilot.K_A": {"distribution": "normal", "tolerance_percent": 15},
+      "autopilot.K_R": {"distribution": "choice", "values": [0.3, 0.32], "end_to_end_with": "autopilot.K_A"}},
+     "tolerances.autopilot.K_R.end_to_end_with", "must be continuous"),
+    ({"actuator.tau_c": {"distribution": "sweep", "range": [0.05]}}, "tolerances.actuator.tau_c.range", "low < high"),
+])
+def test_bad_tolerances_are_refused(tmp_path, tolerances, key, message):
+    import tomllib
+    from dispersion.scenario import parse_scenario
+    doc = tomllib.loads(GOOD)
+    doc["tolerances"] = tolerances
+    with pytest.raises(ScenarioError, match=message) as info:
+        parse_scenario(doc, "x.toml")
+    assert info.value.key == key
+
+
+@pytest.mark.parametrize("tolerances, message", [
+    ({"rigid_body.M": {"distribution": "normal", "tolerance_percent": 10}}, "has no effect"),
+    ({"autopilot.K_A": {"distribution": "normal", "tolerance_percent": 120}}, "reaches zero"),
+    ({"actuator.tau_c": {"distribution": "uniform", "tolerance": 0.06}}, "reaches zero"),
+])
+def test_tolerances_without_effect_or_past_zero_are_refused(tolerances, message):
+    """V -> infinity without slosh or accelerometer: the mass enters nothing; bands must keep tau_c > 0."""
+    import tomllib
+    from dispersion.errors import ModelError
+    from dispersion.scenario import parse_scenario
+    from dispersion.stability.nominal import analyze_scenario
+    doc = tomllib.loads(GOOD)
+    del doc["condition"][0]["slosh"]
+    doc["tolerances"] = tolerances
+    with pytest.raises(ModelError, match=message):
+        analyze_scenario(parse_scenario(doc, "x.toml"))

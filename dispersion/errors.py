@@ -30,3 +30,20 @@ class ScenarioError(DispersionError, ValueError):
 
 class ModelError(DispersionError, ValueError):
     """A requested analysis does not fit the model (e.g. unknown parameter)."""
+
+
+class WindFormatError(DispersionError, ValueError):
+    """A wind-profile file cannot be read.
+
+    Parameters
+    ----------
+    path : str
+    line : int or None
+        1-based line where the problem is, when there is one.
+    problem : str
+    """
+
+    def __init__(self, path, line, problem):
+        self.path, self.line, self.problem = str(path), line, problem
+        where = f"{self.path}:{line}: " if line else f"{self.path}: "
+        super().__init__(where + problem)

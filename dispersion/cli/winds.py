@@ -1,0 +1,107 @@
+"""``dispersion winds``: import, list and show measured wind profiles."""
+import json
+import os
+import sys
+
+DEFAULT_STORE = os.environ.get("DISPERSION_WIND_STORE", "wind_store")
+
+
+def register(sub):
+    p = sub.add_parser("winds", help="wind-profile store: import, list, show",
+                       description="Measured wind profiles, normalised to geometric altitude and "
+                                   "east/north components (u toward east, v toward north, m/s).")
+    wsub = p.add_subparsers(dest="winds_command", required=True, metavar="ACTION")
+
+    imp = wsub.add_parser("import", help="import profile files or directories (format detected from content)")
+    imp.add_argument("paths", nargs="+", metavar="PATH")
+    imp.add_argument("--store", default=DEFAULT_STORE, help=f"store directory (default: {DEFAULT_STORE}, "
+                                                            "or $DISPERSION_WIND_STORE)")
+    imp.add_argument("--json", action="store_true", help="print the import report as JSON")
+    imp.set_defaults(run=run_import)
+
+    ls = wsub.add_parser("list", help="profiles per station and month, with QC rejects")
+    ls.add_argument("--store", default=DEFAULT_STORE)
+    ls.add_argument("--station")
+    ls.add_argument("--month", type=int, choices=range(1, 13), metavar="M")
+    ls.add_argument("--json", action="store_true", help="one object per profile")
+    ls.set_defaults(run=run_list)
+
+    show = wsub.add_parser("show", help="the levels of one profile")
+    show.add_argument("profile_id", metavar="ID")
+    show.add_argument("--store", default=DEFAULT_STORE)
+    show.add_argument("--json", action="store_true")
+    show.set_defaults(run=run_show)
+
+
+def run_import(args):
+    from dispersion.errors import DispersionError
+    from dispersion.winds.store import WindStore, import_files
+
+    report = import_files(args.paths, WindStore(args.store))
+    failed = [f for f in report["files"] if "error" in f]
+    if args.json:
+        json.dump(report, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+    else:
+        profiles = report["profiles"]
+        new = [p for p in profiles if p["new"]]
+        print(f"files read: {len(report['files']) - len(failed)}, failed: {len(failed)}")
+        print(f"profiles: {len(profiles)} read, {len(new)} new, {sum(p['accepted'] for p in new)} accepted, "
+              f"{sum(not p['accepted'] for p in new)} rejected; store {args.store} snapshot {report['snapshot']}")
+        for p in new:
+            if not p["accepted"]:
+                print(f"  rejected {p['profile_id']} {p['station']} {p['time_utc']} "
+                      f"({p['source_file']}:{p['source_line']}): {p['reason']}")
+    for f in failed:
+        print(f"dispersion: error: {f['error']}", file=sys.stderr)
+    if failed:
+        return 2
+    return 0
+
+
+def run_list(args):
+    from dispersion.winds.store import WindStore
+
+    df = WindStore(args.store).profiles(args.station, args.month)
+    if args.json:
+        out = [{"profile_id": r.profile_id, "station": r.station, "time_utc": r.time_utc.isoformat(),
+                "accepted": bool(r.accepted), "reason": r.reason}
+               for r in df.sort_values(["station", "time_utc"]).itertuples()]
+        json.dump(out, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+        return 0
+    if df.empty:
+        print("no profiles")
+        return 0
+    counts = df.groupby(["station", "month"]).agg(profiles=("profile_id", "size"), accepted=("accepted", "sum"))
+    counts["rejected"] = counts.profiles - counts.accepted
+    print(counts.to_string())
+    return 0
+
+
+def run_show(args):
+    from dispersion.errors import DispersionError
+    from dispersion.winds.profile import speed_direction
+    from dispersion.winds.store import WindStore
+
+    store = WindStore(args.store)
+    levels = store.levels(args.profile_id)
+    if levels is None:
+        raise DispersionError(f"no profile {args.profile_id!r} in store {args.store}")
+    head = store.profiles(columns=None)
+    row = head[head.profile_id == args.profile_id].iloc[0]
+    if args.json:
+        doc = {"profile_id": row.profile_id, "station": row.station, "time_utc": row.time_utc.isoformat(),
+               "accepted": bool(row.accepted), "reason": row.reason,
+               "levels": [{"altitude_m": float(a), "u_ms": float(u), "v_ms": float(v)}
+                          for a, u, v in zip(levels.altitude_m, levels.u_ms, levels.v_ms)]}
+        json.dump(doc, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+        return 0
+    print(f"{row.profile_id}  {row.station}  {row.time_utc:%Y-%m-%d %H:%MZ}  "
+          f"{'accepted' if row.accepted else 'REJECTED: ' + row.reason}  ({row.source_file}:{row.source_line})")
+    speed, direction = speed_direction(levels.u_ms, levels.v_ms)
+    print(f"{'altitude_m':>10} {'u_ms':>8} {'v_ms':>8} {'speed_ms':>9} {'from_deg':>9}")
+    for a, u, v, s, d in zip(levels.altitude_m, levels.u_ms, levels.v_ms, speed, direction):
+        print(f"{a:10.0f} {u:8.2f} {v:8.2f} {s:9.2f} {d:9.0f}")
+    return 0

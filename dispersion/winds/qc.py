@@ -1,0 +1,104 @@
+"""Quality control of measured profiles and interpolation onto a fixed altitude grid.
+
+Nothing is dropped silently: a rejected profile keeps its reasons (with the
+altitudes concerned) and is stored and listed as rejected.
+"""
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class QCConfig:
+    """Acceptance criteria (defaults suit ascent through max-q of a large launch vehicle).
+
+    Attributes
+    ----------
+    min_top_m : float
+        Highest wind level must reach this [m] (above the max-q band).
+    band_m : (float, float)
+        Altitude band where gaps matter most [m].
+    max_gap_m : float
+        Largest allowed gap between wind levels inside the band [m]. Rawinsonde
+        mandatory levels above 200 hPa are 2-2.6 km apart; a wider gap can
+        hide a jet core.
+    max_speed_ms : float
+        Speeds above this are unphysical for the troposphere and lower stratosphere [m/s].
+    min_levels : int
+        Fewest wind levels a profile may have.
+    grid_m : float
+        Spacing of the fixed altitude grid [m].
+    """
+
+    min_top_m: float = 18000.0
+    band_m: tuple = (5000.0, 16000.0)
+    max_gap_m: float = 3000.0
+    max_speed_ms: float = 150.0
+    min_levels: int = 10
+    grid_m: float = 50.0
+
+
+@dataclass
+class QCResult:
+    accepted: bool
+    reasons: list = field(default_factory=list)
+
+    @property
+    def reason(self):
+        return "; ".join(self.reasons)
+
+
+def quality_control(profile, config=QCConfig()):
+    """Check a profile against ``config``.
+
+    Returns
+    -------
+    QCResult
+        Rejected with every reason found, e.g. ``"top 14.2 km below 18.0 km"``.
+    """
+    z, u, v = profile.altitude_m, profile.u_ms, profile.v_ms
+    reasons = []
+    if len(z) < config.min_levels:
+        reasons.append(f"only {len(z)} wind levels (need {config.min_levels})")
+    if len(z) == 0:
+        return QCResult(False, reasons)
+    dz = np.diff(z)
+    if np.any(dz < 0):
+        k = int(np.argmax(dz < 0))
+        reasons.append(f"heights not increasing at level {k + 2} ({z[k]:.0f} m then {z[k + 1]:.0f} m)")
+    top = float(np.max(z))
+    if top < config.min_top_m:
+        reasons.append(f"top {top / 1000:.1f} km below {config.min_top_m / 1000:.1f} km")
+    speed = np.hypot(u, v)
+    if np.any(speed > config.max_speed_ms):
+        k = int(np.argmax(speed))
+        reasons.append(f"unphysical speed {speed[k]:.0f} m/s at {z[k] / 1000:.1f} km")
+    lo, hi = config.band_m
+    points = np.union1d(np.clip(z, lo, hi), [lo, hi])           # the band's coverage by wind levels
+    gaps = np.diff(points)
+    if gaps.max() > config.max_gap_m:
+        k = int(np.argmax(gaps))
+        reasons.append(f"gap of {gaps[k] / 1000:.1f} km in the {lo / 1000:.0f}-{hi / 1000:.0f} km band "
+                       f"above {points[k] / 1000:.1f} km")
+    return QCResult(not reasons, reasons)
+
+
+def to_grid(profile, grid_m=50.0):
+    """Profile interpolated linearly onto a fixed altitude grid.
+
+    Returns
+    -------
+    altitude_m, u_ms, v_ms : ndarray
+        Grid from the first multiple of ``grid_m`` at or above the lowest
+        level to the last at or below the top.
+    interpolated : ndarray of bool
+        True where no measured level lies within half a grid step: the
+        value spans a gap between measurements.
+    """
+    z, order = np.unique(profile.altitude_m, return_index=True)       # sorted, duplicates dropped
+    u, v = profile.u_ms[order], profile.v_ms[order]
+    grid = np.arange(np.ceil(z[0] / grid_m), np.floor(z[-1] / grid_m) + 1) * grid_m
+    gu, gv = np.interp(grid, z, u), np.interp(grid, z, v)
+    k = np.clip(np.searchsorted(z, grid), 1, len(z) - 1)
+    nearest = np.minimum(np.abs(grid - z[k - 1]), np.abs(z[k] - grid))
+    return grid, gu, gv, nearest > grid_m / 2

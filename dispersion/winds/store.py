@@ -1,0 +1,192 @@
+"""The wind-profile store: a Parquet dataset that other tools can read as it is.
+
+Layout (every file also carries the ``station`` and ``month`` columns)::
+
+    STORE/imports/<import-id>/profiles/station=<S>/month=<MM>/part-0.parquet
+    STORE/imports/<import-id>/levels/station=<S>/month=<MM>/part-0.parquet
+
+An import is written under ``STORE/.staging/`` and moved into ``imports/``
+by one rename, so a failed or killed import leaves the store exactly as it
+was. Profiles are keyed by a hash of their normalised content: importing a
+file twice adds nothing. See ``wind_profiles/README.md`` for the schemas.
+"""
+import hashlib
+import os
+import shutil
+import uuid
+from datetime import timezone
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.dataset as ds
+import pyarrow.parquet as pq
+
+from dispersion.winds.qc import QCConfig, quality_control
+
+PROFILE_SCHEMA = pa.schema([
+    ("profile_id", pa.string()), ("station", pa.string()), ("time_utc", pa.timestamp("s", tz="UTC")),
+    ("year", pa.int16()), ("month", pa.int8()), ("latitude", pa.float64()), ("longitude", pa.float64()),
+    ("source_file", pa.string()), ("source_line", pa.int32()), ("format", pa.string()),
+    ("n_levels", pa.int32()), ("bottom_m", pa.float64()), ("top_m", pa.float64()),
+    ("accepted", pa.bool_()), ("reason", pa.string()), ("import_id", pa.string()),
+])
+LEVEL_SCHEMA = pa.schema([
+    ("profile_id", pa.string()), ("station", pa.string()), ("time_utc", pa.timestamp("s", tz="UTC")),
+    ("month", pa.int8()), ("altitude_m", pa.float64()), ("u_ms", pa.float64()), ("v_ms", pa.float64()),
+])
+
+
+def _safe(station):
+    """Directory-safe form of a station name (the column keeps the real one)."""
+    return "".join(c if c.isalnum() or c in "-_" else "_" for c in str(station))
+
+
+def import_files(paths, store, config=QCConfig()):
+    """Read wind-profile files (directories recursively) and import their profiles in one step.
+
+    A file that cannot be read is reported with its error and skipped; the
+    others are imported together, atomically.
+
+    Returns
+    -------
+    dict
+        ``files`` (per file: ``path``, ``format``, ``profiles`` or ``error``),
+        ``profiles`` (per profile, see :meth:`WindStore.import_profiles`),
+        ``snapshot``.
+    """
+    from dispersion.errors import WindFormatError
+    from dispersion.winds.formats import detect_format, read_text, READERS
+
+    files = []
+    for path in map(Path, paths):
+        if path.is_dir():
+            files.extend(sorted(p for p in path.rglob("*") if p.is_file() and not p.name.startswith(".")))
+        else:
+            files.append(path)
+    per_file, profiles = [], []
+    for f in files:
+        try:
+            text = read_text(f)
+            fmt = detect_format(text, f)
+            got = READERS[fmt](text, str(f))
+            per_file.append({"path": str(f), "format": fmt, "profiles": len(got)})
+            profiles.extend(got)
+        except WindFormatError as e:
+            per_file.append({"path": str(f), "error": str(e)})
+    report = store.import_profiles(profiles, config)
+    return {"files": per_file, "profiles": report, "snapshot": store.snapshot()}
+
+
+class WindStore:
+    """A directory of imported wind profiles.
+
+    Parameters
+    ----------
+    root : str or Path
+        Created on the first import.
+    """
+
+    def __init__(self, root):
+        self.root = Path(root)
+
+    def _files(self, table, station=None, month=None):
+        base = self.root / "imports"
+        if not base.is_dir():
+            return []
+        pattern = f"*/{table}/station={_safe(station) if station else '*'}/month={'%02d' % month if month else '*'}/*.parquet"
+        return sorted(str(p) for p in base.glob(pattern))
+
+    def profiles(self, station=None, month=None, columns=None):
+        """The profile table (one row per profile) as pandas, filtered by station and month.
+
+        Only the partitions of the requested station and month are opened.
+        """
+        files = self._files("profiles", station, month)
+        if not files:
+            return PROFILE_SCHEMA.empty_table().to_pandas()
+        return ds.dataset(files, schema=PROFILE_SCHEMA, format="parquet").to_table(columns=columns).to_pandas()
+
+    def levels(self, profile_id):
+        """Measured levels of one profile (pandas), ordered by altitude."""
+        rows = self.profiles(columns=["profile_id", "station", "month"])
+        hit = rows[rows.profile_id == profile_id]
+        if hit.empty:
+            return None
+        station, month = hit.iloc[0].station, int(hit.iloc[0].month)
+        table = ds.dataset(self._files("levels", station, month), schema=LEVEL_SCHEMA, format="parquet") \
+            .to_table(filter=ds.field("profile_id") == profile_id)
+        return table.to_pandas().sort_values("altitude_m", kind="stable").reset_index(drop=True)
+
+    def snapshot(self):
+        """Identifier of the store's content: a hash of its import ids (for result provenance)."""
+        ids = sorted(p.name for p in (self.root / "imports").glob("*")) if (self.root / "imports").is_dir() else []
+        return hashlib.sha256("\n".join(ids).encode()).hexdigest()[:16]
+
+    def import_profiles(self, profiles, config=QCConfig()):
+        """Quality-control and add profiles not yet in the store, atomically.
+
+        Parameters
+        ----------
+        profiles : list of Profile
+        config : QCConfig
+
+        Returns
+        -------
+        list of dict
+            Per profile: ``profile_id``, ``station``, ``time_utc``, ``accepted``,
+            ``reason``, ``source_file``, ``source_line``, ``new`` (False when it
+            was already stored).
+        """
+        known = set(self.profiles(columns=["profile_id"]).profile_id)
+        import_id = uuid.uuid4().hex[:12]
+        report, rows, levels = [], [], []
+        for p in profiles:
+            pid = p.profile_id
+            qc = quality_control(p, config)
+            entry = {"profile_id": pid, "station": p.station, "time_utc": p.time_utc.isoformat(),
+                     "accepted": qc.accepted, "reason": qc.reason, "source_file": p.source_file,
+                     "source_line": p.source_line, "new": pid not in known}
+            report.append(entry)
+            if pid in known:
+                continue
+            known.add(pid)
+            t = p.time_utc.astimezone(timezone.utc).replace(tzinfo=None)
+            rows.append({"profile_id": pid, "station": p.station, "time_utc": t, "year": t.year,
+                         "month": t.month, "latitude": p.latitude, "longitude": p.longitude,
+                         "source_file": p.source_file, "source_line": p.source_line, "format": p.format,
+                         "n_levels": len(p.altitude_m),
+                         "bottom_m": float(np.min(p.altitude_m)) if len(p.altitude_m) else np.nan,
+                         "top_m": float(np.max(p.altitude_m)) if len(p.altitude_m) else np.nan,
+                         "accepted": qc.accepted, "reason": qc.reason, "import_id": import_id})
+            levels.append((p, pid, t))
+        if rows:
+            self._write(import_id, rows, levels)
+        return report
+
+    def _write(self, import_id, rows, levels):
+        staging = self.root / ".staging" / import_id
+        staging.mkdir(parents=True)
+        try:
+            table = pa.Table.from_pylist(rows, schema=PROFILE_SCHEMA)
+            level_table = pa.Table.from_pydict({
+                "profile_id": [pid for p, pid, _ in levels for _ in p.altitude_m],
+                "station": [p.station for p, _, _ in levels for _ in p.altitude_m],
+                "time_utc": [t for p, _, t in levels for _ in p.altitude_m],
+                "month": [t.month for p, _, t in levels for _ in p.altitude_m],
+                "altitude_m": np.concatenate([p.altitude_m for p, _, _ in levels]),
+                "u_ms": np.concatenate([p.u_ms for p, _, _ in levels]),
+                "v_ms": np.concatenate([p.v_ms for p, _, _ in levels]),
+            }, schema=LEVEL_SCHEMA)
+            for name, tab in (("profiles", table), ("levels", level_table)):
+                keys = tab.select(["station", "month"]).to_pandas().drop_duplicates()
+                for station, month in keys.itertuples(index=False):
+                    part = tab.filter(pc.and_(pc.equal(tab["station"], station), pc.equal(tab["month"], month)))
+                    d = staging / name / f"station={_safe(station)}" / f"month={int(month):02d}"
+                    d.mkdir(parents=True)
+                    pq.write_table(part, d / "part-0.parquet")
+            (self.root / "imports").mkdir(exist_ok=True)
+            os.replace(staging, self.root / "imports" / import_id)
+        finally:
+            shutil.rmtree(staging, ignore_errors=True)

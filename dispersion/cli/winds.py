@@ -26,6 +26,19 @@ def register(sub):
     ls.add_argument("--json", action="store_true", help="one object per profile")
     ls.set_defaults(run=run_list)
 
+    gen = wsub.add_parser("generate", help="statistical profiles from monthly RRA statistics or the embedded climatology",
+                          description="Profiles from monthly vector-wind statistics with the 0.7 thickness law "
+                                      "of shear (see dispersion/winds/generator.py), into a store.")
+    src = gen.add_mutually_exclusive_group(required=True)
+    src.add_argument("--rra", metavar="FILE", help="a Range Reference Atmosphere winds table (T1sssyy.txt)")
+    src.add_argument("--climatology", choices=["embedded"], help="the synthetic parametric climatology")
+    gen.add_argument("--month", type=int, choices=range(1, 13), metavar="M", help="1-12 (default: every month)")
+    gen.add_argument("--count", type=int, required=True, help="profiles per month")
+    gen.add_argument("--seed", type=int, required=True)
+    gen.add_argument("--store", default=DEFAULT_STORE)
+    gen.add_argument("--year", type=int, default=2000, help="year to date the profiles in (default 2000)")
+    gen.set_defaults(run=run_generate)
+
     show = wsub.add_parser("show", help="the levels of one profile")
     show.add_argument("profile_id", metavar="ID")
     show.add_argument("--store", default=DEFAULT_STORE)
@@ -104,4 +117,33 @@ def run_show(args):
     print(f"{'altitude_m':>10} {'u_ms':>8} {'v_ms':>8} {'speed_ms':>9} {'from_deg':>9}")
     for a, u, v, s, d in zip(levels.altitude_m, levels.u_ms, levels.v_ms, speed, direction):
         print(f"{a:10.0f} {u:8.2f} {v:8.2f} {s:9.2f} {d:9.0f}")
+    return 0
+
+
+def run_generate(args):
+    import numpy as np
+
+    from dispersion.winds.climatology import STATION, embedded_climatology
+    from dispersion.winds.generator import Climatology, generated_profiles
+    from dispersion.winds.rra import MONTHS, read_rra_winds
+    from dispersion.winds.store import WindStore
+
+    if args.count < 1:
+        raise SystemExit("dispersion: error: --count must be at least 1")
+    months = [args.month] if args.month else list(range(1, 13))
+    if args.rra:
+        tables = read_rra_winds(args.rra)
+        station = f"RRA-{next(iter(tables.values())).station}"
+    profiles = []
+    for m in months:
+        seed = np.random.SeedSequence(args.seed, spawn_key=(m,))
+        if args.rra:
+            clim = Climatology.from_rra(tables[MONTHS[m - 1]])
+            source = f"generated: dispersion winds generate --rra {args.rra} --month {m} --count {args.count} --seed {args.seed}"
+        else:
+            clim, station = embedded_climatology(m), STATION
+            source = f"synthetic: dispersion winds generate --climatology embedded --count {args.count} --seed {args.seed}"
+        profiles += generated_profiles(clim, args.count, seed, station, args.year, m, source)
+    report = WindStore(args.store).import_profiles(profiles)
+    print(f"generated {len(profiles)} profiles ({sum(r['new'] for r in report)} new) into {args.store}")
     return 0

@@ -4,6 +4,7 @@ Layout (every file also carries the ``station`` and ``month`` columns)::
 
     STORE/imports/<import-id>/profiles/station=<S>/month=<MM>/part-0.parquet
     STORE/imports/<import-id>/levels/station=<S>/month=<MM>/part-0.parquet
+    STORE/imports/<import-id>/grid/station=<S>/month=<MM>/part-0.parquet
 
 An import is written under ``STORE/.staging/`` and moved into ``imports/``
 by one rename, so a failed or killed import leaves the store exactly as it
@@ -13,7 +14,6 @@ file twice adds nothing. See ``wind_profiles/README.md`` for the schemas.
 import hashlib
 import os
 import shutil
-import uuid
 from datetime import timezone
 from pathlib import Path
 
@@ -23,7 +23,7 @@ import pyarrow.compute as pc
 import pyarrow.dataset as ds
 import pyarrow.parquet as pq
 
-from dispersion.winds.qc import QCConfig, quality_control
+from dispersion.winds.qc import QCConfig, quality_control, to_grid
 
 PROFILE_SCHEMA = pa.schema([
     ("profile_id", pa.string()), ("station", pa.string()), ("time_utc", pa.timestamp("s", tz="UTC")),
@@ -31,6 +31,11 @@ PROFILE_SCHEMA = pa.schema([
     ("source_file", pa.string()), ("source_line", pa.int32()), ("format", pa.string()),
     ("n_levels", pa.int32()), ("bottom_m", pa.float64()), ("top_m", pa.float64()),
     ("accepted", pa.bool_()), ("reason", pa.string()), ("import_id", pa.string()),
+])
+GRID_SCHEMA = pa.schema([
+    ("profile_id", pa.string()), ("station", pa.string()), ("time_utc", pa.timestamp("s", tz="UTC")),
+    ("month", pa.int8()), ("altitude_m", pa.float64()), ("u_ms", pa.float64()), ("v_ms", pa.float64()),
+    ("interpolated", pa.bool_()),
 ])
 LEVEL_SCHEMA = pa.schema([
     ("profile_id", pa.string()), ("station", pa.string()), ("time_utc", pa.timestamp("s", tz="UTC")),
@@ -79,6 +84,23 @@ def import_files(paths, store, config=QCConfig()):
     return {"files": per_file, "profiles": report, "snapshot": store.snapshot()}
 
 
+def _level_table(items, schema):
+    """Long table of levels from (profile, id, time, altitude, u, v, interpolated-or-None) items."""
+    count = [len(z) for _, _, _, z, *_ in items]
+    cols = {
+        "profile_id": np.repeat([pid for _, pid, *_ in items], count).astype(object) if items else [],
+        "station": np.repeat([p.station for p, *_ in items], count).astype(object) if items else [],
+        "time_utc": np.repeat(np.array([t for _, _, t, *_ in items], "datetime64[s]"), count) if items else [],
+        "month": np.repeat([t.month for _, _, t, *_ in items], count).astype(np.int8) if items else [],
+        "altitude_m": np.concatenate([z for *_, z, u, v, f in items]) if items else [],
+        "u_ms": np.concatenate([u for *_, z, u, v, f in items]) if items else [],
+        "v_ms": np.concatenate([v for *_, z, u, v, f in items]) if items else [],
+    }
+    if "interpolated" in schema.names:
+        cols["interpolated"] = np.concatenate([f for *_, f in items]) if items else []
+    return pa.Table.from_pydict(cols, schema=schema)
+
+
 class WindStore:
     """A directory of imported wind profiles.
 
@@ -119,6 +141,14 @@ class WindStore:
             .to_table(filter=ds.field("profile_id") == profile_id)
         return table.to_pandas().sort_values("altitude_m", kind="stable").reset_index(drop=True)
 
+    def grid(self, profile_ids=None, station=None, month=None):
+        """Accepted profiles on the fixed altitude grid (pandas), optionally only ``profile_ids``."""
+        files = self._files("grid", station, month)
+        if not files:
+            return GRID_SCHEMA.empty_table().to_pandas()
+        flt = ds.field("profile_id").isin(list(profile_ids)) if profile_ids is not None else None
+        return ds.dataset(files, schema=GRID_SCHEMA, format="parquet").to_table(filter=flt).to_pandas()
+
     def snapshot(self):
         """Identifier of the store's content: a hash of its import ids (for result provenance)."""
         ids = sorted(p.name for p in (self.root / "imports").glob("*")) if (self.root / "imports").is_dir() else []
@@ -140,7 +170,10 @@ class WindStore:
             was already stored).
         """
         known = set(self.profiles(columns=["profile_id"]).profile_id)
-        import_id = uuid.uuid4().hex[:12]
+        # the import id is a hash of what it adds: the same data imported into an empty store
+        # gives the same layout and snapshot
+        fresh = sorted({p.profile_id for p in profiles} - known)
+        import_id = hashlib.sha256("\n".join(fresh).encode()).hexdigest()[:12]
         report, rows, levels = [], [], []
         for p in profiles:
             pid = p.profile_id
@@ -160,26 +193,21 @@ class WindStore:
                          "bottom_m": float(np.min(p.altitude_m)) if len(p.altitude_m) else np.nan,
                          "top_m": float(np.max(p.altitude_m)) if len(p.altitude_m) else np.nan,
                          "accepted": qc.accepted, "reason": qc.reason, "import_id": import_id})
-            levels.append((p, pid, t))
+            levels.append((p, pid, t, qc.accepted))
         if rows:
-            self._write(import_id, rows, levels)
+            self._write(import_id, rows, levels, config.grid_m)
         return report
 
-    def _write(self, import_id, rows, levels):
+    def _write(self, import_id, rows, levels, grid_m):
         staging = self.root / ".staging" / import_id
         staging.mkdir(parents=True)
         try:
             table = pa.Table.from_pylist(rows, schema=PROFILE_SCHEMA)
-            level_table = pa.Table.from_pydict({
-                "profile_id": [pid for p, pid, _ in levels for _ in p.altitude_m],
-                "station": [p.station for p, _, _ in levels for _ in p.altitude_m],
-                "time_utc": [t for p, _, t in levels for _ in p.altitude_m],
-                "month": [t.month for p, _, t in levels for _ in p.altitude_m],
-                "altitude_m": np.concatenate([p.altitude_m for p, _, _ in levels]),
-                "u_ms": np.concatenate([p.u_ms for p, _, _ in levels]),
-                "v_ms": np.concatenate([p.v_ms for p, _, _ in levels]),
-            }, schema=LEVEL_SCHEMA)
-            for name, tab in (("profiles", table), ("levels", level_table)):
+            level_table = _level_table([(p, pid, t, p.altitude_m, p.u_ms, p.v_ms, None)
+                                        for p, pid, t, _ in levels], LEVEL_SCHEMA)
+            grid_table = _level_table([(p, pid, t, *to_grid(p, grid_m)) for p, pid, t, ok in levels if ok],
+                                      GRID_SCHEMA)
+            for name, tab in (("profiles", table), ("levels", level_table), ("grid", grid_table)):
                 keys = tab.select(["station", "month"]).to_pandas().drop_duplicates()
                 for station, month in keys.itertuples(index=False):
                     part = tab.filter(pc.and_(pc.equal(tab["station"], station), pc.equal(tab["month"], month)))
@@ -190,3 +218,7 @@ class WindStore:
             os.replace(staging, self.root / "imports" / import_id)
         finally:
             shutil.rmtree(staging, ignore_errors=True)
+            try:
+                staging.parent.rmdir()                   # only when no other import is staging
+            except OSError:
+                pass

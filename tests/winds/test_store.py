@@ -120,3 +120,19 @@ def test_import_everything_in_shared_wind_data(tmp_path):
     failed = {Path(f["path"]).relative_to(DATA).as_posix() for f in report["files"] if "error" in f}
     assert all(f.endswith(".md") or f == "SHA256SUMS" or f.startswith("rra_earthgram/") for f in failed)
     assert all("unknown wind-profile format" in f["error"] for f in report["files"] if "error" in f)
+
+
+@needs_data
+def test_accepted_profiles_are_stored_on_the_grid(tmp_path):
+    store = WindStore(tmp_path / "s")
+    import_files([DATA / "uwyo_text"], store)
+    prof = store.profiles()
+    ok = prof[prof.accepted]
+    g = store.grid(ok.profile_id)
+    assert set(g.profile_id) == set(ok.profile_id)
+    one = g[g.profile_id == ok.profile_id.iloc[0]].sort_values("altitude_m")
+    assert np.allclose(np.diff(one.altitude_m), 50.0)
+    lv = store.levels(ok.profile_id.iloc[0])
+    np.testing.assert_allclose(one.u_ms, np.interp(one.altitude_m, lv.altitude_m, lv.u_ms))
+    assert one.interpolated.any() and not one.interpolated.all()
+    assert store.grid(station="none").empty

@@ -1,0 +1,90 @@
+"""The statistical generator reproduces its RRA input table and the 0.7 thickness law of shear."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dispersion.winds.generator import Climatology, SHEAR_EXPONENT, generate_profiles, vertical_correlation
+from dispersion.winds.rra import read_rra_winds
+
+DATA = Path(__file__).resolve().parents[3] / "shared" / "wind_data"
+needs_data = pytest.mark.skipif(not DATA.is_dir(), reason="../shared/wind_data not present")
+
+
+@needs_data
+def test_rra_reader():
+    tables = read_rra_winds(DATA / "rra_earthgram" / "T1cap19.txt")
+    assert list(tables)[:2] == ["January", "February"] and len(tables) == 13
+    jan, jul = tables["January"], tables["July"]
+    k = int(np.argmin(np.abs(jan.altitude_m - 12000)))
+    # PROVENANCE.md's check: 12.0 km, January mean WS 42.11 m/s, SD 16.43, NOBS 1359; July 11.17 / 6.00
+    assert (jan.mean_ws[k], jan.sd_ws[k], jan.nobs[k]) == (42.11, 16.43, 1359)
+    assert (jul.mean_ws[k], jul.sd_ws[k]) == (11.17, 6.00)
+    assert jan.altitude_m[-1] == 30000.0
+
+
+@needs_data
+def test_ensemble_reproduces_the_table():
+    """5,000 profiles: means within 4 standard errors, sds within 4 (sd of a sample sd ~ sd/sqrt(2N)),
+    correlations within 4 (1 - r^2)/sqrt(N), at every altitude from 1 to 30 km."""
+    jan = read_rra_winds(DATA / "rra_earthgram" / "T1cap19.txt")["January"]
+    keep = jan.altitude_m >= 1000
+    clim = Climatology.from_rra(jan).on_grid(jan.altitude_m[keep])
+    n = 5000
+    u, v = generate_profiles(clim, n, seed=2026)
+    np.testing.assert_array_less(np.abs(u.mean(0) - clim.mean_u), 4 * clim.sd_u / np.sqrt(n))
+    np.testing.assert_array_less(np.abs(v.mean(0) - clim.mean_v), 4 * clim.sd_v / np.sqrt(n))
+    np.testing.assert_array_less(np.abs(u.std(0) - clim.sd_u), 4 * clim.sd_u / np.sqrt(2 * n))
+    np.testing.assert_array_less(np.abs(v.std(0) - clim.sd_v), 4 * clim.sd_v / np.sqrt(2 * n))
+    r = np.array([np.corrcoef(u[:, k], v[:, k])[0, 1] for k in range(u.shape[1])])
+    np.testing.assert_array_less(np.abs(r - clim.r_uv), 4 * (1 - clim.r_uv**2) / np.sqrt(n) + 1e-3)
+
+
+def test_shear_grows_as_thickness_to_the_0_7():
+    """RMS wind difference over layers of 50-400 m: log-log slope 0.7 (Fichtl 1972), to 0.03."""
+    z = np.arange(0.0, 20001.0, 50.0)
+    clim = Climatology(z, np.zeros_like(z), np.full_like(z, 10.0), np.zeros_like(z), np.full_like(z, 10.0),
+                       np.zeros_like(z))
+    u, _ = generate_profiles(clim, 4000, seed=7)
+    steps = np.array([1, 2, 4, 8])
+    rms = [np.sqrt(np.mean((u[:, k:] - u[:, :-k]) ** 2)) for k in steps]
+    slope = np.polyfit(np.log(steps * 50.0), np.log(rms), 1)[0]
+    assert slope == pytest.approx(SHEAR_EXPONENT, abs=0.03)
+
+
+def test_reproducible_and_positive_definite():
+    z = np.arange(0.0, 30001.0, 50.0)
+    assert np.linalg.eigvalsh(vertical_correlation(z)).min() > -1e-8
+    clim = Climatology(z, z * 0 + 5, z * 0 + 3, z * 0, z * 0 + 3, z * 0 + 0.2)
+    a = generate_profiles(clim, 3, seed=11)
+    b = generate_profiles(clim, 3, seed=11)
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+
+
+def test_embedded_set_is_what_its_command_generates(tmp_path):
+    """wind_profiles/embedded is regenerated bit for bit by the command in wind_profiles/README.md."""
+    import subprocess
+    import sys
+    from dispersion.winds.store import WindStore
+    shipped = WindStore(Path(__file__).resolve().parents[2] / "wind_profiles" / "embedded")
+    subprocess.run([sys.executable, "-m", "dispersion", "winds", "generate", "--climatology", "embedded",
+                    "--count", "16", "--seed", "2026", "--store", str(tmp_path / "s")], check=True, capture_output=True)
+    fresh = WindStore(tmp_path / "s")
+    assert fresh.snapshot() == shipped.snapshot()
+    a, b = shipped.profiles(), fresh.profiles()
+    assert sorted(a.profile_id) == sorted(b.profile_id) and len(a) == 192
+    assert set(a.station) == {"SYNTH-CAPE"} and a.accepted.all()
+    assert (a.groupby("month").size() == 16).all()
+
+
+def test_embedded_climatology_uses_the_rra_jet_numbers():
+    """The 24 published numbers in the embedded climatology are the RRA's (mean, sd of speed at 12 km)."""
+    if not DATA.is_dir():
+        pytest.skip("../shared/wind_data not present")
+    from dispersion.winds.climatology import JET_MEAN_MS, JET_SD_MS, embedded_climatology
+    tables = read_rra_winds(DATA / "rra_earthgram" / "T1cap19.txt")
+    for m, name in enumerate(list(tables)[:12]):
+        k = int(np.argmin(np.abs(tables[name].altitude_m - 12000)))
+        assert (tables[name].mean_ws[k], tables[name].sd_ws[k]) == (JET_MEAN_MS[m], JET_SD_MS[m])
+    c = embedded_climatology(1)
+    assert c.mean_u[c.altitude_m == 12000][0] == JET_MEAN_MS[0]

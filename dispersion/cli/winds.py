@@ -17,6 +17,10 @@ def register(sub):
     imp.add_argument("--store", default=DEFAULT_STORE, help=f"store directory (default: {DEFAULT_STORE}, "
                                                             "or $DISPERSION_WIND_STORE)")
     imp.add_argument("--json", action="store_true", help="print the import report as JSON")
+    imp.add_argument("--min-top-km", type=float, default=18.0, help="reject profiles whose top is lower (default 18)")
+    imp.add_argument("--max-gap-km", type=float, default=3.0,
+                     help="reject gaps between wind levels in the 5-16 km band wider than this (default 3)")
+    imp.add_argument("--grid-m", type=float, default=50.0, help="altitude grid of accepted profiles (default 50)")
     imp.set_defaults(run=run_import)
 
     ls = wsub.add_parser("list", help="profiles per station and month, with QC rejects")
@@ -43,14 +47,19 @@ def register(sub):
     show.add_argument("profile_id", metavar="ID")
     show.add_argument("--store", default=DEFAULT_STORE)
     show.add_argument("--json", action="store_true")
+    show.add_argument("--plot", metavar="FILE", help="also write a PNG of u, v, speed and direction against altitude")
     show.set_defaults(run=run_show)
 
 
 def run_import(args):
     from dispersion.errors import DispersionError
+    from dispersion.winds.qc import QCConfig
     from dispersion.winds.store import WindStore, import_files
 
-    report = import_files(args.paths, WindStore(args.store))
+    if min(args.min_top_km, args.max_gap_km, args.grid_m) <= 0:
+        raise DispersionError("--min-top-km, --max-gap-km and --grid-m must be positive")
+    config = QCConfig(min_top_m=1000 * args.min_top_km, max_gap_m=1000 * args.max_gap_km, grid_m=args.grid_m)
+    report = import_files(args.paths, WindStore(args.store), config)
     failed = [f for f in report["files"] if "error" in f]
     if args.json:
         json.dump(report, sys.stdout, indent=2)
@@ -103,6 +112,10 @@ def run_show(args):
         raise DispersionError(f"no profile {args.profile_id!r} in store {args.store}")
     head = store.profiles(columns=None)
     row = head[head.profile_id == args.profile_id].iloc[0]
+    if args.plot:
+        from dispersion.report.winds import plot_profile
+        plot_profile(levels.altitude_m, levels.u_ms, levels.v_ms,
+                     f"{row.station} {row.time_utc:%Y-%m-%d %H:%MZ} ({row.profile_id})", args.plot)
     if args.json:
         doc = {"profile_id": row.profile_id, "station": row.station, "time_utc": row.time_utc.isoformat(),
                "accepted": bool(row.accepted), "reason": row.reason,

@@ -119,6 +119,11 @@ class Profile:
     @property
     def profile_id(self):
         """Stable id: a hash of the normalised content (station, time, levels to 1 cm, 1 mm/s)."""
+        if getattr(self, "_id", None) is None:
+            self._id = self._hash()
+        return self._id
+
+    def _hash(self):
         h = hashlib.sha256()
         h.update(self.station.encode())
         h.update(self.time_utc.strftime("%Y-%m-%dT%H:%M:%SZ").encode())

@@ -136,3 +136,23 @@ def test_accepted_profiles_are_stored_on_the_grid(tmp_path):
     np.testing.assert_allclose(one.u_ms, np.interp(one.altitude_m, lv.altitude_m, lv.u_ms))
     assert one.interpolated.any() and not one.interpolated.all()
     assert store.grid(station="none").empty
+
+
+def test_show_plot_and_generate_cli(tmp_path):
+    store = tmp_path / "s"
+    r = subprocess.run([sys.executable, "-m", "dispersion", "winds", "generate", "--climatology", "embedded",
+                        "--month", "7", "--count", "3", "--seed", "5", "--store", str(store)],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    listed = json.loads(subprocess.run([sys.executable, "-m", "dispersion", "winds", "list", "--store", str(store),
+                                        "--month", "7", "--json"], capture_output=True, text=True,
+                                       check=True).stdout)
+    assert len(listed) == 3 and all(p["accepted"] for p in listed)
+    png = tmp_path / "p.png"
+    subprocess.run([sys.executable, "-m", "dispersion", "winds", "show", listed[0]["profile_id"], "--store",
+                    str(store), "--plot", str(png)], check=True, capture_output=True)
+    data = png.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20_000
+    bad = subprocess.run([sys.executable, "-m", "dispersion", "winds", "show", "nope", "--store", str(store)],
+                         capture_output=True, text=True)
+    assert bad.returncode == 2 and "no profile 'nope'" in bad.stderr and "Traceback" not in bad.stderr

@@ -141,8 +141,11 @@ def run_generate(args):
     from dispersion.winds.rra import MONTHS, read_rra_winds
     from dispersion.winds.store import WindStore
 
+    from dispersion.errors import DispersionError
     if args.count < 1:
-        raise SystemExit("dispersion: error: --count must be at least 1")
+        raise DispersionError("--count must be at least 1")
+    if not 1 <= args.year <= 9999:
+        raise DispersionError("--year must be between 1 and 9999")
     months = [args.month] if args.month else list(range(1, 13))
     if args.rra:
         tables = read_rra_winds(args.rra)

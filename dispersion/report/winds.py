@@ -42,7 +42,10 @@ def plot_profile(altitude_m, u_ms, v_ms, title, path):
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(suffix=".png", dir=path.parent if str(path.parent) else ".")
+    if not path.parent.is_dir():
+        plt.close(fig)
+        raise DispersionError(f"cannot write {path}: no directory {path.parent}")
+    fd, tmp = tempfile.mkstemp(suffix=".png", dir=path.parent)
     os.close(fd)
     try:
         fig.savefig(tmp, dpi=110)

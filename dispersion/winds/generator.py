@@ -84,14 +84,14 @@ def generate_profiles(climatology, count, seed, scale_m=3000.0):
 def generated_profiles(climatology, count, seed, station, year, month, source):
     """:func:`generate_profiles` packaged as :class:`~dispersion.winds.profile.Profile` objects.
 
-    Profile k is dated day k + 1 of the month at 12 UTC (or spread over the
-    month's days when ``count`` exceeds them), so each has its own id.
+    The ``count`` profiles are dated evenly through the first 28 days of the
+    month (whole seconds), so each has its own id and all stay in ``month``.
     """
     from datetime import datetime, timedelta
 
     from dispersion.winds.profile import Profile
     u, v = generate_profiles(climatology, count, seed)
     start = datetime(year, month, 1, 12)
-    step = timedelta(hours=max(1, (28 * 24) // max(count, 1)))
+    step = timedelta(seconds=max(1, (28 * 86400) // max(count, 1)))
     return [Profile(station, start + k * step, climatology.altitude_m, u[k], v[k], source_file=source,
                     source_line=k + 1, format="synthetic") for k in range(count)]

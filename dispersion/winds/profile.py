@@ -112,6 +112,8 @@ class Profile:
     def __post_init__(self):
         if self.time_utc.tzinfo is None:
             self.time_utc = self.time_utc.replace(tzinfo=timezone.utc)
+        else:
+            self.time_utc = self.time_utc.astimezone(timezone.utc)
         self.altitude_m = np.asarray(self.altitude_m, float)
         self.u_ms = np.asarray(self.u_ms, float)
         self.v_ms = np.asarray(self.v_ms, float)

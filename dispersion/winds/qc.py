@@ -16,6 +16,8 @@ class QCConfig:
     ----------
     min_top_m : float
         Highest wind level must reach this [m] (above the max-q band).
+    max_bottom_m : float
+        Lowest wind level must be at or below this [m] (the launch pad's winds matter too).
     band_m : (float, float)
         Altitude band where gaps matter most [m].
     max_gap_m : float
@@ -31,6 +33,7 @@ class QCConfig:
     """
 
     min_top_m: float = 18000.0
+    max_bottom_m: float = 2000.0
     band_m: tuple = (5000.0, 16000.0)
     max_gap_m: float = 3000.0
     max_speed_ms: float = 150.0
@@ -58,6 +61,9 @@ def quality_control(profile, config=QCConfig()):
     """
     z, u, v = profile.altitude_m, profile.u_ms, profile.v_ms
     reasons = []
+    bad = ~(np.isfinite(z) & np.isfinite(u) & np.isfinite(v))
+    if bad.any():
+        return QCResult(False, [f"non-finite altitude or wind at level {int(np.argmax(bad)) + 1}"])
     if len(z) < config.min_levels:
         reasons.append(f"only {len(z)} wind levels (need {config.min_levels})")
     if len(z) == 0:
@@ -66,6 +72,8 @@ def quality_control(profile, config=QCConfig()):
     if np.any(dz < 0):
         k = int(np.argmax(dz < 0))
         reasons.append(f"heights not increasing at level {k + 2} ({z[k]:.0f} m then {z[k + 1]:.0f} m)")
+    if float(np.min(z)) > config.max_bottom_m:
+        reasons.append(f"lowest wind level at {np.min(z) / 1000:.1f} km, above {config.max_bottom_m / 1000:.1f} km")
     top = float(np.max(z))
     if top < config.min_top_m:
         reasons.append(f"top {top / 1000:.1f} km below {config.min_top_m / 1000:.1f} km")

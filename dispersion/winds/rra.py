@@ -62,17 +62,20 @@ def read_rra_winds(path):
         lines = path.read_text(errors="replace").splitlines()
     except OSError as e:
         raise WindFormatError(path, None, f"cannot read file: {e.strerror}") from e
-    station = lines[0].split()[0] if lines and lines[0].split() else ""
+    station = next((ln.split("=")[1].split()[0] for ln in lines if ln.strip().upper().startswith("STATION =")), "")
+    names = {m.upper(): m for m in MONTHS}
     tables, month, rows = {}, None, []
 
     def close():
         if month and rows:
             a = np.array(rows)
+            a = a[~np.all(a[:, 1:9] == 0, axis=1)]        # the all-zero placeholder row at Z = 0
             tables[month] = MonthlyWinds(station, month, a[:, 0] * 1000.0, *(a[:, k] for k in (1, 2, 3, 4, 5, 6, 7)),
                                          a[:, 9])
     for i, line in enumerate(lines, start=1):
-        word = line.strip()
-        if word in MONTHS:
+        word = line.strip().upper()
+        if word in names:
+            word = names[word]
             close()
             month, rows = word, []
             continue
@@ -83,6 +86,12 @@ def read_rra_winds(path):
             except ValueError:
                 raise WindFormatError(path, i, f"garbled RRA row: {line.strip()[:60]!r}") from None
     close()
-    if len(tables) < 12:
-        raise WindFormatError(path, None, f"found {len(tables)} monthly tables, expected 13 (not an RRA T1 file?)")
+    missing = [m for m in MONTHS if m not in tables]
+    if missing:
+        raise WindFormatError(path, None, f"no table for {', '.join(missing)} (truncated, or not an RRA T1 file?)")
+    grid = tables["January"].altitude_m
+    for m, t in tables.items():
+        if not np.array_equal(t.altitude_m, grid):
+            raise WindFormatError(path, None, f"the {m} table has {len(t.altitude_m)} altitudes, January "
+                                              f"{len(grid)} (truncated file?)")
     return tables

@@ -44,8 +44,11 @@ LEVEL_SCHEMA = pa.schema([
 
 
 def _safe(station):
-    """Directory-safe form of a station name (the column keeps the real one)."""
-    return "".join(c if c.isalnum() or c in "-_" else "_" for c in str(station))
+    """Directory-safe, collision-free form of a station name (the column keeps the real one)."""
+    clean = "".join(c if c.isalnum() or c in "-_" else "_" for c in str(station))
+    if clean != station:
+        clean += "~" + hashlib.sha256(str(station).encode()).hexdigest()[:6]
+    return clean
 
 
 def import_files(paths, store, config=QCConfig()):
@@ -62,7 +65,7 @@ def import_files(paths, store, config=QCConfig()):
         ``snapshot``.
     """
     from dispersion.errors import WindFormatError
-    from dispersion.winds.formats import detect_format, read_text, READERS
+    from dispersion.winds.formats import detect_format, parse, read_text
 
     files = []
     for path in map(Path, paths):
@@ -75,7 +78,7 @@ def import_files(paths, store, config=QCConfig()):
         try:
             text = read_text(f)
             fmt = detect_format(text, f)
-            got = READERS[fmt](text, str(f))
+            got = parse(fmt, text, f)
             per_file.append({"path": str(f), "format": fmt, "profiles": len(got)})
             profiles.extend(got)
         except WindFormatError as e:
@@ -128,7 +131,8 @@ class WindStore:
         files = self._files("profiles", station, month)
         if not files:
             return PROFILE_SCHEMA.empty_table().to_pandas()
-        return ds.dataset(files, schema=PROFILE_SCHEMA, format="parquet").to_table(columns=columns).to_pandas()
+        flt = ds.field("station") == station if station is not None else None
+        return ds.dataset(files, schema=PROFILE_SCHEMA, format="parquet").to_table(columns=columns, filter=flt).to_pandas()
 
     def levels(self, profile_id):
         """Measured levels of one profile (pandas), ordered by altitude."""
@@ -147,6 +151,8 @@ class WindStore:
         if not files:
             return GRID_SCHEMA.empty_table().to_pandas()
         flt = ds.field("profile_id").isin(list(profile_ids)) if profile_ids is not None else None
+        if station is not None:
+            flt = (ds.field("station") == station) if flt is None else flt & (ds.field("station") == station)
         return ds.dataset(files, schema=GRID_SCHEMA, format="parquet").to_table(filter=flt).to_pandas()
 
     def snapshot(self):
@@ -200,6 +206,7 @@ class WindStore:
 
     def _write(self, import_id, rows, levels, grid_m):
         staging = self.root / ".staging" / import_id
+        shutil.rmtree(staging, ignore_errors=True)        # left by a killed import of the same data
         staging.mkdir(parents=True)
         try:
             table = pa.Table.from_pylist(rows, schema=PROFILE_SCHEMA)

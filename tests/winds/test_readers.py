@@ -159,3 +159,57 @@ def test_truncated_gzip_and_garbled_uwyo_row(tmp_path):
     with pytest.raises(WindFormatError, match="garbled value") as info:
         read_profiles(bad)
     assert info.value.line == k + 1
+
+
+def write(tmp_path, name, text):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("name, text, message", [
+    ("a.txt", "#USM00074794 1950 02 04 03 9999   -1 ncdc6310           284667  -805500\n", "announces -1 levels"),
+    ("72210.2024133112.csv", "PRES,HGHT,DRCT,SKNT\n1000,100,270,10\n", "not a valid YYYYMMDDHH"),
+    ("72210.2024010112.csv", "PRES,HGHT,TEMP\n1000,100,20\n", "lacks DRCT, SKNT"),
+    ("b.csv", "# station: X\n# time_utc: 2026-12-14T11:00:00Z\naltitude_m,u_ms,v_kt\n1,3,4\n", "same unit"),
+])
+def test_more_bad_inputs(tmp_path, name, text, message):
+    with pytest.raises(WindFormatError, match=message):
+        read_profiles(write(tmp_path, name, text))
+
+
+@needs_data
+def test_two_digit_years_and_cut_tables(tmp_path):
+    p = read_profiles(DATA / "sars_observed" / "supercell" / "53031321.FWH")[0]
+    assert p.time_utc.year == 1953
+    lines = (DATA / "uwyo_text" / "94610.2010032200.txt").read_text().splitlines()
+    garbled = lines.copy()
+    garbled[29] = "  xyz" + garbled[29][5:]
+    with pytest.raises(WindFormatError, match="garbled") as info:
+        read_profiles(write(tmp_path, "g.txt", "\n".join(garbled)))
+    assert info.value.line == 30
+    # the last row whose wind speed (SKNT, columns 50-56) has two digits, cut after the first
+    last = max(i for i, ln in enumerate(lines) if ln[:7].strip().replace(".", "").isdigit() and ln[54] != " ")
+    cut = lines[:last] + [lines[last][:55]]
+    with pytest.raises(WindFormatError, match="cut off"):
+        read_profiles(write(tmp_path, "c.txt", "\n".join(cut)))
+
+
+def test_offset_times_are_converted_to_utc(tmp_path):
+    body = "altitude_m,speed_ms,direction_deg\n0,3,250\n"
+    a = read_profiles(write(tmp_path, "a.csv", "# station: X\n# time_utc: 2026-12-14T23:30:00-05:00\n" + body))[0]
+    b = read_profiles(write(tmp_path, "b.csv", "# station: X\n# time_utc: 2026-12-15T04:30:00Z\n" + body))[0]
+    assert a.time_utc == b.time_utc and a.profile_id == b.profile_id
+
+
+@needs_data
+def test_rra_files_of_every_edition_and_truncation(tmp_path):
+    for path in sorted((DATA / "rra_earthgram").glob("T1*.txt")):
+        tables = read_rra_winds(path)
+        assert len(tables) == 13 and tables["January"].sd_u[0] > 0    # the all-zero Z = 0 row is dropped
+    text = (DATA / "rra_earthgram" / "T1cap19.txt").read_text()
+    with pytest.raises(WindFormatError, match="truncated"):
+        read_rra_winds(write(tmp_path, "t.txt", text[:60000]))
+
+
+from dispersion.winds.rra import read_rra_winds  # noqa: E402

@@ -156,3 +156,29 @@ def test_show_plot_and_generate_cli(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "dispersion", "winds", "show", "nope", "--store", str(store)],
                          capture_output=True, text=True)
     assert bad.returncode == 2 and "no profile 'nope'" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_station_names_that_clean_to_the_same_folder(tmp_path):
+    store = WindStore(tmp_path / "s")
+    z = np.arange(0, 20001, 250)
+    store.import_profiles([synthetic(z, station="A/B"), synthetic(z, station="A_B")])
+    assert list(store.profiles(station="A/B").station) == ["A/B"]
+    assert list(store.profiles(station="A_B").station) == ["A_B"]
+
+
+def test_stale_staging_of_a_killed_import_is_replaced(tmp_path):
+    store = WindStore(tmp_path / "s")
+    p = synthetic(np.arange(0, 20001, 250))
+    import hashlib
+    stale = tmp_path / "s" / ".staging" / hashlib.sha256(p.profile_id.encode()).hexdigest()[:12]
+    stale.mkdir(parents=True)
+    (stale / "junk").write_text("half-written")
+    store.import_profiles([p])
+    assert len(store.profiles()) == 1 and not (tmp_path / "s" / ".staging").exists()
+
+
+def test_cli_bad_arguments_exit_2(tmp_path):
+    for args in (["winds", "generate", "--climatology", "embedded", "--count", "0", "--seed", "1"],
+                 ["winds", "show", "x", "--store", str(tmp_path), "--plot", "/nonexistent/dir/p.png"]):
+        r = subprocess.run([sys.executable, "-m", "dispersion", *args], capture_output=True, text=True)
+        assert r.returncode == 2 and "Traceback" not in r.stderr

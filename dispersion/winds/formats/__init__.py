@@ -82,4 +82,14 @@ def read_profiles(path, format=None):
     """
     text = read_text(path)
     name = format or detect_format(text, path)
-    return READERS[name](text, str(path))
+    return parse(name, text, path)
+
+
+def parse(name, text, path):
+    """Run reader ``name``; any failure of a reader on odd content is a WindFormatError."""
+    try:
+        return READERS[name](text, str(path))
+    except WindFormatError:
+        raise
+    except (ValueError, IndexError, KeyError, TypeError, OverflowError) as e:
+        raise WindFormatError(path, None, f"unreadable {name} content ({type(e).__name__}: {e})") from e

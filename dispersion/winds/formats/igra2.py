@@ -47,10 +47,14 @@ def parse_igra2(text, path="<igra2>"):
         hour = _int(line, 25, 26, path, i + 1, "hour")
         reltime = line[27:31].strip()
         nlev = _int(line, 33, 36, path, i + 1, "level count")
+        if nlev < 0:
+            raise WindFormatError(path, i + 1, f"IGRA header announces {nlev} levels")
         lat = _int(line, 56, 62, path, i + 1, "latitude") / 1e4
         lon = _int(line, 64, 71, path, i + 1, "longitude") / 1e4
         if hour == 99:                                   # release time HHMM when the nominal hour is missing
-            hour = int(reltime[:2]) if reltime[:2].isdigit() and reltime[:2] != "99" else 0
+            if not (reltime[:2].isdigit() and int(reltime[:2]) < 24):
+                raise WindFormatError(path, i + 1, "IGRA header gives neither the hour nor the release time")
+            hour = int(reltime[:2])
         try:
             when = datetime(year, month, day, hour)
         except ValueError as e:

@@ -78,6 +78,8 @@ def parse_csv(text, path="<csv>"):
     elif uu and any(c.startswith("v_") for c in header):
         vv = next(c for c in header if c.startswith("v_"))
         cols, polar, fs = (header.index(uu[0]), header.index(vv)), False, _unit(uu[0], SPEED, path)
+        if _unit(vv, SPEED, path) != fs:
+            raise WindFormatError(path, header_line, f"columns {uu[0]!r} and {vv!r} must have the same unit")
     else:
         raise WindFormatError(path, header_line, "need speed_<unit> and direction_deg, or u_<unit> and v_<unit>")
     data = []
@@ -85,6 +87,8 @@ def parse_csv(text, path="<csv>"):
         row = next(csv.reader([s]))
         try:
             data.append([float(row[ia]), float(row[cols[0]]), float(row[cols[1]])])
+            if not np.all(np.isfinite(data[-1])):
+                raise ValueError           # a plain CSV lists measured levels only: no missing values
         except (ValueError, IndexError):
             raise WindFormatError(path, i, f"garbled or partial row: {s[:60]!r}") from None
     if not data:

@@ -27,6 +27,8 @@ def parse_sharppy(text, path="<sharppy>"):
         when = datetime.strptime(title[1], "%y%m%d/%H%M")
     except ValueError:
         raise WindFormatError(path, t + 2, f"unreadable time {title[1]!r} (expected YYMMDD/HHMM)") from None
+    if when > datetime.now():                          # two-digit years: 53 is 1953, not 2053
+        when = when.replace(year=when.year - 100)
     rows, end = [], None
     for i in range(raw + 1, len(lines)):
         ln = lines[i].strip()
@@ -45,7 +47,7 @@ def parse_sharppy(text, path="<sharppy>"):
     if end is None:
         raise WindFormatError(path, len(lines), "truncated: no %END% marker")
     a = np.array(rows) if rows else np.zeros((0, 6))
-    ok = (a[:, 1] > -9998) & (a[:, 4] > -9998) & (a[:, 5] > -9998)
+    ok = np.all(np.isfinite(a[:, [1, 4, 5]]) & (a[:, [1, 4, 5]] > -9998), axis=1)     # NaN: missing
     u, v = wind_components(a[ok, 5] * KNOT, a[ok, 4])
     return [Profile(title[0], when, geopotential_to_geometric(a[ok, 1]), u, v, source_file=path,
                     source_line=t + 1, format="sharppy")]

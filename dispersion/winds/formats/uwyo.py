@@ -30,13 +30,19 @@ def _title_time(m, path, lineno):
 
 
 def _field(row, k, path, lineno):
+    end = len(row.rstrip())
+    if 7 * k < end < 7 * k + 7:                          # the line stops inside this right-aligned field
+        raise WindFormatError(path, lineno, f"partial line: column {k + 1} of the sounding table is cut off")
     text = row[7 * k:7 * k + 7].strip()
     if not text:
         return np.nan
     try:
-        return float(text)
+        value = float(text)
     except ValueError:
-        raise WindFormatError(path, lineno, f"garbled value {text!r} in column {k + 1} of a sounding table") from None
+        value = np.nan
+    if not np.isfinite(value):
+        raise WindFormatError(path, lineno, f"garbled value {text!r} in column {k + 1} of a sounding table")
+    return value
 
 
 def parse_uwyo_list(text, path="<uwyo>"):
@@ -71,13 +77,16 @@ def parse_uwyo_list(text, path="<uwyo>"):
             if table_done:
                 continue
             stripped = row.strip()
-            if not stripped or stripped.startswith("-"):
+            if not stripped:
+                table_done = bool(rows)
                 continue
-            if stripped.startswith("<") or not re.match(r"^\s*-?\d", row):
-                if not rows:
-                    raise WindFormatError(path, i + j + 2, f"garbled line in sounding table: {stripped[:40]!r}")
-                table_done = True                        # the table ends; station information may follow
+            if stripped.startswith("-") and not re.match(r"^-?\d", stripped):
                 continue
+            if stripped.startswith("<") or "Station" in row:
+                table_done = bool(rows)                  # the table ends; station information may follow
+                continue
+            if not re.match(r"^\s*-?\d", row):
+                raise WindFormatError(path, i + j + 2, f"garbled line in sounding table: {stripped[:40]!r}")
             rows.append((i + j + 2, row))
         if not rows:
             raise WindFormatError(path, i + 1, "sounding with no data rows (truncated?)")
@@ -112,8 +121,14 @@ def parse_uwyo_csv(text, path="<uwyo-csv>"):
     station, when = None, None
     m = NAME.search(Path(path).name)
     if m:
-        station, when = m.group("station"), datetime.strptime(m.group("time"), "%Y%m%d%H")
+        try:
+            station, when = m.group("station"), datetime.strptime(m.group("time"), "%Y%m%d%H")
+        except ValueError:
+            raise WindFormatError(path, None, f"file name time {m.group('time')!r} is not a valid YYYYMMDDHH") from None
     if "hght" in header:
+        missing = [c for c in ("drct", "sknt") if c not in header]
+        if missing:
+            raise WindFormatError(path, 1, f"CSV header lacks {', '.join(c.upper() for c in missing)}")
         ih, idir, ispd = header.index("hght"), header.index("drct"), header.index("sknt")
         scale, ilat, ilon, itime = KNOT, None, None, None
         body = rows[1:]
@@ -125,8 +140,9 @@ def parse_uwyo_csv(text, path="<uwyo-csv>"):
             raise WindFormatError(path, 1, f"CSV header lacks {', '.join(n for n in need if n not in header)}")
         ih, idir, ispd = (header.index(n) for n in need)
         scale = 1.0
-        ilat = header.index("latitude") if "latitude" in header else None
-        ilon = header.index("longitude") if "longitude" in header else None
+        both = "latitude" in header and "longitude" in header
+        ilat = header.index("latitude") if both else None
+        ilon = header.index("longitude") if both else None
         itime = header.index("time") if "time" in header else None
         body = rows[1:]
     if station is None:
@@ -139,6 +155,8 @@ def parse_uwyo_csv(text, path="<uwyo-csv>"):
                 lat, lon = float(r[ilat]), float(r[ilon])
             if itime is not None and k == 2:
                 when = datetime.strptime(r[itime].strip()[:19], "%Y-%m-%d %H:%M:%S")
+            if not all(np.isfinite(v) or np.isnan(v) for v in vals) or any(np.isinf(vals)):
+                raise ValueError
         except (ValueError, IndexError):
             raise WindFormatError(path, k, f"garbled or partial CSV row: {','.join(r)[:60]!r}") from None
         h.append(vals[0])

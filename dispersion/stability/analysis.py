@@ -150,16 +150,14 @@ def _concatenate(parts):
     first = parts[0]
     roots = Roots(cat([p.roots.values for p in parts]), cat([p.roots.labels for p in parts]), first.roots.names)
     margins = Margins(*[cat([getattr(p.margins, f) for p in parts]) for f in Margins.__dataclass_fields__])
-    keep = first.omega is not None
-    width = max(p.omega.shape[1] for p in parts) if keep else 0
-    pad = lambda a, fill: np.pad(a, ((0, 0), (0, width - a.shape[1])), constant_values=fill)
+    keep = first.omega is not None          # every block has the same grid width (frequency_grid)
     return StabilityResult(
         roots, cat([p.open_loop_poles for p in parts]), margins,
         cat([p.open_loop_rhp_poles for p in parts]), cat([p.closed_loop_rhp_roots for p in parts]),
         cat([p.encirclements for p in parts]), cat([p.complex_gain_margin for p in parts]),
         cat([p.complex_gain_margin_omega for p in parts]),
-        cat([pad(p.omega, np.nan) for p in parts]) if keep else None,
-        cat([pad(p.response, np.nan) for p in parts]) if keep else None)
+        cat([p.omega for p in parts]) if keep else None,
+        cat([p.response for p in parts]) if keep else None)
 
 
 def _perturbed_loops(condition, variates_):

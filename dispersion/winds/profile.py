@@ -1,6 +1,6 @@
 """One measured wind profile, normalised, and the conversions every reader needs."""
 import hashlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from datetime import datetime, timezone
 
 import numpy as np
@@ -107,7 +107,6 @@ class Profile:
     source_file: str = ""
     source_line: int = 0
     format: str = ""
-    notes: list = field(default_factory=list)
 
     def __post_init__(self):
         if self.time_utc.tzinfo is None:

@@ -65,7 +65,7 @@ def import_files(paths, store, config=QCConfig()):
         ``snapshot``.
     """
     from dispersion.errors import WindFormatError
-    from dispersion.winds.formats import detect_format, parse, read_text
+    from dispersion.winds.formats import read_file
 
     files = []
     for path in map(Path, paths):
@@ -76,9 +76,7 @@ def import_files(paths, store, config=QCConfig()):
     per_file, profiles = [], []
     for f in files:
         try:
-            text = read_text(f)
-            fmt = detect_format(text, f)
-            got = parse(fmt, text, f)
+            fmt, got = read_file(f)
             per_file.append({"path": str(f), "format": fmt, "profiles": len(got)})
             profiles.extend(got)
         except WindFormatError as e:

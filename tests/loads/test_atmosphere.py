@@ -28,8 +28,7 @@ def test_vectorised_continuous_and_dynamic_pressure():
     z = np.linspace(0, 86000, 8601)
     t, p, rho, a = standard_atmosphere(z)
     assert np.all(np.diff(p) < 0) and np.max(np.abs(np.diff(t))) < 0.1     # continuous across layer bases
-    # the monograph's max-q: V = 1709 ft/s; q = rho V^2/2 at 11 km is about 28 kPa (~600 psf)
-    q = dynamic_pressure(11000.0, 1709 * 0.3048)
-    assert q == pytest.approx(0.5 * standard_atmosphere(11000.0)[2] * (1709 * 0.3048) ** 2)
+    # with the table's density at 10 km (0.41351 kg/m^3): q = 0.5 x 0.41351 x 300^2 = 18,608 Pa
+    assert dynamic_pressure(10000.0, 300.0) == pytest.approx(0.5 * 0.41351 * 300.0**2, rel=1e-4)
     with pytest.raises(ValueError):
         standard_atmosphere(90000.0)

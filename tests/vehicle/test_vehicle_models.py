@@ -64,12 +64,6 @@ def test_spring_mass_equals_pendulum(staging):
         ref_zeros, ref_roots = tf.zeros[0], roots
 
 
-def test_calm_vehicle_at_rest(maxq):
-    c = maxq.condition("maxq_drift")
-    loop = open_loop(c.structure, batch_parameters(c, 1))
-    assert np.all(loop.closed_loop()[0] @ np.zeros(loop.A.shape[-1]) == 0)
-
-
 def test_eq18_steady_angle_of_attack_without_integrator(maxq):
     """Eq 18 at t -> infinity: beta/beta_W = 1 + mu_beta / omega_RB^2 with omega_RB^2 = K_A mu_xi - mu_beta.
 

@@ -66,8 +66,8 @@ def detect_format(text, path="<text>"):
                                    "TEXT:CSV, SHARPpy %RAW% or a CSV with an altitude_<unit> column)")
 
 
-def read_profiles(path, format=None):
-    """Read every profile in a file.
+def read_file(path, format=None):
+    """Read every profile in a file, and say which reader did.
 
     Parameters
     ----------
@@ -78,11 +78,17 @@ def read_profiles(path, format=None):
 
     Returns
     -------
-    list of Profile
+    format : str
+    profiles : list of Profile
     """
     text = read_text(path)
     name = format or detect_format(text, path)
-    return parse(name, text, path)
+    return name, parse(name, text, path)
+
+
+def read_profiles(path, format=None):
+    """Every profile in a file (:func:`read_file` without the format name)."""
+    return read_file(path, format)[1]
 
 
 def parse(name, text, path):

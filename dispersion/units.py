@@ -23,6 +23,10 @@ DIMENSIONS = {
     "1/time": (0, 0, -1),
     "1/time^2": (0, 0, -2),
     "angle/acceleration": (-1, 0, 2),
+    "area": (2, 0, 0),
+    "volume": (3, 0, 0),
+    "pressure": (-1, 1, -2),
+    "moment": (2, 1, -2),
 }
 
 UNIT_SYSTEMS = {
@@ -66,4 +70,8 @@ class UnitSystem:
             "1/time": "1/s",
             "1/time^2": "1/s^2",
             "angle/acceleration": f"rad/({length}/s^2)",
+            "area": f"{length}^2",
+            "volume": f"{length}^3",
+            "pressure": f"{force}/{length}^2",
+            "moment": f"{force}*{length}",
         }[dimension]

@@ -11,7 +11,7 @@ from dispersion.errors import DispersionError
 
 
 def build_parser():
-    from dispersion.cli import analyze, winds
+    from dispersion.cli import analyze, fly, winds
 
     parser = argparse.ArgumentParser(
         prog="dispersion",
@@ -20,6 +20,7 @@ def build_parser():
     parser.add_argument("--debug", action="store_true", help="show tracebacks for errors")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     analyze.register(sub)
+    fly.register(sub)
     winds.register(sub)
     return parser
 

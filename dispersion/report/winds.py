@@ -1,27 +1,13 @@
 """Plots of wind profiles."""
-import os
-import tempfile
-from pathlib import Path
-
 import numpy as np
 
-from dispersion.errors import DispersionError
+from dispersion.report.figures import pyplot, save_figure
 from dispersion.winds.profile import speed_direction
-
-
-def _pyplot():
-    try:
-        import matplotlib
-    except ImportError:
-        raise DispersionError("plots need matplotlib: pip install 'dispersion[plot]'") from None
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
 
 
 def plot_profile(altitude_m, u_ms, v_ms, title, path):
     """PNG of u, v and speed, direction against altitude, written atomically to ``path``."""
-    plt = _pyplot()
+    plt = pyplot()
     z = np.asarray(altitude_m) / 1000.0
     speed, direction = speed_direction(u_ms, v_ms)
     fig, (a, b, c) = plt.subplots(1, 3, figsize=(10, 5), sharey=True)
@@ -41,18 +27,4 @@ def plot_profile(altitude_m, u_ms, v_ms, title, path):
         ax.grid(alpha=0.3)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    path = Path(path)
-    if not path.parent.is_dir():
-        plt.close(fig)
-        raise DispersionError(f"cannot write {path}: no directory {path.parent}")
-    fd, tmp = tempfile.mkstemp(suffix=".png", dir=path.parent)
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=110)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    finally:
-        plt.close(fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
+    return save_figure(fig, path)

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from dispersion.errors import ScenarioError
+from dispersion.scenario.ascent import parse_ascent
 from dispersion.scenario.schema import (
     CONDITION_KEYS, CORRELATION, FILTER, LOAD_RELIEF, MODE_SECTIONS, REQUIRED,
     SECTIONS, TOLERANCE,
@@ -103,6 +104,7 @@ class Scenario:
     tolerances: tuple
     correlations: tuple
     raw: dict = field(repr=False, compare=False)
+    ascent: object = None              # Ascent (dispersion.scenario.ascent) or None
 
     def condition(self, name=None):
         """The named condition, or the first one when ``name`` is None."""
@@ -154,9 +156,9 @@ def read_scenario(path):
 def parse_scenario(doc, path="<scenario>", content_hash=""):
     """Validate an already-parsed TOML document (see :func:`read_scenario`)."""
     p = _Parser(str(path))
-    unknown = set(doc) - {"scenario", "condition", "tolerances", "correlation"}
+    unknown = set(doc) - {"scenario", "condition", "tolerances", "correlation", "ascent"}
     if unknown:
-        p.fail(sorted(unknown)[0], "unknown top-level key; expected scenario, condition, tolerances, correlation")
+        p.fail(sorted(unknown)[0], "unknown top-level key; expected scenario, condition, tolerances, correlation, ascent")
     head = p.table(doc, "scenario", "scenario", required=True)
     p.only(head, "scenario", {"name", "description", "units", "source"})
     units = head.get("units")
@@ -187,8 +189,11 @@ def parse_scenario(doc, path="<scenario>", content_hash=""):
 
     tolerances = p.tolerances(doc.get("tolerances", {}), conditions, unit_system)
     correlations = p.correlations(doc.get("correlation", []), tolerances)
+    ascent = None
+    if "ascent" in doc:
+        ascent = parse_ascent(p, doc["ascent"], conditions, unit_system, parameter_dimension, parameter_check)
     return Scenario(str(path), name, head.get("description", ""), unit_system, content_hash,
-                    conditions, tolerances, correlations, doc)
+                    conditions, tolerances, correlations, doc, ascent)
 
 
 def _merge(base, over):

@@ -146,3 +146,38 @@ CORRELATION = {
 
 SECTIONS = {"rigid_body": RIGID_BODY, "actuator": ACTUATOR, "autopilot": AUTOPILOT, "sensors": SENSORS}
 MODE_SECTIONS = {"slosh": SLOSH, "bending": BENDING}
+
+# The nominal ascent of a fly-through (monograph sections 4.3.2.2, 4.3.2.2.4).
+# Keys ending in _deg are degrees; every other angle is in radians.
+ASCENT = {
+    "condition": Field(None, "the [[condition]] flown: its structure and every parameter the table does not schedule", REQUIRED, "str"),
+    "description": Field(None, "free text", None, "str"),
+    "azimuth_deg": Field("-", "flight azimuth, clockwise from north [deg]: splits the wind into pitch and yaw planes", 90.0, "finite"),
+    "reference_area": Field("area", "aerodynamic reference area S: F_alpha = q S C_N_alpha", None, "positive"),
+    "engine_deflection_limit_deg": Field("-", "engine deflection limit in each plane [deg] (section 3.2.1)", REQUIRED, "positive"),
+    "integrator_limit_deg": Field("-", "limit of the integrator output, in degrees of engine command (section 3.2.2)", None, "positive"),
+    "q_alpha_limit_deg": Field("pressure", "allowable q alpha, in pressure x degrees (e.g. psf-deg)", None, "positive"),
+    "min_velocity": Field("velocity", "the fly-through starts when V reaches this: on the pad w/V is no angle of attack", None, "positive"),
+    "divergence_alpha_deg": Field("-", "a sample whose |alpha| exceeds this is ended and flagged divergent [deg]", 30.0, "positive"),
+    "step": Field("time", "integration step; by default from the fastest oscillatory closed-loop mode", None, "positive"),
+    "segment": Field("time", "longest interval over which the coefficients are held at their mid-interval values", 2.0, "positive"),
+}
+
+#: columns of [ascent.table] that are not model parameters; parameter paths of the condition may be columns too
+ASCENT_COLUMNS = {
+    "t": Field("time", "flight time [s], non-decreasing; a time given twice is a step change (gain switch)", REQUIRED, "nonnegative"),
+    "altitude": Field("length", "geometric altitude above mean sea level", REQUIRED, "finite"),
+    "flight_path_angle_deg": Field("-", "flight-path angle above the horizontal [deg]", REQUIRED, "finite"),
+    "dynamic_pressure": Field("pressure", "dynamic pressure q", REQUIRED, "nonnegative"),
+    "C_N_alpha": Field("-", "normal-force slope per radian; with reference_area gives F_alpha = q S C_N_alpha", None, "nonnegative"),
+}
+
+STATION = {
+    "name": Field(None, "station name", REQUIRED, "str"),
+    "x": Field("length", "station position (informational)", None, "finite"),
+    "allowable": Field("moment", "allowable bending moment (a number, or one per table row)", REQUIRED, "positive"),
+    "A": Field("volume", "load indicator: bending moment per unit q alpha [eq 196 simplified]", REQUIRED, "finite"),
+    "B": Field("moment", "load indicator: bending moment per radian of engine deflection", REQUIRED, "finite"),
+    "C_y": Field("mass*length", "inertial term: bending moment per unit lateral acceleration (minus sign applied)", 0.0, "finite"),
+    "C_psi": Field("inertia", "inertial term: bending moment per unit angular acceleration (minus sign applied)", 0.0, "finite"),
+}

@@ -153,6 +153,32 @@ class WindStore:
             flt = (ds.field("station") == station) if flt is None else flt & (ds.field("station") == station)
         return ds.dataset(files, schema=GRID_SCHEMA, format="parquet").to_table(filter=flt).to_pandas()
 
+    def grid_arrays(self, profile_ids):
+        """Profiles ``profile_ids`` on one shared altitude grid, in that order.
+
+        Returns
+        -------
+        altitude_m : ndarray, (G,)
+            The union of the profiles' grids.
+        u_ms, v_ms : ndarray, (N, G)
+            Beyond a profile's own bottom and top its end values hold.
+
+        Raises
+        ------
+        KeyError
+            Naming the first id that is not an accepted profile of the store.
+        """
+        ids = list(profile_ids)
+        frame = self.grid(sorted(set(ids)))
+        groups = {pid: g.sort_values("altitude_m") for pid, g in frame.groupby("profile_id")}
+        missing = [pid for pid in ids if pid not in groups]
+        if missing:
+            raise KeyError(missing[0])
+        z = np.unique(frame.altitude_m.to_numpy())
+        u = np.stack([np.interp(z, groups[i].altitude_m, groups[i].u_ms) for i in ids])
+        v = np.stack([np.interp(z, groups[i].altitude_m, groups[i].v_ms) for i in ids])
+        return z, u, v
+
     def snapshot(self):
         """Identifier of the store's content: a hash of its import ids (for result provenance)."""
         ids = sorted(p.name for p in (self.root / "imports").glob("*")) if (self.root / "imports").is_dir() else []

@@ -1,0 +1,449 @@
+"""Fly a batch of dispersed vehicles up through their wind profiles and record the loads.
+
+Monograph sections 3.3.3, 4.2.4 and 4.3.2.2: each sample has its own
+parameters and its own wind; both control planes are flown at once (the
+along-track wind in pitch, the cross-track wind in yaw) with the same
+vehicle, and the loads combine as vectors (section 3.3.3).
+
+Numerics: the flight is cut into segments (at most ``segment`` long, and
+cut at every gain or filter switch) over which the coefficients are held at
+their mid-segment values; each segment's closed loop is discretised exactly
+(:mod:`dispersion.loads.discretize`) with the wind angle of attack linear
+over a step. A step is then one batched matrix product that also yields
+the outputs. The nonlinearities act between steps:
+
+* engine deflection limit: the command beyond the limit is removed as a
+  held input over the step, and the engine stops at the limit;
+* integrator limit: the integrator state is clamped, so its output starts
+  back the moment its input changes sign (section 3.2.2, no memory);
+* a sample whose angle of attack passes ``divergence_alpha`` (or goes
+  non-finite) is ended and flagged, its peaks kept as they were.
+
+The wind angle of attack is ``alpha_w = w_n(h(t)) / V(t)`` (eq 1), with
+``w_n`` the wind component normal to the flight path: the cross-track wind
+in yaw, the along-track wind times sin(gamma) in pitch (a horizontal wind
+along a climbing flight path is partly a head or tail wind).
+"""
+import dataclasses
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from dispersion.errors import ModelError
+from dispersion.loads.discretize import discretize
+from dispersion.loads.system import flythrough_system
+from dispersion.loads.trajectory import (
+    apply_dispersion, flight_path, interpolate_rows, nominal_parameters, start_time,
+)
+from dispersion.winds.gusts import discrete_gust, in_plane_components
+
+#: largest step [s]; and steps per period of the fastest oscillatory closed-loop mode
+MAX_STEP = 0.025
+STEPS_PER_PERIOD = 16
+
+
+@dataclass
+class Winds:
+    """In-plane winds of a batch on one altitude grid.
+
+    Attributes
+    ----------
+    altitude_m : ndarray, (G,)
+        Increasing geometric altitudes [m].
+    along, cross : ndarray, (N, G)
+        Along-track (toward the flight direction) and cross-track (toward
+        the right) wind [m/s]. Beyond the grid the end values hold.
+    """
+
+    altitude_m: np.ndarray
+    along: np.ndarray
+    cross: np.ndarray
+
+    @property
+    def n(self):
+        return self.along.shape[0]
+
+
+def in_plane_winds(altitude_m, u_ms, v_ms, azimuth_deg):
+    """:class:`Winds` from east/north components (N, G) for a flight at ``azimuth_deg``."""
+    along, cross = in_plane_components(np.atleast_2d(u_ms), np.atleast_2d(v_ms), azimuth_deg)
+    return Winds(np.asarray(altitude_m, float), along, cross)
+
+
+def add_gusts(winds, base_m, amplitude_ms, half_wavelength_m, yaw_plane, sign=1.0):
+    """Superimpose one discrete 1 - cos gust per sample (eq 20 along altitude).
+
+    Parameters are per sample, (N,) or scalars; ``yaw_plane`` True puts the
+    gust in the cross-track wind, False in the along-track wind.
+    """
+    n = winds.n
+    b = lambda x: np.broadcast_to(np.asarray(x, float), (n,))[:, None]
+    g = np.broadcast_to(np.asarray(sign, float), (n,))[:, None] * discrete_gust(
+        winds.altitude_m[None, :], b(base_m), b(amplitude_ms), b(half_wavelength_m))
+    yaw = np.broadcast_to(np.asarray(yaw_plane, bool), (n,))[:, None]
+    return Winds(winds.altitude_m, winds.along + np.where(yaw, 0.0, g), winds.cross + np.where(yaw, g, 0.0))
+
+
+@dataclass
+class FlyResult:
+    """Per-sample loads of a fly-through (SI, radians; planes ordered pitch, yaw).
+
+    Peaks are over the whole flight, or up to the divergence of a divergent
+    sample. ``passed`` holds one boolean array per criterion; a criterion
+    without a limit in the scenario is absent.
+    """
+
+    max_q_alpha: np.ndarray
+    max_q_alpha_time: np.ndarray
+    max_q_alpha_altitude: np.ndarray
+    max_q_alpha_plane: np.ndarray
+    max_alpha: np.ndarray
+    max_alpha_plane: np.ndarray
+    max_engine_deflection: np.ndarray
+    max_engine_deflection_plane: np.ndarray
+    engine_limited: np.ndarray
+    integrator_limited: np.ndarray
+    bending_moment_ratio: np.ndarray         # (N, S)
+    bending_moment_ratio_time: np.ndarray    # (N, S)
+    drift: np.ndarray                        # (N, 2) lateral displacement at the end (or at divergence)
+    divergent: np.ndarray
+    divergence_time: np.ndarray
+    passed: dict
+    stations: tuple
+    engine_limit: float
+    q_alpha_limit: object
+    step: float
+    segments: int
+    start_time: float
+    end_time: float
+    histories: dict = field(default_factory=dict)
+
+    @property
+    def max_bending_moment_ratio(self):
+        """Largest ratio over all stations, (N,); 0 without stations."""
+        r = self.bending_moment_ratio
+        return r.max(axis=1) if r.shape[1] else np.zeros(r.shape[0])
+
+    @property
+    def all_passed(self):
+        """True where every criterion holds, (N,)."""
+        out = np.ones(self.max_q_alpha.shape[0], bool)
+        for flags in self.passed.values():
+            out &= flags
+        return out
+
+
+def choose_step(ascent, condition, t0, t1):
+    """Step from the fastest oscillatory closed-loop mode of the nominal flight.
+
+    The discretisation is exact, so the step is not limited by stability; it
+    must sample the fastest oscillation finely enough to catch its peaks:
+    ``STEPS_PER_PERIOD`` steps a period, and at most ``MAX_STEP``.
+    """
+    fastest = 0.0
+    for t in np.linspace(t0, t1, 16):
+        sys = flythrough_system(_structure(ascent, condition, t), _batch(nominal_parameters(ascent, condition, t), 1))
+        lam = np.linalg.eigvals(sys.A[0])
+        osc = lam[np.abs(lam.imag) > 1e-6 * np.abs(lam)]
+        if osc.size:
+            fastest = max(fastest, float(np.abs(osc).max()))
+    return MAX_STEP if fastest == 0 else min(MAX_STEP, 2 * np.pi / (STEPS_PER_PERIOD * fastest))
+
+
+def fly_through(ascent, condition, winds, factors=None, step=None, segment=None, histories=()):
+    """Fly ``winds.n`` samples through the ascent of ``condition``.
+
+    Parameters
+    ----------
+    ascent : Ascent
+    condition : Condition
+        Structure and constant parameters (usually the ascent's own).
+    winds : Winds
+        One in-plane wind profile per sample (:func:`in_plane_winds`, :func:`add_gusts`).
+    factors : dict, optional
+        Per-sample departures from the condition
+        (:func:`~dispersion.loads.trajectory.dispersion_factors`); none: every
+        sample is the nominal vehicle.
+    step, segment : float, optional
+        Override the ascent's step and segment length [s].
+    histories : sequence of int
+        Samples whose full time histories to keep.
+
+    Returns
+    -------
+    FlyResult
+    """
+    factors = factors or {}
+    N = winds.n
+    t0, t1 = start_time(ascent), float(ascent.time[-1])
+    if t1 <= t0:
+        raise ModelError("the ascent table ends before the vehicle reaches min_velocity")
+    h = step or ascent.step or choose_step(ascent, condition, t0, t1)
+    K = max(1, int(np.ceil((t1 - t0) / h - 1e-9)))
+    h = (t1 - t0) / K
+    times = t0 + h * np.arange(K + 1)
+    path = flight_path(ascent, times)
+    aw = _WindInput(winds, path)
+    st = _StationCoefficients(ascent, times)
+    edges = _segment_edges(ascent, times, segment or ascent.segment)
+    lim = ascent.engine_limit
+    peaks = _Peaks(N, len(ascent.stations), histories)
+    alive = ascent.divergence_alpha
+
+    bufs = M = sysm = None
+    for a, b in zip(edges[:-1], edges[1:]):
+        tm = 0.5 * (times[a] + times[b])
+        p = apply_dispersion(nominal_parameters(ascent, condition, tm), factors, N)
+        sysm = flythrough_system(_structure(ascent, condition, tm), p)
+        n = sysm.A.shape[-1]
+        if bufs is None:
+            rows = _output_rows(sysm, st.inertial)
+            width = n + max(2, len(rows))
+            bufs = [np.zeros((N, width, 2)), np.zeros((N, width, 2))]
+        M, Gd = _step_matrix(sysm, rows, h, width)
+        zmax = _integrator_bound(ascent, p, sysm)
+        ix, iz, ixd = sysm.index["xi"], sysm.index.get("integrator"), sysm.index.get("xi_dot")
+        W = aw.block(a, b + 2)
+        X = bufs[0]
+        X[:, n], X[:, n + 1] = W[0], W[1]
+        for j, k in enumerate(range(a, b)):
+            # ping-pong: Y holds x_{k+1} on top and the outputs at k below, where the next inputs go
+            X, Y = bufs
+            np.matmul(M, X, out=Y)
+            out = Y[:, n:n + len(rows)].transpose(1, 2, 0).copy()     # (rows, plane, N): fast elementwise
+            peaks.record(k, path, st, out, X[:, ix].T.copy(), X, sysm)
+            cmd = out[1]
+            over = np.abs(cmd) > lim
+            if over.any():
+                excess = cmd - np.clip(cmd, -lim, lim)
+                Y[:, :n] -= Gd[:, :, None] * excess.T[:, None, :]
+                peaks.engine_limited |= over.any(axis=0)
+                if ixd is None:                 # first-order actuator: rounding can pass the stop
+                    np.clip(Y[:, ix], -lim, lim, out=Y[:, ix])
+            if ixd is not None:
+                xi = Y[:, ix]
+                stop = np.abs(xi) > lim
+                if stop.any():
+                    Y[:, ixd] = np.where(stop & (Y[:, ixd] * xi > 0), 0.0, Y[:, ixd])
+                    Y[:, ix] = np.clip(xi, -lim, lim)
+            if zmax is not None:
+                z = Y[:, iz]
+                clamp = np.abs(z) > zmax[:, None]
+                if clamp.any():
+                    Y[:, iz] = np.clip(z, -zmax[:, None], zmax[:, None])
+                    peaks.integrator_limited |= clamp.any(axis=1)
+            bad = ~(np.abs(out[0]) <= alive)              # also catches NaN
+            if bad.any():
+                bad = bad.any(axis=0)
+                peaks.diverge(bad, times[k], X[:, sysm.index["y"]] if "y" in sysm.index else np.zeros((N, 2)))
+                Y[bad] = 0.0
+            Y[:, n], Y[:, n + 1] = W[j + 1], W[j + 2]
+            bufs.reverse()
+        bufs[0][:, n:] = 0.0
+    # the state at the last time has no step after it; its outputs use the last segment
+    X, Y = bufs
+    X[:, n], X[:, n + 1] = aw.block(len(times) - 1, len(times))[0], 0.0
+    np.matmul(M, X, out=Y)
+    peaks.record(len(times) - 1, path, st, Y[:, n:n + len(rows)].transpose(1, 2, 0).copy(), X[:, ix].T.copy(), X, sysm)
+    return peaks.result(ascent, times, path, h, len(edges) - 1, X, sysm)
+
+
+def _structure(ascent, condition, t):
+    """The condition's structure with the filter in force at time ``t``."""
+    zpk = condition.structure.filter_zpk
+    for t_switch, f in ascent.filters:
+        if t >= t_switch:
+            zpk = f
+    return dataclasses.replace(condition.structure, filter_zpk=zpk)
+
+
+def _batch(params, n):
+    return {k: np.full(n, v) for k, v in params.items()}
+
+
+def _output_rows(sysm, inertial):
+    rows = ["alpha", "command"]
+    if inertial:
+        rows += ["lateral_acceleration", "angular_acceleration"]
+    return rows
+
+
+def _step_matrix(sysm, rows, h, width):
+    """``[[Phi, G0, G1], [C, D_w, 0]]`` (N, width, width) and G_d (N, n) of one segment.
+
+    Square, so that the product's lower rows (outputs) can take the next inputs.
+    """
+    Phi, G0, G1, Gd = discretize(sysm.A, sysm.B_w, sysm.B_d, h)
+    N, n = G0.shape
+    M = np.zeros((N, width, width))
+    M[:, :n, :n] = Phi
+    M[:, :n, n] = G0
+    M[:, :n, n + 1] = G1
+    for i, r in enumerate(rows):
+        C, D_w = sysm.outputs[r]
+        M[:, n + i, :n] = C
+        M[:, n + i, n] = D_w
+    return M, Gd
+
+
+def _integrator_bound(ascent, p, sysm):
+    """Bound on the integrator state: the output K_A K_I z is limited (section 3.2.2)."""
+    if ascent.integrator_limit is None or "integrator" not in sysm.index:
+        return None
+    return ascent.integrator_limit / (p["autopilot.K_A"] * p["autopilot.K_I"])
+
+
+def _segment_edges(ascent, times, segment):
+    """Step indices where segments start, including 0 and K: every switch, then at most ``segment`` apart."""
+    h, K = times[1] - times[0], len(times) - 1
+    t = ascent.time
+    switches = [t[i] for i in range(1, len(t)) if t[i] == t[i - 1]] + [f[0] for f in ascent.filters]
+    cuts = sorted({0, K} | {int(round((s - times[0]) / h)) for s in switches if 0 < (s - times[0]) / h < K})
+    edges = [0]
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        pieces = max(1, int(np.ceil((b - a) * h / segment - 1e-9)))
+        edges += [a + round((b - a) * j / pieces) for j in range(1, pieces + 1)]
+    return sorted(set(edges))
+
+
+class _WindInput:
+    """Wind angle of attack per step, (N, 2) for pitch and yaw (module notes)."""
+
+    def __init__(self, winds, path):
+        z = winds.altitude_m
+        hk = np.clip(path["altitude"], z[0], z[-1])
+        self.i = np.clip(np.searchsorted(z, hk, side="right") - 1, 0, len(z) - 2)
+        self.f = (hk - z[self.i]) / (z[self.i + 1] - z[self.i])
+        self.along = np.ascontiguousarray(winds.along.T)          # (G, N): a step reads rows
+        self.cross = np.ascontiguousarray(winds.cross.T)
+        self.scale_pitch = path["sin_gamma"] / path["V"]
+        self.scale_yaw = 1.0 / path["V"]
+
+    def block(self, a, b):
+        """alpha_w at steps a..b-1, (b - a, N, 2); steps past the last time repeat it."""
+        k = np.minimum(np.arange(a, b), len(self.i) - 1)
+        i, f = self.i[k], self.f[k, None]
+        out = np.empty((b - a, self.along.shape[1], 2))
+        out[..., 0] = (self.along[i] * (1 - f) + self.along[i + 1] * f) * self.scale_pitch[k, None]
+        out[..., 1] = (self.cross[i] * (1 - f) + self.cross[i + 1] * f) * self.scale_yaw[k, None]
+        return out
+
+
+class _StationCoefficients:
+    """Load-indicator coefficients and allowables at each step, (K + 1, S)."""
+
+    def __init__(self, ascent, times):
+        s = ascent.stations
+        col = lambda key: (np.stack([interpolate_rows(ascent.time, getattr(x, key), times) for x in s], axis=1)
+                           if s else np.zeros((len(times), 0)))
+        self.A, self.B, self.C_y, self.C_psi, self.allowable = (col(k) for k in ("A", "B", "C_y", "C_psi", "allowable"))
+        self.inertial = bool(s) and (np.any(self.C_y) or np.any(self.C_psi))
+
+
+class _Peaks:
+    """Running peaks of a batch, updated once per step without a loop over samples.
+
+    Arrays are (plane, N) or (station, N): the sample axis last keeps the
+    per-step elementwise work contiguous.
+    """
+
+    def __init__(self, N, S, histories):
+        self.qa = np.zeros(N)
+        self.qa_k = np.zeros(N, int)
+        self.qa_plane = np.zeros((2, N))
+        self.alpha = np.zeros(N)
+        self.alpha_plane = np.zeros((2, N))
+        self.xi = np.zeros(N)
+        self.xi_plane = np.zeros((2, N))
+        self.bm = np.zeros((S, N))
+        self.bm_k = np.zeros((S, N), int)
+        self.engine_limited = np.zeros(N, bool)
+        self.integrator_limited = np.zeros(N, bool)
+        self.divergent = np.zeros(N, bool)
+        self.divergence_time = np.full(N, np.nan)
+        self.drift_at_divergence = np.zeros((N, 2))
+        self.frozen = {}
+        self.hist_index = np.asarray(histories, int)
+        self.hist = {}
+
+    _PEAKS = ("qa", "qa_k", "qa_plane", "alpha", "alpha_plane", "xi", "xi_plane", "bm", "bm_k")
+
+    def record(self, k, path, st, out, xi, X, sysm):
+        """Peaks at step k from the outputs ``out`` (rows, plane, N) and engine angles ``xi`` (plane, N)."""
+        q = path["dynamic_pressure"][k]
+        alpha = out[0]
+        abs_alpha = np.abs(alpha)
+        total = np.sqrt(alpha[0] ** 2 + alpha[1] ** 2)
+        qa = q * total
+        np.copyto(self.qa_k, k, where=qa > self.qa)
+        np.maximum(self.qa, qa, out=self.qa)
+        np.maximum(self.qa_plane, q * abs_alpha, out=self.qa_plane)
+        np.maximum(self.alpha, total, out=self.alpha)
+        np.maximum(self.alpha_plane, abs_alpha, out=self.alpha_plane)
+        np.maximum(self.xi, np.sqrt(xi[0] ** 2 + xi[1] ** 2), out=self.xi)
+        np.maximum(self.xi_plane, np.abs(xi), out=self.xi_plane)
+        ratio = None
+        if self.bm.shape[0]:
+            bm = (st.A[k] * q)[:, None, None] * alpha + st.B[k][:, None, None] * xi      # (S, plane, N)
+            if st.inertial:
+                bm -= st.C_y[k][:, None, None] * out[2] + st.C_psi[k][:, None, None] * out[3]
+            ratio = np.sqrt(bm[:, 0] ** 2 + bm[:, 1] ** 2) / st.allowable[k][:, None]
+            np.copyto(self.bm_k, k, where=ratio > self.bm)
+            np.maximum(self.bm, ratio, out=self.bm)
+        if self.hist_index.size:
+            self.keep(out, xi, qa, ratio, X, sysm)
+
+    def keep(self, out, xi, qa, ratio, X, sysm):
+        """Append this step of the kept samples' histories, each (H, 2) or (H, S)."""
+        j = self.hist_index
+        ce, ce_w = sysm.outputs["error"]
+        n = ce.shape[1]
+        error = np.einsum("hn,hnp->hp", ce[j], X[j, :n]) + ce_w[j, None] * X[j, n]
+        for key, value in (("error", error), ("alpha", out[0][:, j].T), ("engine_deflection", xi[:, j].T),
+                           ("q_alpha", qa[j]), ("command", out[1][:, j].T), ("psi", X[j, sysm.index["psi"]]),
+                           ("wind_angle_of_attack", X[j, n]),
+                           ("integrator", X[j, sysm.index["integrator"]] if "integrator" in sysm.index else None),
+                           ("bending_moment_ratio", None if ratio is None else ratio[:, j].T)):
+            if value is not None:
+                self.hist.setdefault(key, []).append(np.array(value))
+
+    def diverge(self, bad, t, y):
+        new = bad & ~self.divergent
+        if not new.any():
+            return
+        self.drift_at_divergence[new] = y[new]
+        for key in self._PEAKS:
+            current = getattr(self, key)
+            self.frozen.setdefault(key, current.copy())[..., new] = current[..., new]
+        self.divergent |= new
+        self.divergence_time[new] = t
+
+    def result(self, ascent, times, path, h, segments, X, sysm):
+        get = lambda key: (np.where(self.divergent, self.frozen[key], getattr(self, key)).T
+                           if key in self.frozen else getattr(self, key).T)
+        qa, k = get("qa"), get("qa_k")
+        bm = get("bm")
+        xi_plane = get("xi_plane")
+        drift = X[:, sysm.index["y"]] if "y" in sysm.index else np.zeros((qa.shape[0], 2))
+        passed = {"stable": ~self.divergent,
+                  "engine_deflection": ~self.engine_limited & (xi_plane.max(axis=1) < ascent.engine_limit)}
+        if ascent.q_alpha_limit is not None:
+            passed["q_alpha"] = qa <= ascent.q_alpha_limit
+        if bm.shape[1]:
+            passed["bending_moment"] = (bm <= 1.0).all(axis=1)
+        histories = {}
+        if self.hist_index.size:
+            histories = {key: np.stack(v) for key, v in self.hist.items()}
+            histories.update(time=times, altitude=path["altitude"], dynamic_pressure=path["dynamic_pressure"],
+                             samples=self.hist_index)
+        return FlyResult(
+            max_q_alpha=qa, max_q_alpha_time=times[k], max_q_alpha_altitude=path["altitude"][k],
+            max_q_alpha_plane=get("qa_plane"), max_alpha=get("alpha"), max_alpha_plane=get("alpha_plane"),
+            max_engine_deflection=get("xi"), max_engine_deflection_plane=xi_plane,
+            engine_limited=self.engine_limited.copy(), integrator_limited=self.integrator_limited.copy(),
+            bending_moment_ratio=bm, bending_moment_ratio_time=times[get("bm_k")],
+            drift=np.where(self.divergent[:, None], self.drift_at_divergence, drift),
+            divergent=self.divergent.copy(), divergence_time=self.divergence_time,
+            passed=passed, stations=tuple(s.name for s in ascent.stations), engine_limit=ascent.engine_limit,
+            q_alpha_limit=ascent.q_alpha_limit, step=h, segments=segments,
+            start_time=float(times[0]), end_time=float(times[-1]), histories=histories)

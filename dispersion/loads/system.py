@@ -1,0 +1,116 @@
+"""The closed loop a fly-through integrates, with the inputs its nonlinearities need.
+
+The vehicle (:func:`~dispersion.vehicle.assembly.plant_descriptor`) and the
+autopilot (:func:`~dispersion.vehicle.assembly.autopilot_controller`) are
+closed through the error ``e = -feedback`` (psi_c = 0: the nominal attitude
+program is the reference). Two inputs drive it: the wind angle of attack
+alpha_w (eq 1) and the command excess ``d = xi_c - sat(xi_c)`` that the
+engine deflection limit removes (section 3.2.1), so the plant sees
+``xi_c - d``. With the drift terms of eq 1 a lateral displacement state
+``y`` (y' = v) is appended.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+from dispersion.vehicle.assembly import autopilot_controller, plant_descriptor
+
+
+@dataclass
+class FlySystem:
+    """``x' = A x + B_w alpha_w + B_d d`` for a batch, with named outputs.
+
+    Attributes
+    ----------
+    A : ndarray, (N, n, n)
+    B_w, B_d : ndarray, (N, n)
+    outputs : dict of str to (C (N, n), D_w (N,))
+        ``alpha``, ``command`` (xi_c before the limit), ``error`` (e, the
+        input of the autopilot and its integrator), ``lateral_acceleration``
+        (y_b) and ``angular_acceleration`` (psi''), each ``C x + D_w alpha_w``
+        with d = 0.
+    index : dict of str to int
+        States read directly: ``psi``, ``xi``, ``xi_dot`` (servo), ``v``,
+        ``y``, ``integrator`` (when K_I != 0).
+    """
+
+    A: np.ndarray
+    B_w: np.ndarray
+    B_d: np.ndarray
+    outputs: dict
+    index: dict
+    names: tuple
+
+
+def flythrough_system(structure, p):
+    """Assemble the closed loop of a batch of parameter sets.
+
+    Parameters
+    ----------
+    structure : Structure
+        With ``infinite_velocity`` (eq 4) there is no drift and no ``y``.
+    p : dict of str to ndarray
+        SI parameters, each (N,).
+
+    Returns
+    -------
+    FlySystem
+    """
+    desc = plant_descriptor(structure, p)
+    Ap, Bp, Bwp = desc.standard()
+    cp, dp, dwp = desc.output("feedback", Ap, Bp, Bwp)
+    k = autopilot_controller(structure, p)
+    N, n_p = Ap.shape[:2]
+    m = k.A.shape[-1]
+    drift = "v" in desc.layout.names
+    n = n_p + m + drift                   # + drift y
+    # e = -(cp xp + dp u + dwp aw), u = Ck xk + Dk e - d  =>  e = g (-(cp xp + dp Ck xk + dwp aw) + dp d)
+    g = 1.0 / (1.0 + dp * k.D)
+    Ce = np.zeros((N, n))
+    Ce[:, :n_p] = -g[:, None] * cp
+    Ce[:, n_p:n_p + m] = -(g * dp)[:, None] * k.C
+    Ce_w, Ce_d = -g * dwp, g * dp
+    Cu = k.D[:, None] * Ce
+    Cu[:, n_p:n_p + m] += k.C
+    Cu_w, Cu_d = k.D * Ce_w, k.D * Ce_d
+
+    Bp_full = np.zeros((N, n))
+    Bp_full[:, :n_p] = Bp
+    Bk_full = np.zeros((N, n))
+    Bk_full[:, n_p:n_p + m] = k.B
+    A = np.zeros((N, n, n))
+    A[:, :n_p, :n_p] = Ap
+    A[:, n_p:n_p + m, n_p:n_p + m] = k.A
+    A += Bp_full[:, :, None] * Cu[:, None, :] + Bk_full[:, :, None] * Ce[:, None, :]
+    names = desc.layout.names + tuple(f"{lab}_{i}" for i, lab in enumerate(k.labels)) + ("y",) * drift
+    if drift:
+        A[:, n - 1, desc.layout.index("v")] = 1.0
+    B_w = np.zeros((N, n))
+    B_w[:, :n_p] = Bwp
+    B_w += Bp_full * Cu_w[:, None] + Bk_full * Ce_w[:, None]
+    B_d = Bp_full * (Cu_d - 1.0)[:, None] + Bk_full * Ce_d[:, None]
+
+    def closed(c, du, dw):
+        """Closed-loop row of a plant output ``c xp + du u + dw aw`` (with d = 0)."""
+        row = du[:, None] * Cu
+        row[:, :n_p] += c
+        return row, dw + du * Cu_w
+
+    zero = np.zeros(N)
+    alpha_c, _, alpha_w = desc.outputs["alpha"]
+    outputs = {
+        "alpha": closed(alpha_c, zero, alpha_w),
+        "command": (Cu, Cu_w),
+        "error": (Ce, Ce_w),
+        "lateral_acceleration": closed(*desc.output("lateral_acceleration", Ap, Bp, Bwp)),
+    }
+    psi_d = desc.layout.index("psi_dot")
+    outputs["angular_acceleration"] = closed(Ap[:, psi_d], Bp[:, psi_d], Bwp[:, psi_d])
+    index = {"psi": desc.layout.index("psi"), "xi": desc.layout.index("xi")}
+    if drift:
+        index.update(v=desc.layout.index("v"), y=n - 1)
+    if "xi_dot" in desc.layout.names:
+        index["xi_dot"] = desc.layout.index("xi_dot")
+    if structure.integrator:
+        index["integrator"] = n_p + k.labels.index("integrator")
+    return FlySystem(A, B_w, B_d, outputs, index, names)

@@ -1,0 +1,150 @@
+"""The nominal ascent as functions of flight time, and its dispersion per sample.
+
+Rows of the ``[ascent]`` table are joined linearly in time; a repeated time
+is a step change, taken at once. Altitude is a cubic Hermite curve through
+the rows with slope ``V sin(gamma)``, so the wind is read at heights
+consistent with the velocity history. ``F_alpha = q S C_N_alpha``,
+``mu_alpha = F_alpha l_alpha / I`` and ``mu_c = T_c l_c / I`` are derived
+per row (eq 4's definitions), which keeps the aerodynamic and control
+moments consistent with forces, arms and inertia along the whole flight.
+"""
+import numpy as np
+from scipy.interpolate import CubicHermiteSpline
+
+from dispersion.vehicle.parameters import rigid_body_coefficients
+
+#: parameters derived per row; a tolerance on them scales the derived history
+DERIVED = ("rigid_body.F_alpha", "rigid_body.mu_alpha", "rigid_body.mu_c")
+
+
+def interpolate_rows(row_time, values, t):
+    """Piecewise-linear interpolation with step changes at repeated row times.
+
+    At a repeated time the later row applies (the switch has happened).
+
+    Parameters
+    ----------
+    row_time : ndarray, (R,)
+        Non-decreasing; a value may appear twice.
+    values : ndarray, (R,) or (R, ...)
+    t : ndarray, (K,)
+
+    Returns
+    -------
+    ndarray, (K,) or (K, ...)
+    """
+    t = np.clip(np.asarray(t, float), row_time[0], row_time[-1])
+    i = np.clip(np.searchsorted(row_time, t, side="right") - 1, 0, len(row_time) - 2)
+    t0, t1 = row_time[i], row_time[i + 1]
+    span = t1 - t0
+    f = np.where(span > 0, (t - t0) / np.where(span > 0, span, 1.0), 1.0)
+    f = f.reshape(f.shape + (1,) * (np.ndim(values) - 1))
+    return values[i] * (1.0 - f) + values[i + 1] * f
+
+
+def altitude_curve(ascent):
+    """Altitude h(t) [m], C1 through the rows with dh/dt = V sin(gamma)."""
+    t = ascent.time
+    keep = np.concatenate([[True], np.diff(t) > 0])          # a switch row repeats its trajectory
+    rate = ascent.columns["rigid_body.V"] * np.sin(ascent.columns["flight_path_angle"])
+    return CubicHermiteSpline(t[keep], ascent.columns["altitude"][keep], rate[keep])
+
+
+def flight_path(ascent, t):
+    """Trajectory quantities at times ``t``: altitude, V, q, sin(gamma); each (K,)."""
+    cols = ascent.columns
+    gamma = interpolate_rows(ascent.time, cols["flight_path_angle"], t)
+    return {
+        "altitude": altitude_curve(ascent)(np.clip(t, ascent.time[0], ascent.time[-1])),
+        "V": interpolate_rows(ascent.time, cols["rigid_body.V"], t),
+        "dynamic_pressure": interpolate_rows(ascent.time, cols["dynamic_pressure"], t),
+        "sin_gamma": np.sin(gamma),
+    }
+
+
+def start_time(ascent):
+    """Where the fly-through begins: the first time V reaches ``min_velocity``."""
+    t, v = ascent.time, ascent.columns["rigid_body.V"]
+    vmin = ascent.min_velocity
+    if vmin is None or v[0] >= vmin:
+        return float(t[0])
+    k = int(np.argmax(v >= vmin))
+    return float(t[k - 1] + (vmin - v[k - 1]) * (t[k] - t[k - 1]) / (v[k] - v[k - 1]))
+
+
+def nominal_parameters(ascent, condition, t):
+    """Model parameters of ``condition`` scheduled at time ``t`` (a scalar), SI.
+
+    Returns
+    -------
+    dict of str to float
+        Every parameter of the condition, table columns replacing constants,
+        with F_alpha (when C_N_alpha is scheduled), mu_alpha and mu_c derived.
+    """
+    p = dict(condition.params)
+    for key in ascent.parameter_columns():
+        if key in p:
+            p[key] = float(interpolate_rows(ascent.time, ascent.columns[key], np.array([t]))[0])
+    q = float(interpolate_rows(ascent.time, ascent.columns["dynamic_pressure"], np.array([t]))[0])
+    if "C_N_alpha" in ascent.columns:
+        cn = float(interpolate_rows(ascent.time, ascent.columns["C_N_alpha"], np.array([t]))[0])
+        p["rigid_body.F_alpha"] = q * ascent.reference_area * cn
+    p.pop("rigid_body.mu_alpha", None)
+    p.pop("rigid_body.mu_c", None)
+    rb = rigid_body_coefficients({k: np.asarray(v) for k, v in p.items()})
+    p["rigid_body.mu_alpha"] = float(rb.mu_alpha)
+    p["rigid_body.mu_c"] = float(rb.mu_c)
+    return p
+
+
+def condition_reference(condition):
+    """The condition's own values of every parameter, with mu_alpha and mu_c derived when absent."""
+    ref = dict(condition.params)
+    rb = rigid_body_coefficients({k: np.asarray(v) for k, v in ref.items()})
+    ref.setdefault("rigid_body.mu_alpha", float(rb.mu_alpha))
+    ref.setdefault("rigid_body.mu_c", float(rb.mu_c))
+    return ref
+
+
+def dispersion_factors(samples, reference, relative):
+    """How each sample departs from the condition: a ratio or an offset per parameter.
+
+    Parameters
+    ----------
+    samples : dict of str to ndarray
+        Sampled parameters, each (N,), e.g. from
+        :func:`~dispersion.sampling.distributions.variates_to_parameters`.
+    reference : dict of str to float
+        The condition's values (:func:`condition_reference`).
+    relative : set of str
+        Paths whose tolerance is relative (percent, end-to-end): the sampled
+        ratio scales the whole history. Others shift it by the offset.
+
+    Returns
+    -------
+    dict of str to (str, ndarray)
+        Only parameters that differ from the reference in some sample.
+    """
+    out = {}
+    for key, values in samples.items():
+        ref = reference.get(key)
+        if ref is None or np.all(values == ref):
+            continue
+        if key in relative and ref != 0:
+            out[key] = ("ratio", np.asarray(values, float) / ref)
+        else:
+            out[key] = ("offset", np.asarray(values, float) - ref)
+    return out
+
+
+def apply_dispersion(nominal, factors, n):
+    """Batch of parameters at one time: the nominal schedule with each sample's departures.
+
+    Returns
+    -------
+    dict of str to ndarray, each (n,)
+    """
+    p = {k: np.full(n, v) for k, v in nominal.items()}
+    for key, (kind, f) in factors.items():
+        p[key] = p[key] * f if kind == "ratio" else p[key] + f
+    return p

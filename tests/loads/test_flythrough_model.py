@@ -1,0 +1,101 @@
+"""Checks that catch a wrong model (issue: Loads, item 4) and the nonlinearities of section 3.2."""
+import numpy as np
+import pytest
+
+from dispersion.loads.flythrough import Winds, fly_through
+
+DEG = np.pi / 180
+RELIEF = "[condition.autopilot.load_relief]\nkind = \"angle_of_attack\"\nK_beta = 0.5\n"
+
+
+def test_calm_atmosphere_stays_at_rest(full_constant):
+    z = np.arange(0.0, 30e3, 50.0)
+    r = fly_through(full_constant.ascent, full_constant.condition(), Winds(z, np.zeros((2, z.size)), np.zeros((2, z.size))))
+    for name in ("max_q_alpha", "max_alpha", "max_engine_deflection", "bending_moment_ratio", "drift"):
+        assert np.all(getattr(r, name) == 0.0), name
+    assert r.all_passed.all()
+
+
+def test_shear_gives_weathercocking_engine_and_attitude(constant_scenario):
+    """A cross wind growing with height (alpha_w > 0): the engine trims the aerodynamic moment
+    (xi < 0, since mu_c xi = -mu_alpha alpha), the load-relieved vehicle turns its nose into the
+    relative wind (psi < 0, section 4.2.4), and the wind blows it downstream (y > 0)."""
+    sc = constant_scenario(extra=RELIEF)
+    z = np.arange(0.0, 40e3, 50.0)
+    cross = np.clip((z - 2000.0) / 8000.0, 0, 1) * 30.0          # 0 -> 30 m/s between 2 and 10 km
+    r = fly_through(sc.ascent, sc.condition(), Winds(z, np.zeros((1, z.size)), cross[None, :]), histories=[0])
+    h = r.histories
+    inside = (h["altitude"] > 6000) & (h["altitude"] < 10000)
+    assert np.all(h["wind_angle_of_attack"][inside, 0, 1] > 0)
+    assert np.all(h["engine_deflection"][inside, 0, 1] < 0)
+    assert np.all(h["psi"][inside, 0, 1] < 0)
+    assert np.all(h["alpha"][inside, 0, 1] < h["wind_angle_of_attack"][inside, 0, 1])
+    assert r.drift[0, 1] > 0
+    assert np.all(h["engine_deflection"][:, 0, 0] == 0)           # nothing in the calm pitch plane
+
+
+@pytest.mark.parametrize("K_R, divergent", [(0.03, True), (0.08, False)])
+def test_rate_gain_below_routh_limit_is_flagged_divergent(constant_scenario, step_wind, K_R, divergent):
+    """Eq 10 without integrator: K_R > tau_c = 0.054 s is needed. Below it the sample diverges and
+    is reported with finite peaks and a flag, above it it flies."""
+    stations = "[[ascent.station]]\nname = \"s\"\nallowable = 1.0e7\nA = 2000.0\nB = 1.0e6\n"
+    sc = constant_scenario(infinite="true", K_R=K_R, K_I=0.0, stations=stations)
+    r = fly_through(sc.ascent, sc.condition(), step_wind(3000.0, n=2, cross=5.0))
+    assert np.all(r.divergent == divergent)
+    assert np.all(r.passed["stable"] != divergent)
+    for name in ("max_q_alpha", "max_alpha", "max_engine_deflection", "drift", "max_q_alpha_altitude"):
+        assert np.all(np.isfinite(getattr(r, name))), name
+    assert np.isfinite(r.divergence_time).all() == divergent
+    if divergent:                                   # peaks are those up to the divergence
+        assert np.all(r.max_q_alpha_time <= r.divergence_time)
+        assert np.all(r.bending_moment_ratio_time <= r.divergence_time[:, None])
+
+
+def test_integrator_limit_releases_when_its_input_changes_sign(constant_scenario):
+    """Section 3.2.2: the limited integrator must start back as soon as its input changes sign.
+
+    A 20 m/s cross wind between 4 and 20 km holds the integrator at its 0.5 deg limit; when the
+    wind stops the error reverses, and the integrator leaves the limit on the very next step.
+    """
+    sc = constant_scenario(ascent_extra="integrator_limit_deg = 0.5", t_end=60.0)
+    z = np.arange(0.0, 40e3, 10.0)
+    cross = np.where((z > 4000) & (z < 20000), 20.0, 0.0)
+    r = fly_through(sc.ascent, sc.condition(), Winds(z, np.zeros((1, z.size)), cross[None, :]), histories=[0])
+    h = r.histories
+    zk, e = h["integrator"][:, 0, 1], h["error"][:, 0, 1]
+    K_A, K_I = 1.75, 0.185
+    bound = 0.5 * DEG / (K_A * K_I)
+    assert r.integrator_limited[0]
+    assert np.abs(zk).max() <= bound * (1 + 1e-12)
+    at_limit = np.isclose(np.abs(zk), bound, rtol=1e-12)
+    assert at_limit.sum() > 100                                   # held for a while
+    # while at the limit the input pushes outward; the step the input reverses, it leaves
+    held = at_limit[:-1] & at_limit[1:]
+    assert np.all(np.sign(e[:-1][held]) == np.sign(zk[:-1][held]))
+    leave = np.flatnonzero(at_limit[:-1] & ~at_limit[1:])
+    assert leave.size
+    for k in leave:
+        assert np.sign(e[k]) != np.sign(zk[k]) or np.sign(e[k + 1]) != np.sign(zk[k])
+
+
+def test_engine_deflection_limit_holds(constant_scenario, step_wind):
+    """A 20 m/s step at 800 psf: the transient asks for more than 3 deg, the trim
+    (xi = -mu_alpha alpha / mu_c = 0.87 alpha_w = 1.9 deg) does not. The engine stops at 3 deg
+    and the vehicle recovers to the trim (V -> infinity, so no drift carries it with the wind)."""
+    sc = constant_scenario(limit=3.0, infinite="true")
+    r = fly_through(sc.ascent, sc.condition(), step_wind(3000.0, along=20.0), histories=[0])
+    assert r.engine_limited[0] and not r.passed["engine_deflection"][0]
+    assert r.max_engine_deflection_plane[0, 0] <= 3.0 * DEG * (1 + 1e-12)
+    assert np.abs(r.histories["command"][:, 0, 0]).max() > 3.0 * DEG
+    assert not r.divergent[0]
+    trim = -(298000.0 * 36.3) / (362000.0 * 34.1) * r.histories["wind_angle_of_attack"][-1, 0, 0]
+    assert r.histories["engine_deflection"][-1, 0, 0] == pytest.approx(trim, rel=1e-3)
+
+
+def test_too_little_control_authority_loses_the_vehicle(constant_scenario, step_wind):
+    """A 40 m/s step needs a 3.8 deg trim (mu_c xi = -mu_alpha alpha, alpha = alpha_w); a 2 deg
+    engine cannot hold the unstable vehicle (section 4.2.1.2): it diverges, reported as such."""
+    sc = constant_scenario(limit=2.0, infinite="true")
+    r = fly_through(sc.ascent, sc.condition(), step_wind(3000.0, along=40.0))
+    assert r.engine_limited[0] and r.divergent[0] and not r.all_passed[0]
+    assert np.isfinite(r.max_alpha[0]) and r.max_alpha[0] > 30 * DEG

@@ -1,0 +1,100 @@
+"""Numerics of the fly-through against closed forms and scipy (issue: Loads, item 3)."""
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose, assert_array_equal
+from scipy import signal
+
+from dispersion.loads.flythrough import Winds, fly_through
+from dispersion.loads.system import flythrough_system
+from dispersion.loads.trajectory import nominal_parameters
+
+DEG = np.pi / 180
+
+
+def test_one_sample_matches_scipy_lsim(full_constant):
+    """Constant coefficients and no limit reached: the exact discretisation is lsim's (linear input).
+
+    Both are exact for an input linear between samples, so they agree to
+    rounding (1e-9 of the peak, over 6,000 steps).
+    """
+    a, c = full_constant.ascent, full_constant.condition()
+    z = np.arange(0.0, 40e3, 50.0)
+    winds = Winds(z, (8.0 * np.sin(z / 1500.0))[None, :], (5.0 * np.cos(z / 2300.0) - 5.0)[None, :])
+    r = fly_through(a, c, winds, step=0.01, histories=[0])
+    h = r.histories
+    assert not r.engine_limited[0] and not r.integrator_limited[0]
+    p = {k: np.array([v]) for k, v in nominal_parameters(a, c, 30.0).items()}
+    sysm = flythrough_system(c.structure, p)
+    C, D = sysm.outputs["alpha"]
+    for plane in (0, 1):
+        aw = h["wind_angle_of_attack"][:, 0, plane]
+        _, y, _ = signal.lsim((sysm.A[0], sysm.B_w[0][:, None], C[0][None, :], [[D[0]]]), aw, h["time"] - h["time"][0])
+        assert_allclose(h["alpha"][:, 0, plane], y, rtol=0, atol=1e-9 * np.abs(y).max())
+
+
+def test_step_wind_response_eqs_17_to_19(constant_scenario, step_wind):
+    """Rate and position gain only, V -> infinity (eq 17): a step wind gives eq 18, peaking at eq 19.
+
+    Table 1-2's K_A = 1.75, K_R = 0.31 give omega_RB = sqrt(K_A mu_c - mu_alpha) = 1.849 rad/s and
+    zeta_RB = K_A mu_c K_R / (2 omega_RB) = 0.572; eq 19 gives beta_max = 2.1085. The scan of
+    eqs 18-19 garbles the exponent and the peak time; they are rederived here from eq 17: the peak is
+    at t = pi / (omega_RB sqrt(1 - zeta^2)), beta_max = 1 + mu_alpha/omega^2 (1 + exp(-zeta pi / sqrt(1 - zeta^2))).
+    The actuator lag of eq 17's neglect is kept at 0.1 ms (phase 0.01 deg at omega_RB): the
+    tolerance 2e-4 of beta_max allows for it and for the 1-m ramp of the wind step.
+    """
+    sc = constant_scenario(infinite="true", tau_c=1e-4, K_R=0.31, K_I=0.0, t_end=25.0)
+    a, c = sc.ascent, sc.condition()
+    r = fly_through(a, c, step_wind(6000.0, along=10.0), step=0.001, histories=[0])
+    h = r.histories
+    beta = h["alpha"][:, 0, 0] / h["wind_angle_of_attack"][-1, 0, 0]
+    mu_a, mu_c = 298000.0 * 36.3 / 3164000.0, 362000.0 * 34.1 / 3164000.0
+    w = np.sqrt(1.75 * mu_c - mu_a)
+    zeta = 1.75 * mu_c * 0.31 / (2 * w)
+    wd = w * np.sqrt(1 - zeta**2)
+    beta_max = 1 + mu_a / w**2 * (1 + np.exp(-zeta * np.pi / np.sqrt(1 - zeta**2)))
+    assert beta.max() == pytest.approx(beta_max, rel=2e-4)
+    t_step = h["time"][np.argmax(h["wind_angle_of_attack"][:, 0, 0] > 0.5 * h["wind_angle_of_attack"][-1, 0, 0])]
+    tau = h["time"] - t_step
+    after = tau > 0.01
+    eq18 = 1 + mu_a / w**2 * (1 - np.exp(-zeta * w * tau) / np.sqrt(1 - zeta**2)
+                              * np.sin(wd * tau + np.arctan2(np.sqrt(1 - zeta**2), zeta)))
+    assert_allclose(beta[after], eq18[after], atol=2e-3 * beta_max)
+    assert h["time"][np.argmax(beta)] - t_step == pytest.approx(np.pi / wd, abs=0.01)
+
+
+def test_angle_of_attack_feedback_reduces_steady_state_eq_108(constant_scenario, step_wind):
+    """With the integrator, a step wind settles at alpha_w (conventional) and alpha_w/(1 + K_beta) (eq 108).
+
+    60 s after the step the slowest closed-loop root (-0.39 1/s, eq 28) has decayed by e^-23,
+    so the steady states hold to 1e-6.
+    """
+    load_relief = "[condition.autopilot.load_relief]\nkind = \"angle_of_attack\"\nK_beta = {}\n"
+    out = []
+    for k_beta in (0.0, 0.5, 1.5):
+        sc = constant_scenario(infinite="true", t_end=80.0, extra=load_relief.format(k_beta))
+        r = fly_through(sc.ascent, sc.condition(), step_wind(3000.0, cross=10.0), histories=[0])
+        h = r.histories
+        out.append(h["alpha"][-1, 0, 1] / h["wind_angle_of_attack"][-1, 0, 1])
+    assert out[0] == pytest.approx(1.0, abs=1e-6)
+    assert out[1] == pytest.approx(1 / 1.5, abs=1e-6)
+    assert out[2] == pytest.approx(1 / 2.5, abs=1e-6)
+
+
+def test_batch_equals_single_runs_bit_for_bit(full_constant):
+    """Each sample's numbers do not depend on the other samples of its batch."""
+    a, c = full_constant.ascent, full_constant.condition()
+    z = np.arange(0.0, 40e3, 50.0)
+    rng = np.random.default_rng(7)
+    n = 5
+    winds = Winds(z, rng.normal(0, 15, (n, 1)) * np.sin(z / 2000.0)[None, :],
+                  rng.normal(0, 15, (n, 1)) * np.sin(z / 3100.0 + 1)[None, :])
+    factors = {"autopilot.K_A": ("ratio", rng.uniform(0.85, 1.15, n)),
+               "slosh.one.omega": ("ratio", rng.uniform(0.9, 1.1, n)),
+               "rigid_body.mu_alpha": ("ratio", rng.uniform(0.8, 1.6, n))}
+    batch = fly_through(a, c, winds, factors)
+    for i in range(n):
+        one = fly_through(a, c, Winds(z, winds.along[i:i + 1], winds.cross[i:i + 1]),
+                          {k: (kind, f[i:i + 1]) for k, (kind, f) in factors.items()})
+        for name in ("max_q_alpha", "max_alpha_plane", "max_engine_deflection_plane", "bending_moment_ratio",
+                     "drift", "max_q_alpha_time"):
+            assert_array_equal(getattr(batch, name)[i], getattr(one, name)[0], err_msg=name)

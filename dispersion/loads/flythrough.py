@@ -197,22 +197,29 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
         sysm = flythrough_system(_structure(ascent, condition, tm), p)
         n = sysm.A.shape[-1]
         if bufs is None:
-            rows = _output_rows(sysm, st.inertial)
+            rows = _output_rows(st.inertial)
             width = n + max(2, len(rows))
             bufs = [np.zeros((N, width, 2)), np.zeros((N, width, 2))]
         M, Gd = _step_matrix(sysm, rows, h, width)
         zmax = _integrator_bound(ascent, p, sysm)
         ix, iz, ixd = sysm.index["xi"], sysm.index.get("integrator"), sysm.index.get("xi_dot")
-        W = aw.block(a, b + 2)
+        ipsi, iv = sysm.index["psi"], sysm.index.get("v")
+        wn = aw.normal(a, b + 2)                                  # (steps, plane, N) [m/s]
+        inv_v = 1.0 / path["V"][np.minimum(np.arange(a, b + 2), len(times) - 1)]
+        # The plant divides the wind by the V it divides the drift rate by, so that alpha = psi + (w - v)/V
+        # keeps its cancellation when the vehicle drifts with the wind; outputs use the V of each step.
+        scale = 1.0 / path["V"][(a + b) // 2] if iv is not None else inv_v[:, None, None]
+        U = (wn * scale).transpose(0, 2, 1).copy()               # (steps, N, plane): plant input
         X = bufs[0]
-        X[:, n], X[:, n + 1] = W[0], W[1]
+        X[:, n], X[:, n + 1] = U[0], U[1]
         for j, k in enumerate(range(a, b)):
             # ping-pong: Y holds x_{k+1} on top and the outputs at k below, where the next inputs go
             X, Y = bufs
             np.matmul(M, X, out=Y)
             out = Y[:, n:n + len(rows)].transpose(1, 2, 0).copy()     # (rows, plane, N): fast elementwise
-            peaks.record(k, path, st, out, X[:, ix].T.copy(), X, sysm)
-            cmd = out[1]
+            alpha = _angle_of_attack(X, ipsi, iv, wn[j], inv_v[j])
+            peaks.record(k, path, st, alpha, out, X[:, ix].T.copy(), X, sysm, wn[j] * inv_v[j])
+            cmd = out[0]
             over = np.abs(cmd) > lim
             if over.any():
                 excess = cmd - np.clip(cmd, -lim, lim)
@@ -232,20 +239,32 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
                 if clamp.any():
                     Y[:, iz] = np.clip(z, -zmax[:, None], zmax[:, None])
                     peaks.integrator_limited |= clamp.any(axis=1)
-            bad = ~(np.abs(out[0]) <= alive)              # also catches NaN
+            bad = ~(np.abs(alpha) <= alive)               # also catches NaN
             if bad.any():
                 bad = bad.any(axis=0)
                 peaks.diverge(bad, times[k], X[:, sysm.index["y"]] if "y" in sysm.index else np.zeros((N, 2)))
                 Y[bad] = 0.0
-            Y[:, n], Y[:, n + 1] = W[j + 1], W[j + 2]
+            Y[:, n], Y[:, n + 1] = U[j + 1], U[j + 2]
             bufs.reverse()
         bufs[0][:, n:] = 0.0
     # the state at the last time has no step after it; its outputs use the last segment
     X, Y = bufs
-    X[:, n], X[:, n + 1] = aw.block(len(times) - 1, len(times))[0], 0.0
+    K = len(times) - 1
+    wn = aw.normal(K, K + 1)[0]
+    X[:, n], X[:, n + 1] = (wn * (scale if np.ndim(scale) == 0 else 1.0 / path["V"][K])).T, 0.0
     np.matmul(M, X, out=Y)
-    peaks.record(len(times) - 1, path, st, Y[:, n:n + len(rows)].transpose(1, 2, 0).copy(), X[:, ix].T.copy(), X, sysm)
+    alpha = _angle_of_attack(X, ipsi, iv, wn, 1.0 / path["V"][K])
+    peaks.record(K, path, st, alpha, Y[:, n:n + len(rows)].transpose(1, 2, 0).copy(), X[:, ix].T.copy(), X, sysm,
+                 wn / path["V"][K])
     return peaks.result(ascent, times, path, h, len(edges) - 1, X, sysm)
+
+
+def _angle_of_attack(X, ipsi, iv, wn, inv_v):
+    """alpha = psi - v/V + w_n/V (eq 1) at one step, (plane, N)."""
+    alpha = X[:, ipsi].T + wn * inv_v
+    if iv is not None:
+        alpha -= X[:, iv].T * inv_v
+    return alpha
 
 
 def _structure(ascent, condition, t):
@@ -261,8 +280,8 @@ def _batch(params, n):
     return {k: np.full(n, v) for k, v in params.items()}
 
 
-def _output_rows(sysm, inertial):
-    rows = ["alpha", "command"]
+def _output_rows(inertial):
+    rows = ["command"]
     if inertial:
         rows += ["lateral_acceleration", "angular_acceleration"]
     return rows
@@ -307,7 +326,7 @@ def _segment_edges(ascent, times, segment):
 
 
 class _WindInput:
-    """Wind angle of attack per step, (N, 2) for pitch and yaw (module notes)."""
+    """The wind component normal to the flight path at each step (module notes)."""
 
     def __init__(self, winds, path):
         z = winds.altitude_m
@@ -316,16 +335,15 @@ class _WindInput:
         self.f = (hk - z[self.i]) / (z[self.i + 1] - z[self.i])
         self.along = np.ascontiguousarray(winds.along.T)          # (G, N): a step reads rows
         self.cross = np.ascontiguousarray(winds.cross.T)
-        self.scale_pitch = path["sin_gamma"] / path["V"]
-        self.scale_yaw = 1.0 / path["V"]
+        self.sin_gamma = path["sin_gamma"]
 
-    def block(self, a, b):
-        """alpha_w at steps a..b-1, (b - a, N, 2); steps past the last time repeat it."""
+    def normal(self, a, b):
+        """Wind normal to the flight path at steps a..b-1, (b - a, plane, N) [m/s]; steps past the end repeat it."""
         k = np.minimum(np.arange(a, b), len(self.i) - 1)
         i, f = self.i[k], self.f[k, None]
-        out = np.empty((b - a, self.along.shape[1], 2))
-        out[..., 0] = (self.along[i] * (1 - f) + self.along[i + 1] * f) * self.scale_pitch[k, None]
-        out[..., 1] = (self.cross[i] * (1 - f) + self.cross[i + 1] * f) * self.scale_yaw[k, None]
+        out = np.empty((b - a, 2, self.along.shape[1]))
+        out[:, 0] = (self.along[i] * (1 - f) + self.along[i + 1] * f) * self.sin_gamma[k, None]
+        out[:, 1] = self.cross[i] * (1 - f) + self.cross[i + 1] * f
         return out
 
 
@@ -368,10 +386,9 @@ class _Peaks:
 
     _PEAKS = ("qa", "qa_k", "qa_plane", "alpha", "alpha_plane", "xi", "xi_plane", "bm", "bm_k")
 
-    def record(self, k, path, st, out, xi, X, sysm):
-        """Peaks at step k from the outputs ``out`` (rows, plane, N) and engine angles ``xi`` (plane, N)."""
+    def record(self, k, path, st, alpha, out, xi, X, sysm, wind_alpha):
+        """Peaks at step k from alpha, the outputs ``out`` (rows, plane, N) and engine angles ``xi``, each (plane, N)."""
         q = path["dynamic_pressure"][k]
-        alpha = out[0]
         abs_alpha = np.abs(alpha)
         total = np.sqrt(alpha[0] ** 2 + alpha[1] ** 2)
         qa = q * total
@@ -386,22 +403,22 @@ class _Peaks:
         if self.bm.shape[0]:
             bm = (st.A[k] * q)[:, None, None] * alpha + st.B[k][:, None, None] * xi      # (S, plane, N)
             if st.inertial:
-                bm -= st.C_y[k][:, None, None] * out[2] + st.C_psi[k][:, None, None] * out[3]
+                bm -= st.C_y[k][:, None, None] * out[1] + st.C_psi[k][:, None, None] * out[2]
             ratio = np.sqrt(bm[:, 0] ** 2 + bm[:, 1] ** 2) / st.allowable[k][:, None]
             np.copyto(self.bm_k, k, where=ratio > self.bm)
             np.maximum(self.bm, ratio, out=self.bm)
         if self.hist_index.size:
-            self.keep(out, xi, qa, ratio, X, sysm)
+            self.keep(alpha, out, xi, qa, ratio, X, sysm, wind_alpha)
 
-    def keep(self, out, xi, qa, ratio, X, sysm):
+    def keep(self, alpha, out, xi, qa, ratio, X, sysm, wind_alpha):
         """Append this step of the kept samples' histories, each (H, 2) or (H, S)."""
         j = self.hist_index
         ce, ce_w = sysm.outputs["error"]
         n = ce.shape[1]
         error = np.einsum("hn,hnp->hp", ce[j], X[j, :n]) + ce_w[j, None] * X[j, n]
-        for key, value in (("error", error), ("alpha", out[0][:, j].T), ("engine_deflection", xi[:, j].T),
-                           ("q_alpha", qa[j]), ("command", out[1][:, j].T), ("psi", X[j, sysm.index["psi"]]),
-                           ("wind_angle_of_attack", X[j, n]),
+        for key, value in (("error", error), ("alpha", alpha[:, j].T), ("engine_deflection", xi[:, j].T),
+                           ("q_alpha", qa[j]), ("command", out[0][:, j].T), ("psi", X[j, sysm.index["psi"]]),
+                           ("wind_angle_of_attack", wind_alpha[:, j].T),
                            ("integrator", X[j, sysm.index["integrator"]] if "integrator" in sysm.index else None),
                            ("bending_moment_ratio", None if ratio is None else ratio[:, j].T)):
             if value is not None:

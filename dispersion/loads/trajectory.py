@@ -148,3 +148,9 @@ def apply_dispersion(nominal, factors, n):
     for key, (kind, f) in factors.items():
         p[key] = p[key] * f if kind == "ratio" else p[key] + f
     return p
+
+
+def relative_paths(tolerances):
+    """Parameters whose tolerance is relative (percent or end-to-end): their dispersion is a ratio."""
+    return {t.path for t in tolerances
+            if t.tolerance_percent is not None or t.end_to_end_with is not None or t.end_to_end_tolerance_percent is not None}

@@ -98,3 +98,30 @@ def test_batch_equals_single_runs_bit_for_bit(full_constant):
         for name in ("max_q_alpha", "max_alpha_plane", "max_engine_deflection_plane", "bending_moment_ratio",
                      "drift", "max_q_alpha_time"):
             assert_array_equal(getattr(batch, name)[i], getattr(one, name)[0], err_msg=name)
+
+
+MINIMUM_DRIFT = "[condition.autopilot.load_relief]\nkind = \"accelerometer\"\nK_y = \"minimum_drift\"\nl_a = 16.22\n"
+
+
+def test_minimum_drift_gain_steady_state_eq_112(constant_scenario, step_wind):
+    """K_y = 1/A_x (eq 112) with the integrator: psi = -y''/A_x in the steady state, which cuts the
+    angle of attack of a step wind by [1 + F_alpha/(M A_x) (1 + l_alpha/l_c)]^-1 (section 4.2.4.3,
+    with T_c + T_f - D = M A_x) = 0.3918 for Table 1."""
+    sc = constant_scenario(infinite="true", t_end=80.0, extra=MINIMUM_DRIFT)
+    r = fly_through(sc.ascent, sc.condition(), step_wind(3000.0, cross=10.0), histories=[0])
+    h = r.histories
+    ratio = h["alpha"][-1, 0, 1] / h["wind_angle_of_attack"][-1, 0, 1]
+    expected = 1 / (1 + 298000.0 / (5720.0 * 69.3) * (1 + 36.3 / 34.1))
+    assert ratio == pytest.approx(expected, abs=1e-6)
+    assert h["psi"][-1, 0, 1] / h["wind_angle_of_attack"][-1, 0, 1] == pytest.approx(ratio - 1.0, abs=1e-6)
+
+
+def test_minimum_drift_gain_cuts_the_drift(constant_scenario, step_wind):
+    """With the drift terms of eq 1 the same loop keeps the vehicle near its path: a 10 m/s cross
+    wind for 50 s drifts the conventional autopilot 395 m downwind, the minimum-drift one under a tenth."""
+    drift = []
+    for extra in ("", MINIMUM_DRIFT):
+        sc = constant_scenario(extra=extra)
+        drift.append(fly_through(sc.ascent, sc.condition(), step_wind(3000.0, cross=10.0)).drift[0, 1])
+    assert drift[0] > 300.0
+    assert 0 < drift[1] < 0.1 * drift[0]

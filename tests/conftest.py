@@ -24,3 +24,9 @@ def liftoff():
 def staging():
     """Table 7 (scenarios/seed_slosh_staging.toml)."""
     return read_scenario(SCENARIOS / "seed_slosh_staging.toml")
+
+
+@pytest.fixture(scope="session")
+def atlas():
+    """The illustrative Atlas/Centaur booster-phase ascent (scenarios/atlas_centaur_ascent.toml)."""
+    return read_scenario(SCENARIOS / "atlas_centaur_ascent.toml")

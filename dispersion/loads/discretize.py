@@ -24,6 +24,7 @@ import numpy as np
 #: after scaling, ||M||_1 <= THETA = 1, where the degree-16 remainder is below 1/17! = 2.8e-15
 THETA = 1.0
 COEFFICIENTS = [1.0 / factorial(k) for k in range(17)]
+CHUNKS = np.array(COEFFICIENTS[:16]).reshape(4, 4)
 
 
 def expm_batch(M):
@@ -31,24 +32,23 @@ def expm_batch(M):
     norm = np.abs(M).sum(axis=-2).max(axis=-1)
     squarings = np.maximum(0, np.ceil(np.log2(np.maximum(norm, 1e-300) / THETA))).astype(int)
     X = M / (2.0 ** squarings)[:, None, None]
-    eye = np.eye(M.shape[-1])
-    powers = [None, X, X @ X]
-    powers.append(powers[2] @ X)
-    X4 = powers[2] @ powers[2]
-    c = COEFFICIENTS
-
-    def chunk(j):                                    # c_4j I + c_4j+1 X + c_4j+2 X^2 + c_4j+3 X^3
-        out = c[4 * j] * eye + c[4 * j + 1] * X
-        out += c[4 * j + 2] * powers[2]
-        out += c[4 * j + 3] * powers[3]
-        return out
-
-    E = chunk(3) + c[16] * X4
+    X2 = X @ X
+    X4 = X2 @ X2
+    powers = np.empty((4,) + X.shape)
+    powers[0] = np.eye(M.shape[-1])
+    powers[1], powers[2] = X, X2
+    np.matmul(X2, X, out=powers[3])
+    # the four degree-3 chunks c_4j I + c_4j+1 X + c_4j+2 X^2 + c_4j+3 X^3 in one product
+    chunks = np.tensordot(CHUNKS, powers, axes=(1, 0))
+    E = chunks[3] + COEFFICIENTS[16] * X4
     for j in (2, 1, 0):
-        E = chunk(j) + X4 @ E
+        E = chunks[j] + X4 @ E
     for j in range(int(squarings.max(initial=0))):
         more = squarings > j
-        E[more] = E[more] @ E[more]
+        if more.all():
+            E = E @ E
+        else:
+            E[more] = E[more] @ E[more]
     return E
 
 

@@ -202,6 +202,7 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
             bufs = [np.zeros((N, width, 2)), np.zeros((N, width, 2))]
         M, Gd = _step_matrix(sysm, rows, h, width)
         zmax = _integrator_bound(ascent, p, sysm)
+        zmax = None if zmax is None else np.ascontiguousarray(np.broadcast_to(zmax[:, None], (N, 2)))
         ix, iz, ixd = sysm.index["xi"], sysm.index.get("integrator"), sysm.index.get("xi_dot")
         ipsi, iv = sysm.index["psi"], sysm.index.get("v")
         wn = aw.normal(a, b + 2)                                  # (steps, plane, N) [m/s]
@@ -222,11 +223,12 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
             cmd = out[0]
             over = np.abs(cmd) > lim
             if over.any():
-                excess = cmd - np.clip(cmd, -lim, lim)
-                Y[:, :n] -= Gd[:, :, None] * excess.T[:, None, :]
-                peaks.engine_limited |= over.any(axis=0)
+                hit = np.flatnonzero(over.any(axis=0))
+                excess = cmd[:, hit] - np.clip(cmd[:, hit], -lim, lim)
+                Y[hit, :n] -= Gd[hit, :, None] * excess.T[:, None, :]
+                peaks.engine_limited[hit] = True
                 if ixd is None:                 # first-order actuator: rounding can pass the stop
-                    np.clip(Y[:, ix], -lim, lim, out=Y[:, ix])
+                    Y[hit, ix] = np.clip(Y[hit, ix], -lim, lim)
             if ixd is not None:
                 xi = Y[:, ix]
                 stop = np.abs(xi) > lim
@@ -234,11 +236,11 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
                     Y[:, ixd] = np.where(stop & (Y[:, ixd] * xi > 0), 0.0, Y[:, ixd])
                     Y[:, ix] = np.clip(xi, -lim, lim)
             if zmax is not None:
-                z = Y[:, iz]
-                clamp = np.abs(z) > zmax[:, None]
+                clamp = np.abs(Y[:, iz]) > zmax
                 if clamp.any():
-                    Y[:, iz] = np.clip(z, -zmax[:, None], zmax[:, None])
-                    peaks.integrator_limited |= clamp.any(axis=1)
+                    hit = np.flatnonzero(clamp.any(axis=1))
+                    Y[hit, iz] = np.clip(Y[hit, iz], -zmax[hit], zmax[hit])
+                    peaks.integrator_limited[hit] = True
             bad = ~(np.abs(alpha) <= alive)               # also catches NaN
             if bad.any():
                 bad = bad.any(axis=0)

@@ -1,0 +1,188 @@
+"""Fly-throughs per second per core of the batched loads kernel, against two baselines.
+
+    OPENBLAS_NUM_THREADS=1 python benchmarks/flythrough_throughput.py [--samples 2048] [--baseline-samples 4]
+
+Model: ``scenarios/atlas_centaur_ascent.toml``, condition ``maxq`` flown 0-150 s: rigid body with
+drift, three spring-mass slosh modes, first-order actuator, PI autopilot with the eq 146 filter
+(switched at 45 s) and the gain switch, both planes, engine and integrator limits, three
+bending-moment stations. Winds: the embedded store's profiles, cycled; vehicles dispersed by the
+scenario's tolerances. Measured in one run, on one core (BLAS threads pinned to 1):
+
+* ``dispersion``: :func:`dispersion.loads.flythrough.fly_through` on N samples at once.
+* (a) what a user would write: ``scipy.integrate.solve_ivp`` (RK45, rtol 1e-6) per sample on the
+  same closed-loop matrices, both planes in one state vector, the limits in the right-hand side
+  (command clipped, integrator held while limited and pushed outward). Its peaks are compared with
+  the kernel's as a cross-check.
+* (b) the floating-point floor: the kernel's operation count (one batched matrix product per step,
+  the segment exponentials) at the machine's measured single-core DGEMM rate.
+"""
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("MKL_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+from scipy.integrate import solve_ivp  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from dispersion.loads.flythrough import _segment_edges, _structure, fly_through, in_plane_winds  # noqa: E402
+from dispersion.loads.system import flythrough_system  # noqa: E402
+from dispersion.loads.trajectory import (  # noqa: E402
+    apply_dispersion, condition_reference, dispersion_factors, flight_path, nominal_parameters, relative_paths,
+    start_time,
+)
+from dispersion.sampling import draw, variates, variates_to_parameters  # noqa: E402
+from dispersion.scenario import read_scenario  # noqa: E402
+from dispersion.winds.store import WindStore  # noqa: E402
+
+SCENARIO = ROOT / "scenarios" / "atlas_centaur_ascent.toml"
+STORE = ROOT / "wind_profiles" / "embedded"
+
+
+def campaign(n, seed=0):
+    """Scenario, condition, winds and dispersion factors of n samples."""
+    sc = read_scenario(SCENARIO)
+    a = sc.ascent
+    c = sc.condition(a.condition)
+    var = variates([t for t in sc.tolerances if not t.is_sweep], c, sc.units)
+    u = np.random.default_rng(seed).random((n, len(var)))
+    p = variates_to_parameters(c, var, draw(var, u, sc.correlations))
+    factors = dispersion_factors(p, condition_reference(c), relative_paths(sc.tolerances))
+    store = WindStore(STORE)
+    ids = list(store.profiles().query("accepted").profile_id)
+    z, uu, vv = store.grid_arrays([ids[i % len(ids)] for i in range(n)])
+    return sc, a, c, in_plane_winds(z, uu, vv, a.azimuth_deg), factors
+
+
+def solve_ivp_one(a, c, winds, factors, i, h):
+    """Sample i with solve_ivp: the loop a user would write (module notes)."""
+    t0, t1 = start_time(a), float(a.time[-1])
+    K = int(np.ceil((t1 - t0) / h - 1e-9))
+    times = t0 + (t1 - t0) / K * np.arange(K + 1)
+    edges = _segment_edges(a, times, a.segment)
+    seg_t = times[edges]
+    one = {k: (kind, f[i:i + 1]) for k, (kind, f) in factors.items()}
+    systems = []
+    for s0, s1 in zip(edges[:-1], edges[1:]):
+        tm = 0.5 * (times[s0] + times[s1])
+        p = apply_dispersion(nominal_parameters(a, c, tm), one, 1)
+        sysm = flythrough_system(_structure(a, c, tm), p)
+        zmax = None
+        if a.integrator_limit is not None and "integrator" in sysm.index:
+            zmax = a.integrator_limit / (p["autopilot.K_A"][0] * p["autopilot.K_I"][0])
+        systems.append((sysm, zmax))
+    n = systems[0][0].A.shape[-1]
+    lim = a.engine_limit
+    # the wind angle of attack tabulated once on the step grid, interpolated in the right-hand side
+    fp = flight_path(a, times)
+    aw_table = np.stack([np.interp(fp["altitude"], winds.altitude_m, winds.along[i]) * fp["sin_gamma"] / fp["V"],
+                         np.interp(fp["altitude"], winds.altitude_m, winds.cross[i]) / fp["V"]])
+
+    def wind_alpha(t):
+        return np.array([np.interp(t, times, aw_table[0]), np.interp(t, times, aw_table[1])])
+
+    def rhs(t, x):
+        k = min(max(np.searchsorted(seg_t, t, side="right") - 1, 0), len(systems) - 1)
+        sysm, zmax = systems[k]
+        aw = wind_alpha(t)
+        X = x.reshape(2, n)
+        C, D = sysm.outputs["command"]
+        cmd = X @ C[0] + D[0] * aw
+        d = cmd - np.clip(cmd, -lim, lim)
+        dx = X @ sysm.A[0].T + np.outer(aw, sysm.B_w[0]) + np.outer(d, sysm.B_d[0])
+        if zmax is not None:
+            iz = sysm.index["integrator"]
+            held = (np.abs(X[:, iz]) >= zmax) & (np.sign(dx[:, iz]) == np.sign(X[:, iz]))
+            dx[held, iz] = 0.0
+        return dx.ravel()
+
+    sol = solve_ivp(rhs, (t0, t1), np.zeros(2 * n), method="RK45", rtol=1e-6, atol=1e-9, t_eval=times, max_step=0.1)
+    # peak q-alpha from the dense states
+    qa = 0.0
+    for k, t in enumerate(sol.t):
+        seg = min(max(np.searchsorted(seg_t, t, side="right") - 1, 0), len(systems) - 1)
+        Ca, Da = systems[seg][0].outputs["alpha"]
+        alpha = sol.y[:, k].reshape(2, n) @ Ca[0] + Da[0] * wind_alpha(t)
+        qa = max(qa, fp["dynamic_pressure"][k] * float(np.hypot(*alpha)))
+    return qa, sol.nfev
+
+
+def matmul_rate(size=512, repeat=5):
+    x = np.random.default_rng(0).random((size, size))
+    x @ x
+    best = np.inf
+    for _ in range(repeat):
+        t = time.perf_counter()
+        x @ x
+        best = min(best, time.perf_counter() - t)
+    return 2 * size**3 / best
+
+
+def flops_per_flythrough(result, n_state, rows, segments_per_flight):
+    width = n_state + max(2, rows)
+    steps = (result.end_time - result.start_time) / result.step
+    per_step = 2 * width * width * 2                       # (width x width) @ (width x 2)
+    per_segment = 10 * 2 * (n_state + 3) ** 3             # 7 Taylor products + ~3 squarings, Van Loan size
+    return steps * per_step + segments_per_flight * per_segment
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--samples", type=int, default=2048)
+    ap.add_argument("--baseline-samples", type=int, default=4)
+    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args()
+
+    sc, a, c, winds, factors = campaign(args.samples)
+    best = np.inf
+    for _ in range(args.repeat):
+        t = time.perf_counter()
+        res = fly_through(a, c, winds, factors)
+        best = min(best, time.perf_counter() - t)
+    rate = args.samples / best
+
+    base_t, agree, nfev = [], [], []
+    for i in range(args.baseline_samples):
+        t = time.perf_counter()
+        qa, nf = solve_ivp_one(a, c, winds, factors, i, res.step)
+        base_t.append(time.perf_counter() - t)
+        agree.append(qa / res.max_q_alpha[i] - 1)
+        nfev.append(nf)
+    base_rate = 1 / np.mean(base_t)
+
+    sysm = flythrough_system(c.structure, {k: np.atleast_1d(v) for k, v in nominal_parameters(a, c, 60.0).items()})
+    gflops = matmul_rate()
+    flops = flops_per_flythrough(res, sysm.A.shape[-1], 2, res.segments)
+    floor = gflops / flops
+    out = {
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}",
+        "samples": args.samples, "states": sysm.A.shape[-1], "step_s": res.step, "segments": res.segments,
+        "steps": int(round((res.end_time - res.start_time) / res.step)),
+        "flythroughs_per_s": rate,
+        "baseline_solve_ivp_per_s": base_rate, "baseline_nfev_mean": float(np.mean(nfev)),
+        "speedup_over_solve_ivp": rate / base_rate,
+        "dgemm_gflops": gflops / 1e9, "flops_per_flythrough": flops, "floor_flythroughs_per_s": floor,
+        "fraction_of_floor": rate / floor,
+        "solve_ivp_vs_kernel_max_q_alpha_rel": [float(x) for x in agree],
+        "divergent": int(res.divergent.sum()), "passed": int(res.all_passed.sum()),
+    }
+    if args.json:
+        print(json.dumps(out, indent=2))
+    else:
+        for k, v in out.items():
+            print(f"{k:38s} {v}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,96 @@
+"""scenarios/atlas_centaur_ascent.toml: consistent with the monograph and with physics, and flown
+through measured soundings of ../shared/wind_data."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dispersion.loads.atmosphere import dynamic_pressure
+from dispersion.loads.flythrough import fly_through, in_plane_winds
+from dispersion.loads.trajectory import nominal_parameters
+from dispersion.winds.formats import read_profiles
+from dispersion.winds.qc import to_grid
+
+DATA = Path(__file__).resolve().parents[3] / "shared" / "wind_data"
+needs_data = pytest.mark.skipif(not DATA.is_dir(), reason="../shared/wind_data not present")
+SOUNDINGS = ["94866.2010030600.txt", "94578.2008111612.txt", "94975.2013070900.txt"]
+
+
+def sounding(name, azimuth):
+    (prof,) = read_profiles(DATA / "uwyo_text" / name)
+    z, u, v, _ = to_grid(prof)
+    return in_plane_winds(z, u[None, :], v[None, :], azimuth)
+
+
+def test_dynamic_pressure_is_the_standard_atmosphere_along_the_velocity_history(atlas):
+    a = atlas.ascent
+    q = dynamic_pressure(a.columns["altitude"], a.columns["rigid_body.V"])
+    assert np.allclose(a.columns["dynamic_pressure"], q, rtol=5e-3, atol=1.0)
+
+
+def test_anchors_reproduce_the_monograph_tables(atlas):
+    """Derived per row (F_alpha = q S C_N_alpha, mu = force x arm / I), the max-q row gives Table 1
+    and the liftoff row Table 5 within 1 % (T1's own mu_alpha is 0.35 % below F_alpha l_alpha / I)."""
+    a, c = atlas.ascent, atlas.condition("maxq")
+    q = a.columns["dynamic_pressure"]
+    k = int(np.argmax(q))
+    t_maxq = a.time[k]
+    assert 0.0 < k < len(q) - 1                                  # dynamic pressure peaks inside the table
+    p = nominal_parameters(a, c, t_maxq)
+    assert p["rigid_body.V"] * 0.3048 ** -1 == pytest.approx(1709.0, rel=1e-3)
+    assert p["rigid_body.F_alpha"] / 4.4482216152605 == pytest.approx(298000.0, rel=5e-3)
+    assert p["rigid_body.mu_alpha"] == pytest.approx(3.407, rel=1e-2)
+    assert p["rigid_body.mu_c"] == pytest.approx(3.901, rel=1e-2)
+    assert p["rigid_body.A_x"] / 0.3048 == pytest.approx(69.3, rel=1e-2)
+    lift = nominal_parameters(a, c, 0.0)
+    assert lift["rigid_body.mu_c"] == pytest.approx(2.916, rel=1e-2)
+
+
+def test_gain_switch_as_flown_on_atlas_centaur(atlas):
+    """Section 4.2.6.3: K_A cut below half three quarters of the way through the booster phase,
+    at 60 % of the maximum dynamic pressure, and K_R raised 25 %."""
+    a = atlas.ascent
+    t, ka, kr, q = a.time, a.columns["autopilot.K_A"], a.columns["autopilot.K_R"], a.columns["dynamic_pressure"]
+    (i,) = np.flatnonzero(np.diff(t) == 0)
+    assert ka[i + 1] < 0.5 * ka[i]
+    assert kr[i + 1] == pytest.approx(1.25 * kr[i])
+    assert (t[i] - t[0]) / (t[-1] - t[0]) == pytest.approx(0.75, abs=0.06)
+    assert q[i] / q.max() == pytest.approx(0.6, abs=0.05)
+
+
+@needs_data
+def test_halving_the_step_changes_peak_q_alpha_by_under_half_a_percent(atlas):
+    """The step comes from the fastest oscillatory mode; halving it (and the coefficient segments)
+    through a measured 64 m/s jet (Melbourne, 2010-03-06) moves the peaks by less than 0.5 %."""
+    a, c = atlas.ascent, atlas.condition(atlas.ascent.condition)
+    winds = sounding("94866.2010030600.txt", a.azimuth_deg)
+    coarse = fly_through(a, c, winds)
+    fine = fly_through(a, c, winds, step=coarse.step / 2, segment=a.segment / 2)
+    assert coarse.step <= 0.025
+    for name in ("max_q_alpha", "max_engine_deflection", "max_bending_moment_ratio"):
+        x, y = getattr(coarse, name)[0], getattr(fine, name)[0]
+        assert abs(x / y - 1) < 5e-3, name
+
+
+@needs_data
+def test_nominal_ascent_through_measured_soundings(atlas):
+    """Three soundings, three stations: the nominal vehicle stays in control, peaks lie in the
+    high-q region and every number is finite."""
+    a, c = atlas.ascent, atlas.condition(atlas.ascent.condition)
+    for name in SOUNDINGS:
+        r = fly_through(a, c, sounding(name, a.azimuth_deg))
+        assert not r.divergent[0], name
+        assert 5e3 < r.max_q_alpha_altitude[0] < 20e3, name
+        assert np.isfinite(r.bending_moment_ratio).all()
+        assert r.max_engine_deflection[0] <= np.sqrt(2) * a.engine_limit
+
+
+@needs_data
+def test_bending_mode_can_be_flown(atlas):
+    """The maxq_bending condition adds the first bending mode (Table 5 shape, scheduled frequency)."""
+    a = atlas.ascent
+    winds = sounding("94866.2010030600.txt", a.azimuth_deg)
+    rigid = fly_through(a, atlas.condition(a.condition), winds)
+    bent = fly_through(a, atlas.condition("maxq_bending"), winds)
+    assert not bent.divergent[0] and bent.step < rigid.step            # the step follows the faster mode
+    assert bent.max_q_alpha[0] == pytest.approx(rigid.max_q_alpha[0], rel=0.1)

@@ -135,9 +135,15 @@ def parse_ascent(p, raw, conditions, units, parameter_dimension, parameter_check
         if key in columns:
             p.fail(f"{where}.table.{key}", "derived per row from forces, arms and inertia; schedule those instead")
     v = columns["rigid_body.V"]
-    vmin = head["min_velocity"] if head["min_velocity"] is not None else 0.0
-    if not np.any(v >= max(vmin, 1e-9)):
+    if head["min_velocity"] is None:
+        if v[0] <= 0:
+            p.fail(f"{where}.min_velocity", "required when the table starts at rest: w/V is no angle of attack at V = 0")
+    elif not np.any(v >= head["min_velocity"]):
         p.fail(f"{where}.table.rigid_body.V", "never reaches min_velocity")
+    moving = np.flatnonzero(v > 0)
+    if moving.size and np.any(v[moving[0]:] <= 0):
+        p.fail(f"{where}.table.rigid_body.V[{moving[0] + int(np.argmax(v[moving[0]:] <= 0))}]",
+               "must stay > 0 once the vehicle moves")
 
     stations = tuple(_station(p, s, i, len(t), units) for i, s in enumerate(_tables(p, raw.get("station", []), f"{where}.station")))
     names = [s.name for s in stations]

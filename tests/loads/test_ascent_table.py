@@ -76,6 +76,8 @@ def test_schedule_interpolates_and_switches_at_a_repeated_time():
     (('engine_deflection_limit_deg = 5.0\n', ''), "ascent.engine_deflection_limit_deg"),
     (('reference_area = 10.0\n', ''), "ascent.reference_area"),
     (('"autopilot.K_A" = [', '"rigid_body.mu_alpha" = ['), "ascent.table.rigid_body.mu_alpha"),
+    (('min_velocity = 30.0\n', ''), "ascent.min_velocity"),
+    (('[0.0, 100.0, 200.0, 200.0, 300.0]', '[0.0, 100.0, 0.0, 0.0, 300.0]'), "ascent.table.rigid_body.V[2]"),
 ])
 def test_bad_ascent_names_the_key(edit, key):
     old, new = edit

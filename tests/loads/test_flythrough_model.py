@@ -99,3 +99,34 @@ def test_too_little_control_authority_loses_the_vehicle(constant_scenario, step_
     r = fly_through(sc.ascent, sc.condition(), step_wind(3000.0, along=40.0))
     assert r.engine_limited[0] and r.divergent[0] and not r.all_passed[0]
     assert np.isfinite(r.max_alpha[0]) and r.max_alpha[0] > 30 * DEG
+
+
+def test_bending_moment_with_inertial_term_at_trim(constant_scenario, step_wind):
+    """At trim (V -> infinity, integrator: psi = 0, alpha = alpha_w, mu_c xi = -mu_alpha alpha,
+    psi'' = 0) the station moment is A q alpha + B xi - C_y y'' with the lateral acceleration
+    y'' = (F_alpha alpha - T_c xi)/M (eq 196 reduced to load indicators and the rigid-body inertia)."""
+    A, B, C_y = 3000.0, 2.0e6, 5.0e4                               # ft^3, lbf ft/rad, slug ft
+    stations = f"[[ascent.station]]\nname = \"s\"\nallowable = 1.0e6\nA = {A}\nB = {B}\nC_y = {C_y}\n"
+    sc = constant_scenario(infinite="true", t_end=80.0, stations=stations)
+    r = fly_through(sc.ascent, sc.condition(), step_wind(3000.0, cross=10.0), histories=[0])
+    aw = r.histories["wind_angle_of_attack"][-1, 0, 1]
+    xi = -(298000.0 * 36.3) / (362000.0 * 34.1) * aw
+    ydd = (298000.0 * aw - 362000.0 * xi) / 5720.0                 # ft/s^2
+    bm = A * 800.0 * aw + B * xi - C_y * ydd                        # lbf ft
+    assert r.histories["bending_moment_ratio"][-1, 0, 0] == pytest.approx(abs(bm) / 1.0e6, rel=1e-6)
+
+
+def test_combined_q_alpha_is_the_vector_sum(constant_scenario):
+    """Section 3.3.3: a wind 45 deg off the track loads both planes alike; neither plane alone
+    reaches the limit, their vector sum (sqrt 2 times either) does, and the criterion fails."""
+    z = np.arange(0.0, 40e3, 50.0)
+    w = np.clip((z - 2000.0) / 6000.0, 0, 1) * 20.0 / np.sqrt(2)
+    probe = constant_scenario()
+    r = fly_through(probe.ascent, probe.condition(), Winds(z, w[None, :], w[None, :]))
+    pitch, yaw = r.max_q_alpha_plane[0]
+    assert pitch == pytest.approx(yaw, rel=1e-9)
+    assert r.max_q_alpha[0] == pytest.approx(np.sqrt(2) * pitch, rel=1e-9)
+    limit_deg = 1.2 * pitch / DEG / 47.880259                       # psf-deg between a plane and the sum
+    sc = constant_scenario(ascent_extra=f"q_alpha_limit_deg = {limit_deg}")
+    r = fly_through(sc.ascent, sc.condition(), Winds(z, w[None, :], w[None, :]))
+    assert not r.passed["q_alpha"][0]

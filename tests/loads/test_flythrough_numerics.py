@@ -125,3 +125,20 @@ def test_minimum_drift_gain_cuts_the_drift(constant_scenario, step_wind):
         drift.append(fly_through(sc.ascent, sc.condition(), step_wind(3000.0, cross=10.0)).drift[0, 1])
     assert drift[0] > 300.0
     assert 0 < drift[1] < 0.1 * drift[0]
+
+
+def test_batched_exponential_matches_scipy_expm():
+    """Degree-16 Taylor with per-sample scaling and squaring against scipy.linalg.expm (Pade 13):
+    agreement to 2e-13 of the largest entry for 1-norms from 0.01 to 150 (a step's ||A h|| is below
+    10; the differences are rounding, of either method, growing with the squarings), and
+    per-sample results that do not depend on the batch."""
+    import scipy.linalg
+
+    from dispersion.loads.discretize import expm_batch
+    rng = np.random.default_rng(3)
+    M = rng.standard_normal((60, 12, 12)) * np.geomspace(0.001, 10, 60)[:, None, None]
+    E = expm_batch(M)
+    for m, e in zip(M, E):
+        ref = scipy.linalg.expm(m)
+        assert np.abs(e - ref).max() <= 2e-13 * np.abs(ref).max()
+    assert_array_equal(expm_batch(M[7:9]), E[7:9])

@@ -59,6 +59,12 @@ def load_profile(spec, store, index=None):
     return z, u, v, spec, spec
 
 
+def store_snapshot(spec, store):
+    """The wind-store snapshot a store id was read from (None for a file)."""
+    from dispersion.winds.store import WindStore
+    return None if Path(spec).is_file() else WindStore(store).snapshot()
+
+
 def run(args):
     from dispersion.errors import DispersionError
     from dispersion.loads.flythrough import fly_through, in_plane_winds
@@ -73,6 +79,7 @@ def run(args):
     winds = in_plane_winds(z, u, v, ascent.azimuth_deg)
     result = fly_through(ascent, condition, winds, histories=[0] if args.plot else ())
     doc = summary(result, scenario, condition.name, profile_id)
+    doc["wind_store_snapshot"] = store_snapshot(args.profile, args.store)
     if args.plot:
         from dispersion.report.flythrough import plot_flythrough
         plot_flythrough(result, winds, scenario.units, f"{scenario.name} / {condition.name} through {label}", args.plot)

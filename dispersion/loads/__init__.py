@@ -1,4 +1,13 @@
-"""Loads: the nominal ascent, the batched fly-through and its criteria (in progress).
+"""Loads: fly dispersed vehicles up through their winds and record q-alpha, engine deflection and
+bending moments (monograph sections 3.3.3, 4.3.2.2).
 
-So far: the standard atmosphere the ascent schedule derives dynamic pressure from.
+Data flow: :mod:`~dispersion.loads.atmosphere` (dynamic pressure) and
+:mod:`~dispersion.loads.trajectory` (the ``[ascent]`` schedule and its dispersion) feed
+:mod:`~dispersion.loads.system` (the closed loop with its wind and limit inputs), discretised by
+:mod:`~dispersion.loads.discretize` and stepped by :mod:`~dispersion.loads.flythrough`.
 """
+from dispersion.loads.flythrough import FlyResult, Winds, add_gusts, fly_through, in_plane_winds
+from dispersion.loads.trajectory import condition_reference, dispersion_factors, relative_paths
+
+__all__ = ["FlyResult", "Winds", "add_gusts", "condition_reference", "dispersion_factors", "fly_through",
+           "in_plane_winds", "relative_paths"]

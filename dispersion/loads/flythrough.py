@@ -175,6 +175,7 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
     """
     factors = factors or {}
     N = winds.n
+    _check_winds(winds)
     t0, t1 = start_time(ascent), float(ascent.time[-1])
     if t1 <= t0:
         raise ModelError("the ascent table ends before the vehicle reaches min_velocity")
@@ -219,6 +220,13 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
             np.matmul(M, X, out=Y)
             out = Y[:, n:n + len(rows)].transpose(1, 2, 0).copy()     # (rows, plane, N): fast elementwise
             alpha = _angle_of_attack(X, ipsi, iv, wn[j], inv_v[j])
+            bad = ~(np.abs(alpha) <= alive)               # also catches NaN
+            if bad.any():                                 # freeze peaks and flags as they were, fly on from rest
+                bad = bad.any(axis=0)
+                peaks.diverge(bad, times[k], X[:, sysm.index["y"]] if "y" in sysm.index else np.zeros((N, 2)))
+                Y[bad] = 0.0
+                alpha[:, bad] = 0.0
+                out[:, :, bad] = 0.0
             peaks.record(k, path, st, alpha, out, X[:, ix].T.copy(), X, sysm, wn[j] * inv_v[j])
             cmd = out[0]
             over = np.abs(cmd) > lim
@@ -241,11 +249,6 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
                     hit = np.flatnonzero(clamp.any(axis=1))
                     Y[hit, iz] = np.clip(Y[hit, iz], -zmax[hit], zmax[hit])
                     peaks.integrator_limited[hit] = True
-            bad = ~(np.abs(alpha) <= alive)               # also catches NaN
-            if bad.any():
-                bad = bad.any(axis=0)
-                peaks.diverge(bad, times[k], X[:, sysm.index["y"]] if "y" in sysm.index else np.zeros((N, 2)))
-                Y[bad] = 0.0
             Y[:, n], Y[:, n + 1] = U[j + 1], U[j + 2]
             bufs.reverse()
         bufs[0][:, n:] = 0.0
@@ -267,6 +270,20 @@ def _angle_of_attack(X, ipsi, iv, wn, inv_v):
     if iv is not None:
         alpha -= X[:, iv].T * inv_v
     return alpha
+
+
+def _check_winds(winds):
+    z = np.asarray(winds.altitude_m)
+    if z.ndim != 1 or z.size < 2 or np.any(np.diff(z) <= 0) or not np.isfinite(z).all():
+        raise ModelError("winds: the altitude grid must be finite and strictly increasing, with two levels or more")
+    for name in ("along", "cross"):
+        w = getattr(winds, name)
+        if w.shape != (winds.n, z.size):
+            raise ModelError(f"winds: {name} has shape {w.shape}, expected ({winds.n}, {z.size})")
+        bad = ~np.isfinite(w)
+        if bad.any():
+            i, g = np.argwhere(bad)[0]
+            raise ModelError(f"winds: sample {i} has a non-finite {name}-track wind at {z[g]:.0f} m")
 
 
 def _structure(ascent, condition, t):
@@ -386,7 +403,8 @@ class _Peaks:
         self.hist_index = np.asarray(histories, int)
         self.hist = {}
 
-    _PEAKS = ("qa", "qa_k", "qa_plane", "alpha", "alpha_plane", "xi", "xi_plane", "bm", "bm_k")
+    _PEAKS = ("qa", "qa_k", "qa_plane", "alpha", "alpha_plane", "xi", "xi_plane", "bm", "bm_k",
+              "engine_limited", "integrator_limited")
 
     def record(self, k, path, st, alpha, out, xi, X, sysm, wind_alpha):
         """Peaks at step k from alpha, the outputs ``out`` (rows, plane, N) and engine angles ``xi``, each (plane, N)."""
@@ -445,7 +463,7 @@ class _Peaks:
         xi_plane = get("xi_plane")
         drift = X[:, sysm.index["y"]] if "y" in sysm.index else np.zeros((qa.shape[0], 2))
         passed = {"stable": ~self.divergent,
-                  "engine_deflection": ~self.engine_limited & (xi_plane.max(axis=1) < ascent.engine_limit)}
+                  "engine_deflection": ~get("engine_limited") & (xi_plane.max(axis=1) < ascent.engine_limit)}
         if ascent.q_alpha_limit is not None:
             passed["q_alpha"] = qa <= ascent.q_alpha_limit
         if bm.shape[1]:
@@ -459,7 +477,7 @@ class _Peaks:
             max_q_alpha=qa, max_q_alpha_time=times[k], max_q_alpha_altitude=path["altitude"][k],
             max_q_alpha_plane=get("qa_plane"), max_alpha=get("alpha"), max_alpha_plane=get("alpha_plane"),
             max_engine_deflection=get("xi"), max_engine_deflection_plane=xi_plane,
-            engine_limited=self.engine_limited.copy(), integrator_limited=self.integrator_limited.copy(),
+            engine_limited=get("engine_limited"), integrator_limited=get("integrator_limited"),
             bending_moment_ratio=bm, bending_moment_ratio_time=times[get("bm_k")],
             drift=np.where(self.divergent[:, None], self.drift_at_divergence, drift),
             divergent=self.divergent.copy(), divergence_time=self.divergence_time,

@@ -98,7 +98,7 @@ def test_too_little_control_authority_loses_the_vehicle(constant_scenario, step_
     sc = constant_scenario(limit=2.0, infinite="true")
     r = fly_through(sc.ascent, sc.condition(), step_wind(3000.0, along=40.0))
     assert r.engine_limited[0] and r.divergent[0] and not r.all_passed[0]
-    assert np.isfinite(r.max_alpha[0]) and r.max_alpha[0] > 30 * DEG
+    assert np.isfinite(r.max_alpha[0]) and 10 * DEG < r.max_alpha[0] <= 30 * DEG   # the peak before it passed 30 deg
 
 
 def test_bending_moment_with_inertial_term_at_trim(constant_scenario, step_wind):
@@ -130,3 +130,28 @@ def test_combined_q_alpha_is_the_vector_sum(constant_scenario):
     sc = constant_scenario(ascent_extra=f"q_alpha_limit_deg = {limit_deg}")
     r = fly_through(sc.ascent, sc.condition(), Winds(z, w[None, :], w[None, :]))
     assert not r.passed["q_alpha"][0]
+
+
+def test_non_finite_wind_is_refused_with_the_sample(full_constant):
+    from dispersion.errors import ModelError
+    z = np.arange(0.0, 30e3, 50.0)
+    cross = np.zeros((3, z.size))
+    cross[2, 100] = np.nan
+    with pytest.raises(ModelError, match="sample 2 has a non-finite cross-track wind at 5000 m"):
+        fly_through(full_constant.ascent, full_constant.condition(), Winds(z, np.zeros((3, z.size)), cross))
+
+
+def test_a_divergent_sample_keeps_its_flags_and_peaks_from_before(constant_scenario):
+    """Sample 1 loses control early in a 60 m/s cross wind; afterwards it is flown on from rest and
+    reaches a strong along-track shear that saturates the engine: neither that saturation nor the
+    later peaks may be reported for it."""
+    sc = constant_scenario(infinite="true", limit=3.0)
+    z = np.arange(0.0, 60e3, 50.0)
+    along = np.tile(np.where(z > 30e3, 35.0, 0.0), (2, 1))
+    cross = np.zeros((2, z.size))
+    cross[1] = np.where((z > 3000) & (z < 6000), 60.0, 0.0)
+    r = fly_through(sc.ascent, sc.condition(), Winds(z, along, cross))
+    assert list(r.divergent) == [False, True]
+    assert r.engine_limited[0] and not r.passed["engine_deflection"][0]
+    assert r.max_q_alpha_time[1] <= r.divergence_time[1] < 30e3 / (1709 * 0.3048)
+    assert r.max_engine_deflection_plane[1, 0] == 0.0                 # the pitch shear came after

@@ -35,7 +35,9 @@ from scipy.integrate import solve_ivp  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from dispersion.loads.flythrough import _segment_edges, _structure, fly_through, in_plane_winds  # noqa: E402
+from dispersion.loads.flythrough import (  # noqa: E402
+    _carry_filter_state, _segment_edges, _structure, fly_through, in_plane_winds,
+)
 from dispersion.loads.system import flythrough_system  # noqa: E402
 from dispersion.loads.trajectory import (  # noqa: E402
     apply_dispersion, condition_reference, dispersion_factors, flight_path, nominal_parameters, relative_paths,
@@ -65,56 +67,76 @@ def campaign(n, seed=0):
 
 
 def solve_ivp_one(a, c, winds, factors, i, h):
-    """Sample i with solve_ivp: the loop a user would write (module notes)."""
+    """Sample i with solve_ivp: the loop a user would write (module notes).
+
+    The closed-loop matrices are tabulated at the kernel's segment ends (both sides of a switch)
+    and interpolated linearly in time inside the right-hand side; the filter state is carried
+    over at the filter switch as the kernel does.
+    """
     t0, t1 = start_time(a), float(a.time[-1])
     K = int(np.ceil((t1 - t0) / h - 1e-9))
     times = t0 + (t1 - t0) / K * np.arange(K + 1)
     edges = _segment_edges(a, times, a.segment)
-    seg_t = times[edges]
     one = {k: (kind, f[i:i + 1]) for k, (kind, f) in factors.items()}
-    systems = []
-    for s0, s1 in zip(edges[:-1], edges[1:]):
-        tm = 0.5 * (times[s0] + times[s1])
-        p = apply_dispersion(nominal_parameters(a, c, tm), one, 1)
-        sysm = flythrough_system(_structure(a, c, tm), p)
-        zmax = None
-        if a.integrator_limit is not None and "integrator" in sysm.index:
-            zmax = a.integrator_limit / (p["autopilot.K_A"][0] * p["autopilot.K_I"][0])
-        systems.append((sysm, zmax))
-    n = systems[0][0].A.shape[-1]
+    segments = []
+    for (_, _, ta), (_, tb, _) in zip(edges[:-1], edges[1:]):
+        structure = _structure(a, c, 0.5 * (ta + tb))
+        ends = []
+        for t in (ta, tb):
+            p = apply_dispersion(nominal_parameters(a, c, t), one, 1)
+            sysm = flythrough_system(structure, p)
+            zmax = None
+            if a.integrator_limit is not None and "integrator" in sysm.index:
+                zmax = a.integrator_limit / (p["autopilot.K_A"][0] * p["autopilot.K_I"][0])
+            ends.append((sysm, zmax, p["rigid_body.V"][0]))
+        segments.append((ta, tb, structure.filter_zpk, ends))
+    n = segments[0][3][0][0].A.shape[-1]
     lim = a.engine_limit
-    # the wind angle of attack tabulated once on the step grid, interpolated in the right-hand side
     fp = flight_path(a, times)
-    aw_table = np.stack([np.interp(fp["altitude"], winds.altitude_m, winds.along[i]) * fp["sin_gamma"] / fp["V"],
-                         np.interp(fp["altitude"], winds.altitude_m, winds.cross[i]) / fp["V"]])
+    wn_table = np.stack([np.interp(fp["altitude"], winds.altitude_m, winds.along[i]) * fp["sin_gamma"],
+                         np.interp(fp["altitude"], winds.altitude_m, winds.cross[i])])
 
-    def wind_alpha(t):
-        return np.array([np.interp(t, times, aw_table[0]), np.interp(t, times, aw_table[1])])
+    def at(t, seg):
+        ta, tb, _, ((s0, z0, v0), (s1, z1, v1)) = seg
+        th = (t - ta) / (tb - ta)
+        mix = lambda x0, x1: x0[0] + th * (x1[0] - x0[0])
+        return (mix(s0.A, s1.A), mix(s0.B_w, s1.B_w), mix(s0.B_d, s1.B_d),
+                mix(*[x.outputs["command"][0] for x in (s0, s1)]), mix(*[x.outputs["command"][1] for x in (s0, s1)]),
+                None if z0 is None else z0 + th * (z1 - z0), 1.0 / (v0 + th * (v1 - v0)), s0.index)
 
-    def rhs(t, x):
-        k = min(max(np.searchsorted(seg_t, t, side="right") - 1, 0), len(systems) - 1)
-        sysm, zmax = systems[k]
-        aw = wind_alpha(t)
+    def rhs(t, x, seg):
+        A, Bw, Bd, Cc, Dc, zmax, inv_v, index = at(t, seg)
+        aw = np.array([np.interp(t, times, wn_table[0]), np.interp(t, times, wn_table[1])]) * inv_v
         X = x.reshape(2, n)
-        C, D = sysm.outputs["command"]
-        cmd = X @ C[0] + D[0] * aw
+        cmd = X @ Cc + Dc * aw
         d = cmd - np.clip(cmd, -lim, lim)
-        dx = X @ sysm.A[0].T + np.outer(aw, sysm.B_w[0]) + np.outer(d, sysm.B_d[0])
+        dx = X @ A.T + np.outer(aw, Bw) + np.outer(d, Bd)
         if zmax is not None:
-            iz = sysm.index["integrator"]
+            iz = index["integrator"]
             held = (np.abs(X[:, iz]) >= zmax) & (np.sign(dx[:, iz]) == np.sign(X[:, iz]))
             dx[held, iz] = 0.0
         return dx.ravel()
 
-    sol = solve_ivp(rhs, (t0, t1), np.zeros(2 * n), method="RK45", rtol=1e-6, atol=1e-9, t_eval=times, max_step=0.1)
-    # peak q-alpha from the dense states
-    qa = 0.0
-    for k, t in enumerate(sol.t):
-        seg = min(max(np.searchsorted(seg_t, t, side="right") - 1, 0), len(systems) - 1)
-        Ca, Da = systems[seg][0].outputs["alpha"]
-        alpha = sol.y[:, k].reshape(2, n) @ Ca[0] + Da[0] * wind_alpha(t)
-        qa = max(qa, fp["dynamic_pressure"][k] * float(np.hypot(*alpha)))
-    return qa, sol.nfev
+    x = np.zeros(2 * n)
+    qa, nfev, zpk_prev = 0.0, 0, None
+    for seg in segments:
+        if zpk_prev is not None and seg[2] != zpk_prev:
+            X = x.reshape(1, n, 2, order="F").transpose(0, 1, 2).copy()
+            _carry_filter_state(X, seg[3][0][0], zpk_prev, seg[2])
+            x = X.reshape(n, 2).T.ravel()
+        zpk_prev = seg[2]
+        t_eval = times[(times >= seg[0]) & (times <= seg[1])]
+        sol = solve_ivp(rhs, (seg[0], seg[1]), x, method="RK45", rtol=1e-6, atol=1e-9, t_eval=t_eval,
+                        max_step=0.1, args=(seg,))
+        nfev += sol.nfev
+        x = sol.y[:, -1]
+        for k, t in enumerate(sol.t):
+            A, Bw, Bd, Cc, Dc, zmax, inv_v, index = at(t, seg)
+            X = sol.y[:, k].reshape(2, n)
+            aw = np.array([np.interp(t, times, wn_table[0]), np.interp(t, times, wn_table[1])]) * inv_v
+            alpha = X[:, index["psi"]] + aw - (X[:, index["v"]] * inv_v if "v" in index else 0.0)
+            qa = max(qa, float(np.interp(t, times, fp["dynamic_pressure"]) * np.hypot(*alpha)))
+    return qa, nfev
 
 
 def matmul_rate(size=512, repeat=5):

@@ -32,6 +32,7 @@ import numpy as np
 from dispersion.errors import ModelError
 from dispersion.loads.discretize import discretize
 from dispersion.loads.system import flythrough_system
+from dispersion.vehicle.assembly import filter_realization
 from dispersion.loads.trajectory import (
     apply_dispersion, flight_path, interpolate_rows, nominal_parameters, start_time,
 )
@@ -191,33 +192,59 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
     peaks = _Peaks(N, len(ascent.stations), histories)
     alive = ascent.divergence_alpha
 
-    bufs = M = sysm = None
-    for a, b in zip(edges[:-1], edges[1:]):
-        tm = 0.5 * (times[a] + times[b])
-        p = apply_dispersion(nominal_parameters(ascent, condition, tm), factors, N)
-        sysm = flythrough_system(_structure(ascent, condition, tm), p)
+    bufs = None
+    zpk_prev = last = None
+    rows = _output_rows(st.inertial)
+
+    def end(t, structure):
+        """Parameters, closed loop and step matrices at schedule time t (the previous segment's end is reused)."""
+        if last is not None and last[0] == t and last[1] == structure.filter_zpk:
+            return last[2]
+        p = apply_dispersion(nominal_parameters(ascent, condition, t), factors, N)
+        sysm = flythrough_system(structure, p)
+        width = sysm.A.shape[-1] + max(2, len(rows))
+        return (p, sysm) + _step_matrix(sysm, rows, h, width)
+
+    for (a, _, t_a), (b, t_b, _) in zip(edges[:-1], edges[1:]):
+        structure = _structure(ascent, condition, 0.5 * (t_a + t_b))
+        ends = [end(t_a, structure), end(t_b, structure)]
+        last = (t_b, structure.filter_zpk, ends[1])
+        (_, sysm, M_a, Gd_a), (_, _, M_b, Gd_b) = ends
         n = sysm.A.shape[-1]
+        width = M_a.shape[-1]
         if bufs is None:
-            rows = _output_rows(st.inertial)
-            width = n + max(2, len(rows))
             bufs = [np.zeros((N, width, 2)), np.zeros((N, width, 2))]
-        M, Gd = _step_matrix(sysm, rows, h, width)
-        zmax = _integrator_bound(ascent, p, sysm)
-        zmax = None if zmax is None else np.ascontiguousarray(np.broadcast_to(zmax[:, None], (N, 2)))
+            Z = np.empty((N, 2 * width, 2))
+        elif structure.filter_zpk != zpk_prev:
+            _carry_filter_state(bufs[0], sysm, zpk_prev, structure.filter_zpk)
+        zpk_prev = structure.filter_zpk
+        # the step matrices vary linearly over the segment: [M_a; M_b - M_a] @ x in one product
+        S = np.concatenate([M_a, M_b - M_a], axis=1)
+        dGd = Gd_b - Gd_a
+        theta = (np.arange(b - a) + 0.5) / (b - a)
+        bounds = [_integrator_bound(ascent, e[0], e[1]) for e in ends]
+        zmax = None if bounds[0] is None else np.ascontiguousarray(np.broadcast_to(
+            (0.5 * (bounds[0] + bounds[1]))[:, None], (N, 2)))
         ix, iz, ixd = sysm.index["xi"], sysm.index.get("integrator"), sysm.index.get("xi_dot")
         ipsi, iv = sysm.index["psi"], sysm.index.get("v")
-        wn = aw.normal(a, b + 2)                                  # (steps, plane, N) [m/s]
-        inv_v = 1.0 / path["V"][np.minimum(np.arange(a, b + 2), len(times) - 1)]
-        # The plant divides the wind by the V it divides the drift rate by, so that alpha = psi + (w - v)/V
-        # keeps its cancellation when the vehicle drifts with the wind; outputs use the V of each step.
-        scale = 1.0 / path["V"][(a + b) // 2] if iv is not None else inv_v[:, None, None]
-        U = (wn * scale).transpose(0, 2, 1).copy()               # (steps, N, plane): plant input
-        X = bufs[0]
-        X[:, n], X[:, n + 1] = U[0], U[1]
+        wn = aw.normal(a, b + 1)                                  # (steps + 1, plane, N) [m/s]
+        inv_v = 1.0 / path["V"][a:b + 1]
+        # The plant divides the wind by the V it divides the drift rate by (interpolated like its
+        # matrices), so that alpha = psi + (w - v)/V keeps its cancellation when the vehicle drifts
+        # with the wind; the outputs use the V of each step.
+        if iv is not None:
+            s_plant = (1 - theta) / ends[0][0]["rigid_body.V"][0] + theta / ends[1][0]["rigid_body.V"][0]
+        else:
+            s_plant = 0.5 * (inv_v[:-1] + inv_v[1:])
+        U0 = (wn[:-1] * s_plant[:, None, None]).transpose(0, 2, 1).copy()   # (steps, N, plane)
+        U1 = (wn[1:] * s_plant[:, None, None]).transpose(0, 2, 1).copy()
         for j, k in enumerate(range(a, b)):
-            # ping-pong: Y holds x_{k+1} on top and the outputs at k below, where the next inputs go
+            # ping-pong: Y gets x_{k+1} on top and the outputs at k below
             X, Y = bufs
-            np.matmul(M, X, out=Y)
+            X[:, n], X[:, n + 1] = U0[j], U1[j]
+            np.matmul(S, X, out=Z)
+            np.multiply(Z[:, width:], theta[j], out=Y)
+            Y += Z[:, :width]
             out = Y[:, n:n + len(rows)].transpose(1, 2, 0).copy()     # (rows, plane, N): fast elementwise
             alpha = _angle_of_attack(X, ipsi, iv, wn[j], inv_v[j])
             bad = ~(np.abs(alpha) <= alive)               # also catches NaN
@@ -233,7 +260,7 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
             if over.any():
                 hit = np.flatnonzero(over.any(axis=0))
                 excess = cmd[:, hit] - np.clip(cmd[:, hit], -lim, lim)
-                Y[hit, :n] -= Gd[hit, :, None] * excess.T[:, None, :]
+                Y[hit, :n] -= (Gd_a[hit] + theta[j] * dGd[hit])[:, :, None] * excess.T[:, None, :]
                 peaks.engine_limited[hit] = True
                 if ixd is None:                 # first-order actuator: rounding can pass the stop
                     Y[hit, ix] = np.clip(Y[hit, ix], -lim, lim)
@@ -249,19 +276,35 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
                     hit = np.flatnonzero(clamp.any(axis=1))
                     Y[hit, iz] = np.clip(Y[hit, iz], -zmax[hit], zmax[hit])
                     peaks.integrator_limited[hit] = True
-            Y[:, n], Y[:, n + 1] = U[j + 1], U[j + 2]
             bufs.reverse()
-        bufs[0][:, n:] = 0.0
-    # the state at the last time has no step after it; its outputs use the last segment
+    # the state at the last time has no step after it; its outputs come from the end of the last segment
     X, Y = bufs
     K = len(times) - 1
-    wn = aw.normal(K, K + 1)[0]
-    X[:, n], X[:, n + 1] = (wn * (scale if np.ndim(scale) == 0 else 1.0 / path["V"][K])).T, 0.0
-    np.matmul(M, X, out=Y)
-    alpha = _angle_of_attack(X, ipsi, iv, wn, 1.0 / path["V"][K])
+    X[:, n] = X[:, n + 1] = (wn[-1] * s_plant[-1]).T
+    np.matmul(S, X, out=Z)
+    Y[:] = Z[:, :width] + Z[:, width:]
+    alpha = _angle_of_attack(X, ipsi, iv, wn[-1], inv_v[-1])
+    if not (np.abs(alpha) <= alive).all():
+        bad = ~(np.abs(alpha) <= alive).all(axis=0)
+        peaks.diverge(bad, times[K], X[:, sysm.index["y"]] if "y" in sysm.index else np.zeros((N, 2)))
+        alpha[:, bad] = 0.0
     peaks.record(K, path, st, alpha, Y[:, n:n + len(rows)].transpose(1, 2, 0).copy(), X[:, ix].T.copy(), X, sysm,
-                 wn / path["V"][K])
+                 wn[-1] * inv_v[-1])
     return peaks.result(ascent, times, path, h, len(edges) - 1, X, sysm)
+
+
+def _carry_filter_state(X, sysm, old, new):
+    """At a filter switch keep the filter output and its first derivatives continuous.
+
+    The new state matches ``C A^j x`` (j < order) of the old one: for a filter of relative degree
+    equal to its order (eq 146's form) that is the output and all its derivatives a state can
+    hold, whatever the input.
+    """
+    (a0, _, c0, _), (a1, _, c1, _) = filter_realization(*old), filter_realization(*new)
+    obs = lambda a, c: np.array([c @ np.linalg.matrix_power(a, j) for j in range(len(c))])
+    T = np.linalg.solve(obs(a1, c1), obs(a0, c0))
+    f0, f1 = sysm.index["filter"]
+    X[:, f0:f1] = np.einsum("ij,njp->nip", T, X[:, f0:f1])
 
 
 def _angle_of_attack(X, ipsi, iv, wn, inv_v):
@@ -332,16 +375,30 @@ def _integrator_bound(ascent, p, sysm):
 
 
 def _segment_edges(ascent, times, segment):
-    """Step indices where segments start, including 0 and K: every switch, then at most ``segment`` apart."""
+    """Segment boundaries ``(step index, schedule time just before, just after)``, first and last included.
+
+    Boundaries fall on every table row (the schedule is linear between rows, so the step matrices
+    are nearly linear over a segment) and every switch, then at most ``segment`` apart. At a switch
+    the two sides read the schedule just before and just after the switch time.
+    """
     h, K = times[1] - times[0], len(times) - 1
     t = ascent.time
-    switches = [t[i] for i in range(1, len(t)) if t[i] == t[i - 1]] + [f[0] for f in ascent.filters]
-    cuts = sorted({0, K} | {int(round((s - times[0]) / h)) for s in switches if 0 < (s - times[0]) / h < K})
-    edges = [0]
-    for a, b in zip(cuts[:-1], cuts[1:]):
+    eps = 1e-9 * max(1.0, abs(t[-1]))
+    switches = {float(t[i]) for i in range(1, len(t)) if t[i] == t[i - 1]} | {f[0] for f in ascent.filters}
+    cuts = {0: (times[0], times[0]), K: (times[K], times[K])}
+    for r in sorted(set(map(float, t)) | switches):
+        c = int(round((r - times[0]) / h))
+        if 0 < c < K:
+            cuts[c] = (r - eps, r + eps) if r in switches else (times[c], times[c])
+    idx = sorted(cuts)
+    edges = [(0,) + cuts[0]]
+    for a, b in zip(idx[:-1], idx[1:]):
         pieces = max(1, int(np.ceil((b - a) * h / segment - 1e-9)))
-        edges += [a + round((b - a) * j / pieces) for j in range(1, pieces + 1)]
-    return sorted(set(edges))
+        for j in range(1, pieces):
+            c = a + round((b - a) * j / pieces)
+            edges.append((c, times[c], times[c]))
+        edges.append((b,) + cuts[b])
+    return edges
 
 
 class _WindInput:

@@ -31,7 +31,8 @@ class FlySystem:
         with d = 0.
     index : dict of str to int
         States read directly: ``psi``, ``xi``, ``xi_dot`` (servo), ``v``,
-        ``y``, ``integrator`` (when K_I != 0).
+        ``y``, ``integrator`` (when K_I != 0); ``filter`` is the (start, stop)
+        range of the filter's states.
     """
 
     A: np.ndarray
@@ -113,4 +114,6 @@ def flythrough_system(structure, p):
         index["xi_dot"] = desc.layout.index("xi_dot")
     if structure.integrator:
         index["integrator"] = n_p + k.labels.index("integrator")
+    if "filter" in k.labels:
+        index["filter"] = (n_p + k.labels.index("filter"), n_p + len(k.labels))
     return FlySystem(A, B_w, B_d, outputs, index, names)

@@ -160,7 +160,7 @@ ASCENT = {
     "min_velocity": Field("velocity", "the fly-through starts when V reaches this: on the pad w/V is no angle of attack", None, "positive"),
     "divergence_alpha_deg": Field("-", "a sample whose |alpha| exceeds this is ended and flagged divergent [deg]", 30.0, "positive"),
     "step": Field("time", "integration step; by default from the fastest oscillatory closed-loop mode", None, "positive"),
-    "segment": Field("time", "longest interval over which the coefficients are held at their mid-interval values", 2.0, "positive"),
+    "segment": Field("time", "longest interval over which the step matrices are interpolated linearly (cut at every row and switch)", 2.5, "positive"),
 }
 
 #: columns of [ascent.table] that are not model parameters; parameter paths of the condition may be columns too

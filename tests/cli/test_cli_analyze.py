@@ -2,10 +2,11 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 from dispersion.cli.main import main
 
-from conftest import SCENARIOS
+SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 
 
 def test_analyze_json_keys(capsys):

@@ -6,7 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from conftest import SCENARIOS
+SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
+
 
 DATA = Path(__file__).resolve().parents[3] / "shared" / "wind_data"
 needs_data = pytest.mark.skipif(not DATA.is_dir(), reason="../shared/wind_data not present")

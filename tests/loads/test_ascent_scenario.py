@@ -59,17 +59,20 @@ def test_gain_switch_as_flown_on_atlas_centaur(atlas):
 
 
 @needs_data
-def test_halving_the_step_changes_peak_q_alpha_by_under_half_a_percent(atlas):
-    """The step comes from the fastest oscillatory mode; halving it (and the coefficient segments)
-    through a measured 64 m/s jet (Melbourne, 2010-03-06) moves the peaks by less than 0.5 %."""
+@pytest.mark.parametrize("name", SOUNDINGS)
+def test_halving_the_step_changes_the_peaks_by_under_half_a_percent(atlas, name):
+    """The step comes from the fastest oscillatory mode; halving it (and the segments over which
+    the step matrices are interpolated) moves every peak by less than 0.5 %, through a 64 m/s jet
+    (Melbourne 2010-03-06), Brisbane 2008-11-16 and Hobart 2013-07-09."""
     a, c = atlas.ascent, atlas.condition(atlas.ascent.condition)
-    winds = sounding("94866.2010030600.txt", a.azimuth_deg)
+    winds = sounding(name, a.azimuth_deg)
     coarse = fly_through(a, c, winds)
     fine = fly_through(a, c, winds, step=coarse.step / 2, segment=a.segment / 2)
     assert coarse.step <= 0.025
-    for name in ("max_q_alpha", "max_engine_deflection", "max_bending_moment_ratio"):
-        x, y = getattr(coarse, name)[0], getattr(fine, name)[0]
-        assert abs(x / y - 1) < 5e-3, name
+    for out in ("max_q_alpha", "max_engine_deflection", "max_engine_deflection_plane", "bending_moment_ratio",
+                "drift"):
+        x, y = getattr(coarse, out)[0], getattr(fine, out)[0]
+        assert np.all(np.abs(x / y - 1) < 5e-3), out
 
 
 @needs_data
@@ -94,3 +97,28 @@ def test_bending_mode_can_be_flown(atlas):
     bent = fly_through(a, atlas.condition("maxq_bending"), winds)
     assert not bent.divergent[0] and bent.step < rigid.step            # the step follows the faster mode
     assert bent.max_q_alpha[0] == pytest.approx(rigid.max_q_alpha[0], rel=0.1)
+
+
+@needs_data
+@pytest.mark.slow
+def test_agrees_with_an_independent_implementation(atlas):
+    """tests/loads/independent_flythrough.py (RK4 from the monograph's equations, written
+    separately, 10 ms step) against the batched exact discretisation with its default step and
+    segments: every peak within 0.5 % (the segment interpolation and the 25-ms sampling of peaks
+    account for up to 0.2 %; the reference itself moves < 0.1 % between 10 ms and 1 ms)."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("independent_flythrough", Path(__file__).with_name("independent_flythrough.py"))
+    ref_mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(ref_mod)
+    name = SOUNDINGS[0]
+    ref = ref_mod.summary(ref_mod.fly(str(DATA / "uwyo_text" / name), dt=0.01))
+    a, c = atlas.ascent, atlas.condition(atlas.ascent.condition)
+    r = fly_through(a, c, sounding(name, a.azimuth_deg))
+    deg, psf_deg = np.pi / 180, 47.880259 * np.pi / 180
+    assert r.max_q_alpha[0] / psf_deg == pytest.approx(ref["max_q_alpha"], rel=5e-3)
+    for i, plane in enumerate(("pitch", "yaw")):
+        assert r.max_engine_deflection_plane[0, i] / deg == pytest.approx(ref["max_engine_deflection_plane"][plane], rel=5e-3)
+        assert r.drift[0, i] / 0.3048 == pytest.approx(ref["drift"][plane], rel=5e-3)
+    assert r.max_engine_deflection[0] / deg == pytest.approx(ref["max_engine_deflection"], rel=5e-3)
+    for k, s in enumerate(r.stations):
+        assert r.bending_moment_ratio[0, k] == pytest.approx(ref["bending_moment_ratio"][s], rel=5e-3), s

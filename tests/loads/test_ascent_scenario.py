@@ -122,3 +122,19 @@ def test_agrees_with_an_independent_implementation(atlas):
     assert r.max_engine_deflection[0] / deg == pytest.approx(ref["max_engine_deflection"], rel=5e-3)
     for k, s in enumerate(r.stations):
         assert r.bending_moment_ratio[0, k] == pytest.approx(ref["bending_moment_ratio"][s], rel=5e-3), s
+
+
+def test_engine_command_is_continuous_at_the_filter_switch(atlas):
+    """At 45 s the filter changes (section 4.2.6.3); its state is carried so that the command and
+    its first two derivatives are continuous (eq 146's form has relative degree 3): across the
+    switch the command moves no more than in the steps around it."""
+    from dispersion.loads.flythrough import Winds
+    a, c = atlas.ascent, atlas.condition(atlas.ascent.condition)
+    z = np.arange(0.0, 40e3, 50.0)
+    wind = np.clip(z / 10e3, 0, 1)[None, :] * 30.0
+    r = fly_through(a, c, Winds(z, wind, 0.5 * wind), histories=[0])
+    t, cmd = r.histories["time"], r.histories["command"][:, 0, :]
+    k = int(np.searchsorted(t, 45.0))
+    steps = np.abs(np.diff(cmd, axis=0))
+    around = np.r_[steps[k - 40:k - 2], steps[k + 2:k + 40]].max(axis=0)
+    assert np.all(steps[k - 2:k + 2].max(axis=0) <= 1.5 * around)

@@ -38,6 +38,9 @@ from dispersion.loads.trajectory import (
 )
 from dispersion.winds.gusts import discrete_gust, in_plane_components
 
+#: parameters that are the trajectory itself, not dispersed in a fly-through
+TRAJECTORY = {"rigid_body.V"}
+
 #: largest step [s]; and steps per period of the fastest oscillatory closed-loop mode
 MAX_STEP = 0.025
 STEPS_PER_PERIOD = 16
@@ -177,6 +180,10 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
     factors = factors or {}
     N = winds.n
     _check_winds(winds)
+    fixed = sorted(set(factors) & TRAJECTORY)
+    if fixed:
+        raise ModelError(f"tolerances.{fixed[0]}: the ascent's trajectory is flown as tabulated; "
+                         "disperse vehicle and autopilot parameters, not the trajectory")
     t0, t1 = start_time(ascent), float(ascent.time[-1])
     if t1 <= t0:
         raise ModelError("the ascent table ends before the vehicle reaches min_velocity")
@@ -203,13 +210,13 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
         p = apply_dispersion(nominal_parameters(ascent, condition, t), factors, N)
         sysm = flythrough_system(structure, p)
         width = sysm.A.shape[-1] + max(2, len(rows))
-        return (p, sysm) + _step_matrix(sysm, rows, h, width)
+        return p, sysm, _step_matrix(sysm, rows, h, width)
 
     for (a, _, t_a), (b, t_b, _) in zip(edges[:-1], edges[1:]):
         structure = _structure(ascent, condition, 0.5 * (t_a + t_b))
         ends = [end(t_a, structure), end(t_b, structure)]
         last = (t_b, structure.filter_zpk, ends[1])
-        (_, sysm, M_a, Gd_a), (_, _, M_b, Gd_b) = ends
+        (_, sysm, M_a), (_, _, M_b) = ends
         n = sysm.A.shape[-1]
         width = M_a.shape[-1]
         if bufs is None:
@@ -220,7 +227,7 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
         zpk_prev = structure.filter_zpk
         # the step matrices vary linearly over the segment: [M_a; M_b - M_a] @ x in one product
         S = np.concatenate([M_a, M_b - M_a], axis=1)
-        dGd = Gd_b - Gd_a
+        held = _HeldEngine(ascent, condition, structure, factors, 0.5 * (t_a + t_b), h)
         theta = (np.arange(b - a) + 0.5) / (b - a)
         bounds = [_integrator_bound(ascent, e[0], e[1]) for e in ends]
         zmax = None if bounds[0] is None else np.ascontiguousarray(np.broadcast_to(
@@ -257,13 +264,9 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
             peaks.record(k, path, st, alpha, out, X[:, ix].T.copy(), X, sysm, wn[j] * inv_v[j])
             cmd = out[0]
             over = np.abs(cmd) > lim
-            if over.any():
-                hit = np.flatnonzero(over.any(axis=0))
-                excess = cmd[:, hit] - np.clip(cmd[:, hit], -lim, lim)
-                Y[hit, :n] -= (Gd_a[hit] + theta[j] * dGd[hit])[:, :, None] * excess.T[:, None, :]
-                peaks.engine_limited[hit] = True
-                if ixd is None:                 # first-order actuator: rounding can pass the stop
-                    Y[hit, ix] = np.clip(Y[hit, ix], -lim, lim)
+            if over.any():                      # those (sample, plane) steps fly with the engine held at the limit
+                held.step(X, Y, over, np.sign(cmd), n, lim)
+                peaks.engine_limited |= over.any(axis=0)
             if ixd is not None:
                 xi = Y[:, ix]
                 stop = np.abs(xi) > lim
@@ -300,6 +303,8 @@ def _carry_filter_state(X, sysm, old, new):
     equal to its order (eq 146's form) that is the output and all its derivatives a state can
     hold, whatever the input.
     """
+    if "filter" not in sysm.index or not old[1]:
+        return                                    # a pure gain has no state to carry
     (a0, _, c0, _), (a1, _, c1, _) = filter_realization(*old), filter_realization(*new)
     obs = lambda a, c: np.array([c @ np.linalg.matrix_power(a, j) for j in range(len(c))])
     T = np.linalg.solve(obs(a1, c1), obs(a0, c0))
@@ -350,11 +355,11 @@ def _output_rows(inertial):
 
 
 def _step_matrix(sysm, rows, h, width):
-    """``[[Phi, G0, G1], [C, D_w, 0]]`` (N, width, width) and G_d (N, n) of one segment.
+    """``[[Phi, G0, G1], [C, D_w, 0]]`` (N, width, width) at one time.
 
     Square, so that the product's lower rows (outputs) can take the next inputs.
     """
-    Phi, G0, G1, Gd = discretize(sysm.A, sysm.B_w, sysm.B_d, h)
+    Phi, G0, G1, _ = discretize(sysm.A, sysm.B_w, sysm.B_d, h)
     N, n = G0.shape
     M = np.zeros((N, width, width))
     M[:, :n, :n] = Phi
@@ -364,7 +369,44 @@ def _step_matrix(sysm, rows, h, width):
         C, D_w = sysm.outputs[r]
         M[:, n + i, :n] = C
         M[:, n + i, n] = D_w
-    return M, Gd
+    return M
+
+
+class _HeldEngine:
+    """Exact steps of the samples whose command is beyond the engine limit (section 3.2.1).
+
+    While the command is beyond the limit the engine input is the limit itself, a constant, so
+    the loop is linear again (:meth:`FlySystem.saturated`) and is discretised exactly like the
+    free loop, at mid-segment, for the samples that need it only (computed on first use).
+    """
+
+    def __init__(self, ascent, condition, structure, factors, t, h):
+        self.args = ascent, condition, structure, factors, t, h
+        self.pos = {}
+        self.mats = None
+
+    def _ensure(self, samples):
+        ascent, condition, structure, factors, t, h = self.args
+        new = [i for i in samples if i not in self.pos]
+        if not new:
+            return
+        idx = np.array(new)
+        sub = {k: (kind, f[idx]) for k, (kind, f) in factors.items()}
+        p = apply_dispersion(nominal_parameters(ascent, condition, t), sub, len(idx))
+        A_s, B_ws, b = flythrough_system(structure, p).saturated(slice(None))
+        mats = discretize(A_s, B_ws, b, h)
+        start = 0 if self.mats is None else self.mats[0].shape[0]
+        self.mats = mats if self.mats is None else tuple(np.concatenate([m0, m1]) for m0, m1 in zip(self.mats, mats))
+        self.pos.update({i: start + k for k, i in enumerate(new)})
+
+    def step(self, X, Y, over, sign, n, lim):
+        plane, sample = np.nonzero(over)
+        self._ensure([int(i) for i in np.unique(sample)])
+        k = np.array([self.pos[int(i)] for i in sample])
+        Phi, G0, G1, Gl = (m[k] for m in self.mats)
+        x = X[sample, :n, plane]
+        Y[sample, :n, plane] = (np.einsum("mij,mj->mi", Phi, x) + G0 * X[sample, n, plane][:, None]
+                                + G1 * X[sample, n + 1, plane][:, None] + Gl * (sign[plane, sample] * lim)[:, None])
 
 
 def _integrator_bound(ascent, p, sysm):

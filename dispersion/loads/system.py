@@ -41,6 +41,19 @@ class FlySystem:
     outputs: dict
     index: dict
     names: tuple
+    command_d: np.ndarray = None         # (N,) feedthrough of d into the command
+
+    def saturated(self, rows):
+        """The loop of samples ``rows`` with the engine held at the limit: ``x' = A x + B_w aw + b L``.
+
+        With the actuator input fixed at ``sigma L`` (sigma = +-1) the excess is
+        ``d = (C_u x + D_u aw - sigma L)/(1 - D_ud)``; substituted into the loop it gives
+        ``(A_s, B_ws, b)`` with ``b`` multiplying ``sigma L``.
+        """
+        Cu, Cu_w = self.outputs["command"]
+        g = 1.0 / (1.0 - self.command_d[rows])
+        Bd = self.B_d[rows] * g[:, None]
+        return (self.A[rows] + Bd[:, :, None] * Cu[rows][:, None, :], self.B_w[rows] + Bd * Cu_w[rows][:, None], -Bd)
 
 
 def flythrough_system(structure, p):
@@ -116,4 +129,4 @@ def flythrough_system(structure, p):
         index["integrator"] = n_p + k.labels.index("integrator")
     if "filter" in k.labels:
         index["filter"] = (n_p + k.labels.index("filter"), n_p + len(k.labels))
-    return FlySystem(A, B_w, B_d, outputs, index, names)
+    return FlySystem(A, B_w, B_d, outputs, index, names, Cu_d)

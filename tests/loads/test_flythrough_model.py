@@ -79,17 +79,31 @@ def test_integrator_limit_releases_when_its_input_changes_sign(constant_scenario
 
 
 def test_engine_deflection_limit_holds(constant_scenario, step_wind):
-    """A 20 m/s step at 800 psf: the transient asks for more than 3 deg, the trim
-    (xi = -mu_alpha alpha / mu_c = 0.87 alpha_w = 1.9 deg) does not. The engine stops at 3 deg
-    and the vehicle recovers to the trim (V -> infinity, so no drift carries it with the wind)."""
-    sc = constant_scenario(limit=3.0, infinite="true")
+    """A 20 m/s step at 800 psf: the free transient asks for 3.90 deg, the trim
+    (xi = -mu_alpha alpha / mu_c = 0.87 alpha_w = 1.9 deg) much less. With a 3.8 deg limit the
+    engine stops there, the vehicle recovers to the trim (V -> infinity: no drift carries it with
+    the wind), and the peaks converge with the step: while held at the limit the loop is stepped
+    exactly, so only the entry and exit instants cost accuracy."""
+    sc = constant_scenario(limit=3.8, infinite="true")
     r = fly_through(sc.ascent, sc.condition(), step_wind(3000.0, along=20.0), histories=[0])
     assert r.engine_limited[0] and not r.passed["engine_deflection"][0]
-    assert r.max_engine_deflection_plane[0, 0] <= 3.0 * DEG * (1 + 1e-12)
-    assert np.abs(r.histories["command"][:, 0, 0]).max() > 3.0 * DEG
+    assert r.max_engine_deflection_plane[0, 0] <= 3.8 * DEG * (1 + 1e-12)
+    assert np.abs(r.histories["command"][:, 0, 0]).max() > 3.8 * DEG
     assert not r.divergent[0]
     trim = -(298000.0 * 36.3) / (362000.0 * 34.1) * r.histories["wind_angle_of_attack"][-1, 0, 0]
     assert r.histories["engine_deflection"][-1, 0, 0] == pytest.approx(trim, rel=1e-3)
+    fine = fly_through(sc.ascent, sc.condition(), step_wind(3000.0, along=20.0), step=r.step / 8)
+    assert r.max_q_alpha[0] == pytest.approx(fine.max_q_alpha[0], rel=1e-3)
+    assert r.max_alpha[0] == pytest.approx(fine.max_alpha[0], rel=1e-3)
+
+
+def test_loss_of_control_does_not_depend_on_the_step(constant_scenario, step_wind):
+    """With 3.5 deg the same gust leaves the unstable vehicle without enough authority to come
+    back: it diverges at the same time (to a step) whatever the step."""
+    sc = constant_scenario(limit=3.5, infinite="true")
+    t = [fly_through(sc.ascent, sc.condition(), step_wind(3000.0, along=20.0), step=h).divergence_time[0]
+         for h in (0.025, 0.003125)]
+    assert np.isfinite(t).all() and abs(t[0] - t[1]) <= 0.025 + 1e-9
 
 
 def test_too_little_control_authority_loses_the_vehicle(constant_scenario, step_wind):
@@ -145,9 +159,9 @@ def test_a_divergent_sample_keeps_its_flags_and_peaks_from_before(constant_scena
     """Sample 1 loses control early in a 60 m/s cross wind; afterwards it is flown on from rest and
     reaches a strong along-track shear that saturates the engine: neither that saturation nor the
     later peaks may be reported for it."""
-    sc = constant_scenario(infinite="true", limit=3.0)
-    z = np.arange(0.0, 60e3, 50.0)
-    along = np.tile(np.where(z > 30e3, 35.0, 0.0), (2, 1))
+    sc = constant_scenario(infinite="true", limit=3.8)
+    z = np.arange(0.0, 60e3, 10.0)
+    along = np.tile(np.where(z > 30e3, 20.0, 0.0), (2, 1))
     cross = np.zeros((2, z.size))
     cross[1] = np.where((z > 3000) & (z < 6000), 60.0, 0.0)
     r = fly_through(sc.ascent, sc.condition(), Winds(z, along, cross))

@@ -6,7 +6,8 @@ the exact step solution
     x_{k+1} = Phi x_k + G0 w_k + G1 w_{k+1} + G_d d_k
 
 for ``w`` linear over the step (first-order hold, as ``scipy.signal.lsim``
-interpolates) and ``d`` held (zero-order hold). Phi and the G's are blocks of
+interpolates) and ``d`` held (zero-order hold; the fly-through's constant
+engine-limit input). Phi and the G's are blocks of
 one matrix exponential of the augmented matrix (Van Loan's method):
 
     expm([[A h, B_w h, 0, B_d h], [0, 0, 1, 0], [0, 0, 0, 0], [0, 0, 0, 0]])

@@ -5,19 +5,20 @@ parameters and its own wind; both control planes are flown at once (the
 along-track wind in pitch, the cross-track wind in yaw) with the same
 vehicle, and the loads combine as vectors (section 3.3.3).
 
-Numerics: the flight is cut into segments (at most ``segment`` long, and
-cut at every gain or filter switch) over which the coefficients are held at
-their mid-segment values; each segment's closed loop is discretised exactly
-(:mod:`dispersion.loads.discretize`) with the wind angle of attack linear
-over a step. A step is then one batched matrix product that also yields
-the outputs. The nonlinearities act between steps:
+Numerics: each step is exact for the loop frozen at that time
+(:mod:`dispersion.loads.discretize`, the wind linear over a step). The step
+matrices are computed at segment ends (every table row and switch, at most
+``segment`` apart) and interpolated linearly in between, so a step is one
+batched matrix product that also yields the outputs. The nonlinearities:
 
-* engine deflection limit: the command beyond the limit is removed as a
-  held input over the step, and the engine stops at the limit;
+* engine deflection limit: a (sample, plane) whose command is beyond the
+  limit takes that step with the limit as a constant engine input, exactly
+  (:class:`_HeldEngine`); the engine also stops at the limit;
 * integrator limit: the integrator state is clamped, so its output starts
   back the moment its input changes sign (section 3.2.2, no memory);
+* a filter switch carries the filter state so the command stays continuous;
 * a sample whose angle of attack passes ``divergence_alpha`` (or goes
-  non-finite) is ended and flagged, its peaks kept as they were.
+  non-finite) is ended and flagged, its peaks and flags kept as they were.
 
 The wind angle of attack is ``alpha_w = w_n(h(t)) / V(t)`` (eq 1), with
 ``w_n`` the wind component normal to the flight path: the cross-track wind
@@ -32,10 +33,10 @@ import numpy as np
 from dispersion.errors import ModelError
 from dispersion.loads.discretize import discretize
 from dispersion.loads.system import flythrough_system
-from dispersion.vehicle.assembly import filter_realization
 from dispersion.loads.trajectory import (
     apply_dispersion, flight_path, interpolate_rows, nominal_parameters, start_time,
 )
+from dispersion.vehicle.assembly import filter_realization
 from dispersion.winds.gusts import discrete_gust, in_plane_components
 
 #: parameters that are the trajectory itself, not dispersed in a fly-through

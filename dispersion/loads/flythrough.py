@@ -42,6 +42,9 @@ from dispersion.winds.gusts import discrete_gust, in_plane_components
 #: parameters that are the trajectory itself, not dispersed in a fly-through
 TRAJECTORY = {"rigid_body.V"}
 
+#: steps between refreshes of the interpolated step matrices (0.2 s at the largest step)
+SUBSTEPS = 8
+
 #: largest step [s]; and steps per period of the fastest oscillatory closed-loop mode
 MAX_STEP = 0.025
 STEPS_PER_PERIOD = 16
@@ -222,14 +225,15 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
         width = M_a.shape[-1]
         if bufs is None:
             bufs = [np.zeros((N, width, 2)), np.zeros((N, width, 2))]
-            Z = np.empty((N, 2 * width, 2))
+            Mk = np.empty_like(M_a)
         elif structure.filter_zpk != zpk_prev:
             _carry_filter_state(bufs[0], sysm, zpk_prev, structure.filter_zpk)
         zpk_prev = structure.filter_zpk
-        # the step matrices vary linearly over the segment: [M_a; M_b - M_a] @ x in one product
-        S = np.concatenate([M_a, M_b - M_a], axis=1)
+        # the step matrices vary linearly over the segment; they are refreshed every SUBSTEPS steps
+        dM = M_b - M_a
         held = _HeldEngine(ascent, condition, structure, factors, 0.5 * (t_a + t_b), h)
-        theta = (np.arange(b - a) + 0.5) / (b - a)
+        j0 = np.arange(b - a) // SUBSTEPS * SUBSTEPS
+        theta = 0.5 * (j0 + np.minimum(j0 + SUBSTEPS, b - a)) / (b - a)
         bounds = [_integrator_bound(ascent, e[0], e[1]) for e in ends]
         zmax = None if bounds[0] is None else np.ascontiguousarray(np.broadcast_to(
             (0.5 * (bounds[0] + bounds[1]))[:, None], (N, 2)))
@@ -250,9 +254,10 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
             # ping-pong: Y gets x_{k+1} on top and the outputs at k below
             X, Y = bufs
             X[:, n], X[:, n + 1] = U0[j], U1[j]
-            np.matmul(S, X, out=Z)
-            np.multiply(Z[:, width:], theta[j], out=Y)
-            Y += Z[:, :width]
+            if j % SUBSTEPS == 0:
+                np.multiply(dM, theta[j], out=Mk)
+                Mk += M_a
+            np.matmul(Mk, X, out=Y)
             out = Y[:, n:n + len(rows)].transpose(1, 2, 0).copy()     # (rows, plane, N): fast elementwise
             alpha = _angle_of_attack(X, ipsi, iv, wn[j], inv_v[j])
             bad = ~(np.abs(alpha) <= alive)               # also catches NaN
@@ -266,7 +271,7 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
             cmd = out[0]
             over = np.abs(cmd) > lim
             if over.any():                      # those (sample, plane) steps fly with the engine held at the limit
-                held.step(X, Y, over, np.sign(cmd), n, lim)
+                held.step(X, Y, over, np.sign(cmd), n, lim, np.abs(cmd).max(axis=0) > 0.5 * lim)
                 peaks.engine_limited |= over.any(axis=0)
             if ixd is not None:
                 xi = Y[:, ix]
@@ -285,8 +290,7 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
     X, Y = bufs
     K = len(times) - 1
     X[:, n] = X[:, n + 1] = (wn[-1] * s_plant[-1]).T
-    np.matmul(S, X, out=Z)
-    Y[:] = Z[:, :width] + Z[:, width:]
+    np.matmul(M_b, X, out=Y)
     alpha = _angle_of_attack(X, ipsi, iv, wn[-1], inv_v[-1])
     if not (np.abs(alpha) <= alive).all():
         bad = ~(np.abs(alpha) <= alive).all(axis=0)
@@ -378,7 +382,8 @@ class _HeldEngine:
 
     While the command is beyond the limit the engine input is the limit itself, a constant, so
     the loop is linear again (:meth:`FlySystem.saturated`) and is discretised exactly like the
-    free loop, at mid-segment, for the samples that need it only (computed on first use).
+    free loop, at mid-segment, for the samples that need it (computed on first use, with those
+    whose command is past half the limit, which are likely to follow).
     """
 
     def __init__(self, ascent, condition, structure, factors, t, h):
@@ -400,9 +405,10 @@ class _HeldEngine:
         self.mats = mats if self.mats is None else tuple(np.concatenate([m0, m1]) for m0, m1 in zip(self.mats, mats))
         self.pos.update({i: start + k for k, i in enumerate(new)})
 
-    def step(self, X, Y, over, sign, n, lim):
+    def step(self, X, Y, over, sign, n, lim, near):
         plane, sample = np.nonzero(over)
-        self._ensure([int(i) for i in np.unique(sample)])
+        if any(int(i) not in self.pos for i in np.unique(sample)):
+            self._ensure([int(i) for i in np.flatnonzero(near | over.any(axis=0))])   # likely next ones too
         k = np.array([self.pos[int(i)] for i in sample])
         Phi, G0, G1, Gl = (m[k] for m in self.mats)
         x = X[sample, :n, plane]

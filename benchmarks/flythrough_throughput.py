@@ -14,7 +14,9 @@ scenario's tolerances. Measured in one run, on one core (BLAS threads pinned to 
   (command clipped, integrator held while limited and pushed outward). Its peaks are compared with
   the kernel's as a cross-check.
 * (b) the floating-point floor: the kernel's operation count (one batched matrix product per step,
-  the segment exponentials) at the machine's measured single-core DGEMM rate.
+  the segment exponentials) at the machine's measured single-core DGEMM rate (512 x 512).
+* (c) the same number of bare batched (17 x 17) @ (17 x 2) products, numpy's rate for the shape
+  of a step: what the kernel would do with no outputs, limits or segment work at all.
 """
 import os
 
@@ -150,6 +152,19 @@ def matmul_rate(size=512, repeat=5):
     return 2 * size**3 / best
 
 
+def bare_products_rate(n_samples, width, steps, repeat=200):
+    """Fly-throughs per second if a step were nothing but its batched (width x width) @ (width x 2) product."""
+    rng = np.random.default_rng(0)
+    M, X = rng.standard_normal((n_samples, width, width)), rng.standard_normal((n_samples, width, 2))
+    Y = np.empty_like(X)
+    np.matmul(M, X, out=Y)
+    t = time.perf_counter()
+    for _ in range(repeat):
+        np.matmul(M, X, out=Y)
+    per_step = (time.perf_counter() - t) / repeat
+    return n_samples / (per_step * steps)
+
+
 def flops_per_flythrough(result, n_state, rows, segments_per_flight):
     width = n_state + max(2, rows)
     steps = (result.end_time - result.start_time) / result.step
@@ -187,6 +202,8 @@ def main():
     gflops = matmul_rate()
     flops = flops_per_flythrough(res, sysm.A.shape[-1], 2, res.segments)
     floor = gflops / flops
+    steps = int(round((res.end_time - res.start_time) / res.step))
+    bare = bare_products_rate(args.samples, sysm.A.shape[-1] + 2, steps)
     out = {
         "machine": f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}",
         "samples": args.samples, "states": sysm.A.shape[-1], "step_s": res.step, "segments": res.segments,
@@ -196,6 +213,8 @@ def main():
         "speedup_over_solve_ivp": rate / base_rate,
         "dgemm_gflops": gflops / 1e9, "flops_per_flythrough": flops, "floor_flythroughs_per_s": floor,
         "fraction_of_floor": rate / floor,
+        "bare_batched_products_flythroughs_per_s": bare, "fraction_of_bare_products": rate / bare,
+        "flight_s": res.end_time - res.start_time,
         "solve_ivp_vs_kernel_max_q_alpha_rel": [float(x) for x in agree],
         "divergent": int(res.divergent.sum()), "passed": int(res.all_passed.sum()),
     }

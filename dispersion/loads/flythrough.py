@@ -14,11 +14,13 @@ batched matrix product that also yields the outputs. The nonlinearities:
 * engine deflection limit: a (sample, plane) whose command is beyond the
   limit takes that step with the limit as a constant engine input, exactly
   (:class:`_HeldEngine`); the engine also stops at the limit;
-* integrator limit: the integrator state is clamped, so its output starts
-  back the moment its input changes sign (section 3.2.2, no memory);
+* integrator limit: at its limit and pushed outward the integrator holds
+  still, again an exact step; it moves back the step its input changes sign
+  (section 3.2.2, no memory);
 * a filter switch carries the filter state so the command stays continuous;
-* a sample whose angle of attack passes ``divergence_alpha`` (or goes
-  non-finite) is ended and flagged, its peaks and flags kept as they were.
+* a sample whose own angle (psi - v/V, both planes combined: the angle of
+  attack less the wind's) passes ``divergence_alpha`` (or goes non-finite)
+  is ended and flagged, its peaks and flags kept as they were.
 
 The wind angle of attack is ``alpha_w = w_n(h(t)) / V(t)`` (eq 1), with
 ``w_n`` the wind component normal to the flight path: the cross-track wind
@@ -231,7 +233,7 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
         zpk_prev = structure.filter_zpk
         # the step matrices vary linearly over the segment; they are refreshed every SUBSTEPS steps
         dM = M_b - M_a
-        held = _HeldEngine(ascent, condition, structure, factors, 0.5 * (t_a + t_b), h)
+        held = _HeldEngine(ascent, condition, structure, factors, t_a, t_b, h)
         j0 = np.arange(b - a) // SUBSTEPS * SUBSTEPS
         theta = 0.5 * (j0 + np.minimum(j0 + SUBSTEPS, b - a)) / (b - a)
         bounds = [_integrator_bound(ascent, e[0], e[1]) for e in ends]
@@ -260,9 +262,10 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
             np.matmul(Mk, X, out=Y)
             out = Y[:, n:n + len(rows)].transpose(1, 2, 0).copy()     # (rows, plane, N): fast elementwise
             alpha = _angle_of_attack(X, ipsi, iv, wn[j], inv_v[j])
-            bad = ~(np.abs(alpha) <= alive)               # also catches NaN
+            # the vehicle's own angle (psi - v/V, both planes), not the wind's: at lift-off w/V alone can pass 30 deg
+            own = alpha - wn[j] * inv_v[j]
+            bad = ~(own[0] ** 2 + own[1] ** 2 <= alive ** 2)  # also catches NaN
             if bad.any():                                 # freeze peaks and flags as they were, fly on from rest
-                bad = bad.any(axis=0)
                 peaks.diverge(bad, times[k], X[:, sysm.index["y"]] if "y" in sysm.index else np.zeros((N, 2)))
                 Y[bad] = 0.0
                 alpha[:, bad] = 0.0
@@ -270,8 +273,13 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
             peaks.record(k, path, st, alpha, out, X[:, ix].T.copy(), X, sysm, wn[j] * inv_v[j])
             cmd = out[0]
             over = np.abs(cmd) > lim
-            if over.any():                      # those (sample, plane) steps fly with the engine held at the limit
-                held.step(X, Y, over, np.sign(cmd), n, lim, np.abs(cmd).max(axis=0) > 0.5 * lim)
+            if zmax is not None:                # at its limit and pushed outward, the integrator holds still
+                z = X[:, iz].T
+                clamped = (np.abs(z) >= zmax.T * (1 - 1e-12)) & (z * out[1] > 0)
+            else:
+                clamped = np.zeros_like(over)
+            if over.any() or clamped.any():     # those (sample, plane) steps fly another exact loop
+                held.step(X, Y, over, clamped, np.sign(cmd), n, lim, np.abs(cmd).max(axis=0) > 0.5 * lim, theta[j])
                 peaks.engine_limited |= over.any(axis=0)
             if ixd is not None:
                 xi = Y[:, ix]
@@ -292,8 +300,9 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
     X[:, n] = X[:, n + 1] = (wn[-1] * s_plant[-1]).T
     np.matmul(M_b, X, out=Y)
     alpha = _angle_of_attack(X, ipsi, iv, wn[-1], inv_v[-1])
-    if not (np.abs(alpha) <= alive).all():
-        bad = ~(np.abs(alpha) <= alive).all(axis=0)
+    own = alpha - wn[-1] * inv_v[-1]
+    bad = ~(own[0] ** 2 + own[1] ** 2 <= alive ** 2)
+    if bad.any():
         peaks.diverge(bad, times[K], X[:, sysm.index["y"]] if "y" in sysm.index else np.zeros((N, 2)))
         alpha[:, bad] = 0.0
     peaks.record(K, path, st, alpha, Y[:, n:n + len(rows)].transpose(1, 2, 0).copy(), X[:, ix].T.copy(), X, sysm,
@@ -353,7 +362,7 @@ def _batch(params, n):
 
 
 def _output_rows(inertial):
-    rows = ["command"]
+    rows = ["command", "error"]
     if inertial:
         rows += ["lateral_acceleration", "angular_acceleration"]
     return rows
@@ -378,42 +387,50 @@ def _step_matrix(sysm, rows, h, width):
 
 
 class _HeldEngine:
-    """Exact steps of the samples whose command is beyond the engine limit (section 3.2.1).
+    """Exact steps of the samples whose engine or integrator is at its limit (sections 3.2.1, 3.2.2).
 
-    While the command is beyond the limit the engine input is the limit itself, a constant, so
-    the loop is linear again (:meth:`FlySystem.saturated`) and is discretised exactly like the
-    free loop, at mid-segment, for the samples that need it (computed on first use, with those
-    whose command is past half the limit, which are likely to follow).
+    While the command is beyond the engine limit the engine input is the limit itself, a
+    constant; while the integrator sits at its limit pushed outward it holds still. Either way the
+    loop is linear again (:meth:`FlySystem.limited`) and is discretised exactly like the free
+    loop, at both segment ends and interpolated the same way, for the samples that need it
+    (computed on first use, with those whose command is past half the limit, likely to follow).
     """
 
-    def __init__(self, ascent, condition, structure, factors, t, h):
-        self.args = ascent, condition, structure, factors, t, h
-        self.pos = {}
-        self.mats = None
+    def __init__(self, ascent, condition, structure, factors, t_a, t_b, h):
+        self.args = ascent, condition, structure, factors, h
+        self.times = (t_a, t_b)
+        self.modes = {}                           # (engine held, integrator held) -> (positions, matrices)
 
-    def _ensure(self, samples):
-        ascent, condition, structure, factors, t, h = self.args
-        new = [i for i in samples if i not in self.pos]
-        if not new:
-            return
-        idx = np.array(new)
-        sub = {k: (kind, f[idx]) for k, (kind, f) in factors.items()}
-        p = apply_dispersion(nominal_parameters(ascent, condition, t), sub, len(idx))
-        A_s, B_ws, b = flythrough_system(structure, p).saturated(slice(None))
-        mats = discretize(A_s, B_ws, b, h)
-        start = 0 if self.mats is None else self.mats[0].shape[0]
-        self.mats = mats if self.mats is None else tuple(np.concatenate([m0, m1]) for m0, m1 in zip(self.mats, mats))
-        self.pos.update({i: start + k for k, i in enumerate(new)})
+    def _ensure(self, mode, samples):
+        ascent, condition, structure, factors, h = self.args
+        pos, mats = self.modes.get(mode, ({}, None))
+        new = [i for i in samples if i not in pos]
+        if new:
+            idx = np.array(new)
+            sub = {k: (kind, f[idx]) for k, (kind, f) in factors.items()}
+            ends = []
+            for t in self.times:
+                p = apply_dispersion(nominal_parameters(ascent, condition, t), sub, len(idx))
+                ends.append(discretize(*flythrough_system(structure, p).limited(*mode), h))
+            more = tuple(ends[0]) + tuple(m1 - m0 for m0, m1 in zip(*ends))
+            start = 0 if mats is None else mats[0].shape[0]
+            mats = more if mats is None else tuple(np.concatenate([m0, m1]) for m0, m1 in zip(mats, more))
+            pos.update({i: start + k for k, i in enumerate(new)})
+            self.modes[mode] = (pos, mats)
+        return pos, mats
 
-    def step(self, X, Y, over, sign, n, lim, near):
-        plane, sample = np.nonzero(over)
-        if any(int(i) not in self.pos for i in np.unique(sample)):
-            self._ensure([int(i) for i in np.flatnonzero(near | over.any(axis=0))])   # likely next ones too
-        k = np.array([self.pos[int(i)] for i in sample])
-        Phi, G0, G1, Gl = (m[k] for m in self.mats)
-        x = X[sample, :n, plane]
-        Y[sample, :n, plane] = (np.einsum("mij,mj->mi", Phi, x) + G0 * X[sample, n, plane][:, None]
-                                + G1 * X[sample, n + 1, plane][:, None] + Gl * (sign[plane, sample] * lim)[:, None])
+    def step(self, X, Y, over, clamped, sign, n, lim, near, theta):
+        for mode in ((True, False), (False, True), (True, True)):
+            plane, sample = np.nonzero((over == mode[0]) & (clamped == mode[1]))
+            if not sample.size:
+                continue
+            extra = np.flatnonzero(near | over.any(axis=0)) if mode[0] else np.unique(sample)
+            pos, mats = self._ensure(mode, [int(i) for i in np.union1d(extra, sample)])
+            k = np.array([pos[int(i)] for i in sample])
+            Phi, G0, G1, Gl = (mats[i][k] + theta * mats[4 + i][k] for i in range(4))
+            x = X[sample, :n, plane]
+            Y[sample, :n, plane] = (np.einsum("mij,mj->mi", Phi, x) + G0 * X[sample, n, plane][:, None]
+                                    + G1 * X[sample, n + 1, plane][:, None] + Gl * (sign[plane, sample] * lim)[:, None])
 
 
 def _integrator_bound(ascent, p, sysm):
@@ -529,7 +546,7 @@ class _Peaks:
         if self.bm.shape[0]:
             bm = (st.A[k] * q)[:, None, None] * alpha + st.B[k][:, None, None] * xi      # (S, plane, N)
             if st.inertial:
-                bm -= st.C_y[k][:, None, None] * out[1] + st.C_psi[k][:, None, None] * out[2]
+                bm -= st.C_y[k][:, None, None] * out[2] + st.C_psi[k][:, None, None] * out[3]
             ratio = np.sqrt(bm[:, 0] ** 2 + bm[:, 1] ** 2) / st.allowable[k][:, None]
             np.copyto(self.bm_k, k, where=ratio > self.bm)
             np.maximum(self.bm, ratio, out=self.bm)

@@ -43,17 +43,24 @@ class FlySystem:
     names: tuple
     command_d: np.ndarray = None         # (N,) feedthrough of d into the command
 
-    def saturated(self, rows):
-        """The loop of samples ``rows`` with the engine held at the limit: ``x' = A x + B_w aw + b L``.
+    def limited(self, engine, integrator):
+        """The loop with the engine held at its limit and/or the integrator held still.
 
-        With the actuator input fixed at ``sigma L`` (sigma = +-1) the excess is
-        ``d = (C_u x + D_u aw - sigma L)/(1 - D_ud)``; substituted into the loop it gives
-        ``(A_s, B_ws, b)`` with ``b`` multiplying ``sigma L``.
+        Returns ``(A, B_w, b)`` of ``x' = A x + B_w aw + b sigma L``. With the engine input fixed at
+        ``sigma L`` (sigma = +-1) the excess is ``d = (C_u x + D_u aw - sigma L)/(1 - D_ud)``,
+        substituted into the loop; a held integrator has a zero row.
         """
-        Cu, Cu_w = self.outputs["command"]
-        g = 1.0 / (1.0 - self.command_d[rows])
-        Bd = self.B_d[rows] * g[:, None]
-        return (self.A[rows] + Bd[:, :, None] * Cu[rows][:, None, :], self.B_w[rows] + Bd * Cu_w[rows][:, None], -Bd)
+        A, B_w, b = self.A.copy(), self.B_w.copy(), np.zeros_like(self.B_w)
+        if engine:
+            Cu, Cu_w = self.outputs["command"]
+            Bd = self.B_d / (1.0 - self.command_d)[:, None]
+            A += Bd[:, :, None] * Cu[:, None, :]
+            B_w += Bd * Cu_w[:, None]
+            b = -Bd
+        if integrator:
+            iz = self.index["integrator"]
+            A[:, iz], B_w[:, iz], b[:, iz] = 0.0, 0.0, 0.0
+        return A, B_w, b
 
 
 def flythrough_system(structure, p):

@@ -112,7 +112,7 @@ def test_too_little_control_authority_loses_the_vehicle(constant_scenario, step_
     sc = constant_scenario(limit=2.0, infinite="true")
     r = fly_through(sc.ascent, sc.condition(), step_wind(3000.0, along=40.0))
     assert r.engine_limited[0] and r.divergent[0] and not r.all_passed[0]
-    assert np.isfinite(r.max_alpha[0]) and 10 * DEG < r.max_alpha[0] <= 30 * DEG   # the peak before it passed 30 deg
+    assert np.isfinite(r.max_alpha[0]) and 10 * DEG < r.max_alpha[0] < 40 * DEG   # before its own angle passed 30 deg
 
 
 def test_bending_moment_with_inertial_term_at_trim(constant_scenario, step_wind):

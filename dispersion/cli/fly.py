@@ -75,6 +75,8 @@ def run(args):
     if ascent is None:
         raise DispersionError(f"{args.scenario}: ascent: no [ascent] table, nothing to fly")
     condition = scenario.condition(args.condition or ascent.condition)
+    if args.plot and (Path(args.plot).is_dir() or not Path(args.plot).parent.is_dir()):
+        raise DispersionError(f"cannot write {args.plot}: not a file in an existing directory")
     z, u, v, profile_id, label = load_profile(args.profile, args.store, args.index)
     winds = in_plane_winds(z, u, v, ascent.azimuth_deg)
     result = fly_through(ascent, condition, winds, histories=[0] if args.plot else ())

@@ -137,16 +137,32 @@ def dispersion_factors(samples, reference, relative):
     return out
 
 
+#: the moment coefficients and the forces, arms and inertia they are derived from (eq 4)
+MOMENTS = {"rigid_body.mu_alpha": ("rigid_body.F_alpha", "rigid_body.l_alpha", "rigid_body.I"),
+           "rigid_body.mu_c": ("rigid_body.T_c", "rigid_body.l_c", "rigid_body.I")}
+
+
 def apply_dispersion(nominal, factors, n):
     """Batch of parameters at one time: the nominal schedule with each sample's departures.
+
+    A dispersed force, arm or inertia re-derives mu_alpha = F_alpha l_alpha / I and
+    mu_c = T_c l_c / I per sample; a tolerance on mu_alpha or mu_c itself then scales (or
+    shifts) the derived value.
 
     Returns
     -------
     dict of str to ndarray, each (n,)
     """
     p = {k: np.full(n, v) for k, v in nominal.items()}
+    shift = lambda key, kind, f: p[key] * f if kind == "ratio" else p[key] + f
     for key, (kind, f) in factors.items():
-        p[key] = p[key] * f if kind == "ratio" else p[key] + f
+        if key not in MOMENTS:
+            p[key] = shift(key, kind, f)
+    for mu, (force, arm, inertia) in MOMENTS.items():
+        if any(k in factors for k in (force, arm, inertia)) and all(k in p for k in (force, arm, inertia)):
+            p[mu] = p[force] * p[arm] / p[inertia]
+        if mu in factors:
+            p[mu] = shift(mu, *factors[mu])
     return p
 
 

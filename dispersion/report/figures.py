@@ -24,12 +24,18 @@ def save_figure(fig, path, dpi=110):
     if not path.parent.is_dir():
         plt.close(fig)
         raise DispersionError(f"cannot write {path}: no directory {path.parent}")
-    fd, tmp = tempfile.mkstemp(suffix=".png", dir=path.parent)
+    try:
+        fd, tmp = tempfile.mkstemp(suffix=".png", dir=path.parent)
+    except OSError as e:
+        plt.close(fig)
+        raise DispersionError(f"cannot write {path}: {e.strerror}") from e
     os.close(fd)
     try:
         fig.savefig(tmp, dpi=dpi)
         os.chmod(tmp, 0o644)
         os.replace(tmp, path)
+    except OSError as e:
+        raise DispersionError(f"cannot write {path}: {e.strerror}") from e
     finally:
         plt.close(fig)
         if os.path.exists(tmp):

@@ -138,13 +138,17 @@ def parse_ascent(p, raw, conditions, units, parameter_dimension, parameter_check
     if head["min_velocity"] is None:
         if v[0] <= 0:
             p.fail(f"{where}.min_velocity", "required when the table starts at rest: w/V is no angle of attack at V = 0")
-    elif not np.any(v >= head["min_velocity"]):
-        p.fail(f"{where}.table.rigid_body.V", "never reaches min_velocity")
+    elif not np.any(v[:-1] >= head["min_velocity"]):
+        p.fail(f"{where}.min_velocity", "the velocity column reaches it only at the last row, if at all: nothing to fly")
     moving = np.flatnonzero(v > 0)
     if moving.size and np.any(v[moving[0]:] <= 0):
         p.fail(f"{where}.table.rigid_body.V[{moving[0] + int(np.argmax(v[moving[0]:] <= 0))}]",
                "must stay > 0 once the vehicle moves")
 
+    for key in ("autopilot.K_I",):
+        if key in columns and not condition.structure.integrator and np.any(columns[key] != 0):
+            p.fail(f"{where}.table.{key}", f"condition {cname!r} has no integrator (K_I = 0); "
+                   "give it a non-zero K_I to schedule one")
     stations = tuple(_station(p, s, i, len(t), units) for i, s in enumerate(_tables(p, raw.get("station", []), f"{where}.station")))
     names = [s.name for s in stations]
     if len(set(names)) != len(names):

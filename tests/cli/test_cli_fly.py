@@ -62,6 +62,12 @@ def test_fly_bad_profile_exits_2_with_one_line(args, message):
     assert message in r.stderr and r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
 
 
+@pytest.mark.parametrize("plot", ["/proc/no/such.png", "{tmp}"])
+def test_fly_unwritable_plot_exits_2_before_flying(tmp_path, plot):
+    r = fly(ATLAS, "--profile", first_embedded_id(), "--store", EMBEDDED, "--plot", plot.format(tmp=tmp_path))
+    assert r.returncode == 2 and "cannot write" in r.stderr and r.stderr.count("\n") == 1
+
+
 def test_fly_scenario_without_ascent_exits_2():
     r = fly(str(SCENARIOS / "seed_rigid_maxq.toml"), "--profile", "x", "--store", EMBEDDED)
     assert r.returncode == 2 and "no [ascent] table" in r.stderr

@@ -78,6 +78,8 @@ def test_schedule_interpolates_and_switches_at_a_repeated_time():
     (('"autopilot.K_A" = [', '"rigid_body.mu_alpha" = ['), "ascent.table.rigid_body.mu_alpha"),
     (('min_velocity = 30.0\n', ''), "ascent.min_velocity"),
     (('[0.0, 100.0, 200.0, 200.0, 300.0]', '[0.0, 100.0, 0.0, 0.0, 300.0]'), "ascent.table.rigid_body.V[2]"),
+    (('min_velocity = 30.0', 'min_velocity = 300.0'), "ascent.min_velocity"),
+    (('"autopilot.K_A" = [', '"autopilot.K_I" = [0.0, 0.0, 0.0, 0.2, 0.2]\n"autopilot.K_A" = ['), "ascent.table.autopilot.K_I"),
 ])
 def test_bad_ascent_names_the_key(edit, key):
     old, new = edit

@@ -142,3 +142,15 @@ def test_batched_exponential_matches_scipy_expm():
         ref = scipy.linalg.expm(m)
         assert np.abs(e - ref).max() <= 2e-13 * np.abs(ref).max()
     assert_array_equal(expm_batch(M[7:9]), E[7:9])
+
+
+def test_dispersed_arm_acts_through_the_moment_coefficient(full_constant):
+    """mu_alpha = F_alpha l_alpha / I is derived per sample: +10 % on l_alpha is +10 % on mu_alpha."""
+    a, c = full_constant.ascent, full_constant.condition()
+    z = np.arange(0.0, 40e3, 50.0)
+    winds = Winds(z, (10.0 * np.sin(z / 1500.0))[None, :], np.zeros((1, z.size)))
+    arm = fly_through(a, c, winds, {"rigid_body.l_alpha": ("ratio", np.array([1.1]))})
+    mu = fly_through(a, c, winds, {"rigid_body.mu_alpha": ("ratio", np.array([1.1]))})
+    nominal = fly_through(a, c, winds)
+    assert arm.max_q_alpha[0] == pytest.approx(mu.max_q_alpha[0], rel=1e-9)
+    assert abs(arm.max_q_alpha[0] / nominal.max_q_alpha[0] - 1) > 0.01

@@ -1,13 +1,12 @@
-"""Fly-throughs per second per core of the batched loads kernel, against two baselines.
+"""Fly-throughs per second per core of the batched loads kernel, against three baselines.
 
     OPENBLAS_NUM_THREADS=1 python benchmarks/flythrough_throughput.py [--samples 2048] [--baseline-samples 4]
 
-Model: ``scenarios/atlas_centaur_ascent.toml``, condition ``maxq`` flown 0-150 s: rigid body with
-drift, three spring-mass slosh modes, first-order actuator, PI autopilot with the eq 146 filter
+Model: ``scenarios/atlas_centaur_ascent.toml``, condition ``maxq``: rigid body with drift, three spring-mass slosh modes, first-order actuator, PI autopilot with the eq 146 filter
 (switched at 45 s) and the gain switch, both planes, engine and integrator limits, three
 bending-moment stations. Winds: the embedded store's profiles, cycled; vehicles dispersed by the
-scenario's tolerances; flown from V = 100 ft/s (10.1 s) to staging (133.5 s). Measured in one run, on one
-core (BLAS threads pinned to 1):
+scenario's tolerances; flown from V = 100 ft/s (10.1 s) to staging (133.5 s). Measured in one
+run, on one core (BLAS threads pinned to 1):
 
 * ``dispersion``: :func:`dispersion.loads.flythrough.fly_through` on N samples at once.
 * (a) what a user would write: ``scipy.integrate.solve_ivp`` (RK45, rtol 1e-6) per sample on the

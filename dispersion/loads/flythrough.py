@@ -556,10 +556,7 @@ class _Peaks:
     def keep(self, alpha, out, xi, qa, ratio, X, sysm, wind_alpha):
         """Append this step of the kept samples' histories, each (H, 2) or (H, S)."""
         j = self.hist_index
-        ce, ce_w = sysm.outputs["error"]
-        n = ce.shape[1]
-        error = np.einsum("hn,hnp->hp", ce[j], X[j, :n]) + ce_w[j, None] * X[j, n]
-        for key, value in (("error", error), ("alpha", alpha[:, j].T), ("engine_deflection", xi[:, j].T),
+        for key, value in (("error", out[1][:, j].T), ("alpha", alpha[:, j].T), ("engine_deflection", xi[:, j].T),
                            ("q_alpha", qa[j]), ("command", out[0][:, j].T), ("psi", X[j, sysm.index["psi"]]),
                            ("wind_angle_of_attack", wind_alpha[:, j].T),
                            ("integrator", X[j, sysm.index["integrator"]] if "integrator" in sysm.index else None),

@@ -13,7 +13,7 @@ batched matrix product that also yields the outputs. The nonlinearities:
 
 * engine deflection limit: a (sample, plane) whose command is beyond the
   limit takes that step with the limit as a constant engine input, exactly
-  (:class:`_HeldEngine`); the engine also stops at the limit;
+  (:class:`_LimitedSteps`); the engine also stops at the limit;
 * integrator limit: at its limit and pushed outward the integrator holds
   still, again an exact step; it moves back the step its input changes sign
   (section 3.2.2, no memory);
@@ -152,7 +152,8 @@ def choose_step(ascent, condition, t0, t1):
     """
     fastest = 0.0
     for t in np.linspace(t0, t1, 16):
-        sys = flythrough_system(_structure(ascent, condition, t), _batch(nominal_parameters(ascent, condition, t), 1))
+        nominal = apply_dispersion(nominal_parameters(ascent, condition, t), {}, 1)
+        sys = flythrough_system(_structure(ascent, condition, t), nominal)
         lam = np.linalg.eigvals(sys.A[0])
         osc = lam[np.abs(lam.imag) > 1e-6 * np.abs(lam)]
         if osc.size:
@@ -233,7 +234,7 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
         zpk_prev = structure.filter_zpk
         # the step matrices vary linearly over the segment; they are refreshed every SUBSTEPS steps
         dM = M_b - M_a
-        held = _HeldEngine(ascent, condition, structure, factors, t_a, t_b, h)
+        limited = _LimitedSteps(ascent, condition, structure, factors, t_a, t_b, h)
         j0 = np.arange(b - a) // SUBSTEPS * SUBSTEPS
         theta = 0.5 * (j0 + np.minimum(j0 + SUBSTEPS, b - a)) / (b - a)
         bounds = [_integrator_bound(ascent, e[0], e[1]) for e in ends]
@@ -279,7 +280,7 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
             else:
                 clamped = np.zeros_like(over)
             if over.any() or clamped.any():     # those (sample, plane) steps fly another exact loop
-                held.step(X, Y, over, clamped, np.sign(cmd), n, lim, np.abs(cmd).max(axis=0) > 0.5 * lim, theta[j])
+                limited.step(X, Y, over, clamped, np.sign(cmd), n, lim, np.abs(cmd).max(axis=0) > 0.5 * lim, theta[j])
                 peaks.engine_limited |= over.any(axis=0)
             if ixd is not None:
                 xi = Y[:, ix]
@@ -357,10 +358,6 @@ def _structure(ascent, condition, t):
     return dataclasses.replace(condition.structure, filter_zpk=zpk)
 
 
-def _batch(params, n):
-    return {k: np.full(n, v) for k, v in params.items()}
-
-
 def _output_rows(inertial):
     rows = ["command", "error"]
     if inertial:
@@ -386,7 +383,7 @@ def _step_matrix(sysm, rows, h, width):
     return M
 
 
-class _HeldEngine:
+class _LimitedSteps:
     """Exact steps of the samples whose engine or integrator is at its limit (sections 3.2.1, 3.2.2).
 
     While the command is beyond the engine limit the engine input is the limit itself, a

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dispersion.vehicle.assembly import autopilot_controller, plant_descriptor
+from dispersion.vehicle.assembly import plant_and_autopilot
 
 
 @dataclass
@@ -77,10 +77,7 @@ def flythrough_system(structure, p):
     -------
     FlySystem
     """
-    desc = plant_descriptor(structure, p)
-    Ap, Bp, Bwp = desc.standard()
-    cp, dp, dwp = desc.output("feedback", Ap, Bp, Bwp)
-    k = autopilot_controller(structure, p)
+    desc, (Ap, Bp, Bwp), (cp, dp, dwp), k = plant_and_autopilot(structure, p)
     N, n_p = Ap.shape[:2]
     m = k.A.shape[-1]
     drift = "v" in desc.layout.names

@@ -72,17 +72,9 @@ def parse_ascent(p, raw, conditions, units, parameter_dimension, parameter_check
     if not isinstance(raw, dict):
         p.fail(where, "must be a table")
     p.only(raw, where, set(ASCENT) | {"table", "station", "filter"})
-    head, flags = {}, {}
-    for key, spec in ASCENT.items():
-        value = raw.get(key, spec.default)
-        if value is REQUIRED:
-            p.fail(f"{where}.{key}", f"missing required key ({spec.doc})")
-        if value is None:
-            head[key] = None
-        elif spec.dim is None:
-            flags[key] = p.flag(value, f"{where}.{key}", spec.check)
-        else:
-            head[key] = p.number(value, f"{where}.{key}", spec.check) * units.factor(spec.dim)
+    got, flags = p.fields({k: v for k, v in raw.items() if k not in ("table", "station", "filter")},
+                          ASCENT, where, units, "")
+    head = {key: got.get(key) for key in ASCENT}
     cname = flags["condition"]
     if cname not in conditions:
         p.fail(f"{where}.condition", f"no condition named {cname!r}; the file has {', '.join(conditions)}")

@@ -420,6 +420,21 @@ class Loop:
         return self.B_w - self.B * (self.D_w / (1.0 + self.D))[:, None]
 
 
+def plant_and_autopilot(structure, p):
+    """The pieces every closed loop is made of, for a batch.
+
+    Returns
+    -------
+    desc : Descriptor
+    (A, B_u, B_w) : the plant's standard form (:meth:`Descriptor.standard`)
+    (c, d_u, d_w) : its ``feedback`` output row and feedthroughs
+    controller : Controller
+    """
+    desc = plant_descriptor(structure, p)
+    standard = desc.standard()
+    return desc, standard, desc.output("feedback", *standard), autopilot_controller(structure, p)
+
+
 def open_loop(structure, p):
     """Series connection autopilot -> vehicle with output the feedback signal.
 
@@ -433,10 +448,7 @@ def open_loop(structure, p):
     -------
     Loop
     """
-    desc = plant_descriptor(structure, p)
-    Ap, Bp, Bwp = desc.standard()
-    cp, dp, dwp = desc.output("feedback", Ap, Bp, Bwp)
-    k = autopilot_controller(structure, p)
+    desc, (Ap, Bp, Bwp), (cp, dp, dwp), k = plant_and_autopilot(structure, p)
     N, n_p = Ap.shape[:2]
     m = k.A.shape[-1]
     n = n_p + m

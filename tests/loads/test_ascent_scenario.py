@@ -76,16 +76,16 @@ def test_halving_the_step_changes_the_peaks_by_under_half_a_percent(atlas, name)
 
 
 @needs_data
-def test_nominal_ascent_through_measured_soundings(atlas):
-    """Three soundings, three stations: the nominal vehicle stays in control, peaks lie in the
-    high-q region and every number is finite."""
+@pytest.mark.parametrize("name, q_alpha", list(zip(SOUNDINGS, (2880.6, 2476.5, 1029.2))))
+def test_nominal_ascent_through_measured_soundings(atlas, name, q_alpha):
+    """Three soundings, three stations: the nominal vehicle passes every criterion with its peak
+    q-alpha in the high-q region, equal within 0.5 % to the independent RK4 implementation at 1 ms
+    (tests/loads/independent_flythrough.py; psf-deg)."""
     a, c = atlas.ascent, atlas.condition(atlas.ascent.condition)
-    for name in SOUNDINGS:
-        r = fly_through(a, c, sounding(name, a.azimuth_deg))
-        assert not r.divergent[0], name
-        assert 5e3 < r.max_q_alpha_altitude[0] < 20e3, name
-        assert np.isfinite(r.bending_moment_ratio).all()
-        assert r.max_engine_deflection[0] <= np.sqrt(2) * a.engine_limit
+    r = fly_through(a, c, sounding(name, a.azimuth_deg))
+    assert r.all_passed[0] and not r.divergent[0]
+    assert 5e3 < r.max_q_alpha_altitude[0] < 20e3
+    assert r.max_q_alpha[0] / (47.880259 * np.pi / 180) == pytest.approx(q_alpha, rel=5e-3)
 
 
 @needs_data

@@ -154,3 +154,21 @@ def test_dispersed_arm_acts_through_the_moment_coefficient(full_constant):
     nominal = fly_through(a, c, winds)
     assert arm.max_q_alpha[0] == pytest.approx(mu.max_q_alpha[0], rel=1e-9)
     assert abs(arm.max_q_alpha[0] / nominal.max_q_alpha[0] - 1) > 0.01
+
+
+def test_batch_equals_single_runs_at_the_limits(constant_scenario):
+    """Bit for bit as well when samples hold the engine at its limit, clamp the integrator or
+    diverge: the limited steps and the frozen peaks are per sample too."""
+    sc = constant_scenario(limit=3.8, ascent_extra="integrator_limit_deg = 0.5")
+    a, c = sc.ascent, sc.condition()
+    z = np.arange(0.0, 40e3, 20.0)
+    gain = np.array([0.5, 1.0, 1.6, 2.5])[:, None]
+    winds = Winds(z, gain * np.clip((z - 3000) / 2000, 0, 1) * 20.0, gain * np.sin(z / 2500.0) * 8.0)
+    batch = fly_through(a, c, winds)
+    assert batch.engine_limited.any() and batch.integrator_limited.any() and batch.divergent.any()
+    assert not batch.divergent.all()
+    for i in range(4):
+        one = fly_through(a, c, Winds(z, winds.along[i:i + 1], winds.cross[i:i + 1]))
+        for name in ("max_q_alpha", "max_engine_deflection_plane", "engine_limited", "integrator_limited",
+                     "divergent", "divergence_time", "drift"):
+            assert_array_equal(getattr(batch, name)[i], getattr(one, name)[0], err_msg=f"{name} sample {i}")

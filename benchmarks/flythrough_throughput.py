@@ -123,9 +123,9 @@ def solve_ivp_one(a, c, winds, factors, i, h):
     qa, nfev, zpk_prev = 0.0, 0, None
     for seg in segments:
         if zpk_prev is not None and seg[2] != zpk_prev:
-            X = x.reshape(1, n, 2, order="F").transpose(0, 1, 2).copy()
+            X = x.reshape(1, 2, n).copy()
             _carry_filter_state(X, seg[3][0][0], zpk_prev, seg[2])
-            x = X.reshape(n, 2).T.ravel()
+            x = X.ravel()
         zpk_prev = seg[2]
         t_eval = times[(times >= seg[0]) & (times <= seg[1])]
         sol = solve_ivp(rhs, (seg[0], seg[1]), x, method="RK45", rtol=1e-6, atol=1e-9, t_eval=t_eval,

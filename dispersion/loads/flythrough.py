@@ -9,7 +9,8 @@ Numerics: each step is exact for the loop frozen at that time
 (:mod:`dispersion.loads.discretize`, the wind linear over a step). The step
 matrices are computed at segment ends (every table row and switch, at most
 ``segment`` apart) and interpolated linearly in between, so a step is one
-batched matrix product that also yields the outputs. The nonlinearities:
+matrix product that also yields the outputs, compiled
+(:mod:`dispersion.loads.kernel`). The nonlinearities:
 
 * engine deflection limit: a (sample, plane) whose command is beyond the
   limit takes that step with the limit as a constant engine input, exactly
@@ -34,6 +35,10 @@ import numpy as np
 
 from dispersion.errors import ModelError
 from dispersion.loads.discretize import discretize
+from dispersion.loads.kernel import (
+    ALPHA, ALPHA_PITCH, ALPHA_YAW, HISTORY_COLUMNS, HISTORY_STATIONS, QA, QA_PITCH, QA_YAW, SUBSTEPS, XI, XI_PITCH,
+    XI_YAW, fly_segment,
+)
 from dispersion.loads.system import flythrough_system
 from dispersion.loads.trajectory import (
     apply_dispersion, flight_path, interpolate_rows, nominal_parameters, start_time,
@@ -43,9 +48,6 @@ from dispersion.winds.gusts import discrete_gust, in_plane_components
 
 #: parameters that are the trajectory itself, not dispersed in a fly-through
 TRAJECTORY = {"rigid_body.V"}
-
-#: steps between refreshes of the interpolated step matrices (0.2 s at the largest step)
-SUBSTEPS = 8
 
 #: largest step [s]; and steps per period of the fastest oscillatory closed-loop mode
 MAX_STEP = 0.025
@@ -178,7 +180,7 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
     step, segment : float, optional
         Override the ascent's step and segment length [s].
     histories : sequence of int
-        Samples whose full time histories to keep.
+        Samples whose full time histories to keep (NaN after a divergence).
 
     Returns
     -------
@@ -202,121 +204,66 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
     aw = _WindInput(winds, path)
     st = _StationCoefficients(ascent, times)
     edges = _segment_edges(ascent, times, segment or ascent.segment)
-    lim = ascent.engine_limit
-    peaks = _Peaks(N, len(ascent.stations), histories)
-    alive = ascent.divergence_alpha
-
-    bufs = None
-    zpk_prev = last = None
     rows = _output_rows(st.inertial)
+    peaks = _Peaks(N, len(ascent.stations), histories, K + 1)
+    x = zpk_prev = last = None
 
     def end(t, structure):
-        """Parameters, closed loop and step matrices at schedule time t (the previous segment's end is reused)."""
+        """Parameters, closed loop and step matrix at schedule time t (the previous segment's end is reused)."""
         if last is not None and last[0] == t and last[1] == structure.filter_zpk:
             return last[2]
         p = apply_dispersion(nominal_parameters(ascent, condition, t), factors, N)
         sysm = flythrough_system(structure, p)
-        width = sysm.A.shape[-1] + max(2, len(rows))
-        return p, sysm, _step_matrix(sysm, rows, h, width)
+        return p, sysm, _step_matrix(sysm, rows, h)
 
     for (a, _, t_a), (b, t_b, _) in zip(edges[:-1], edges[1:]):
         structure = _structure(ascent, condition, 0.5 * (t_a + t_b))
         ends = [end(t_a, structure), end(t_b, structure)]
         last = (t_b, structure.filter_zpk, ends[1])
-        (_, sysm, M_a), (_, _, M_b) = ends
-        n = sysm.A.shape[-1]
-        width = M_a.shape[-1]
-        if bufs is None:
-            bufs = [np.zeros((N, width, 2)), np.zeros((N, width, 2))]
-            Mk = np.empty_like(M_a)
+        (p_a, sysm, M_a), (p_b, _, M_b) = ends
+        if x is None:
+            x = np.zeros((N, 2, sysm.A.shape[-1]))
         elif structure.filter_zpk != zpk_prev:
-            _carry_filter_state(bufs[0], sysm, zpk_prev, structure.filter_zpk)
+            _carry_filter_state(x, sysm, zpk_prev, structure.filter_zpk)
         zpk_prev = structure.filter_zpk
         # the step matrices vary linearly over the segment; they are refreshed every SUBSTEPS steps
-        dM = M_b - M_a
-        limited = _LimitedSteps(ascent, condition, structure, factors, t_a, t_b, h)
         j0 = np.arange(b - a) // SUBSTEPS * SUBSTEPS
         theta = 0.5 * (j0 + np.minimum(j0 + SUBSTEPS, b - a)) / (b - a)
         bounds = [_integrator_bound(ascent, e[0], e[1]) for e in ends]
-        zmax = None if bounds[0] is None else np.ascontiguousarray(np.broadcast_to(
-            (0.5 * (bounds[0] + bounds[1]))[:, None], (N, 2)))
-        ix, iz, ixd = sysm.index["xi"], sysm.index.get("integrator"), sysm.index.get("xi_dot")
-        ipsi, iv = sysm.index["psi"], sysm.index.get("v")
-        wn = aw.normal(a, b + 1)                                  # (steps + 1, plane, N) [m/s]
+        zmax = np.full(N, np.inf) if bounds[0] is None else 0.5 * (bounds[0] + bounds[1])
         inv_v = 1.0 / path["V"][a:b + 1]
         # The plant divides the wind by the V it divides the drift rate by (interpolated like its
         # matrices), so that alpha = psi + (w - v)/V keeps its cancellation when the vehicle drifts
         # with the wind; the outputs use the V of each step.
-        if iv is not None:
-            s_plant = (1 - theta) / ends[0][0]["rigid_body.V"][0] + theta / ends[1][0]["rigid_body.V"][0]
+        if "v" in sysm.index:
+            s_plant = (1 - theta) / p_a["rigid_body.V"][0] + theta / p_b["rigid_body.V"][0]
         else:
             s_plant = 0.5 * (inv_v[:-1] + inv_v[1:])
-        U0 = (wn[:-1] * s_plant[:, None, None]).transpose(0, 2, 1).copy()   # (steps, N, plane)
-        U1 = (wn[1:] * s_plant[:, None, None]).transpose(0, 2, 1).copy()
-        for j, k in enumerate(range(a, b)):
-            # ping-pong: Y gets x_{k+1} on top and the outputs at k below
-            X, Y = bufs
-            X[:, n], X[:, n + 1] = U0[j], U1[j]
-            if j % SUBSTEPS == 0:
-                np.multiply(dM, theta[j], out=Mk)
-                Mk += M_a
-            np.matmul(Mk, X, out=Y)
-            out = Y[:, n:n + len(rows)].transpose(1, 2, 0).copy()     # (rows, plane, N): fast elementwise
-            alpha = _angle_of_attack(X, ipsi, iv, wn[j], inv_v[j])
-            # the vehicle's own angle (psi - v/V, both planes), not the wind's: at lift-off w/V alone can pass 30 deg
-            own = alpha - wn[j] * inv_v[j]
-            bad = ~(own[0] ** 2 + own[1] ** 2 <= alive ** 2)  # also catches NaN
-            if bad.any():                                 # freeze peaks and flags as they were, fly on from rest
-                peaks.diverge(bad, times[k], X[:, sysm.index["y"]] if "y" in sysm.index else np.zeros((N, 2)))
-                Y[bad] = 0.0
-                alpha[:, bad] = 0.0
-                out[:, :, bad] = 0.0
-            peaks.record(k, path, st, alpha, out, X[:, ix].T.copy(), X, sysm, wn[j] * inv_v[j])
-            cmd = out[0]
-            over = np.abs(cmd) > lim
-            if zmax is not None:                # at its limit and pushed outward, the integrator holds still
-                z = X[:, iz].T
-                clamped = (np.abs(z) >= zmax.T * (1 - 1e-12)) & (z * out[1] > 0)
-            else:
-                clamped = np.zeros_like(over)
-            if over.any() or clamped.any():     # those (sample, plane) steps fly another exact loop
-                limited.step(X, Y, over, clamped, np.sign(cmd), n, lim, np.abs(cmd).max(axis=0) > 0.5 * lim, theta[j])
-                peaks.engine_limited |= over.any(axis=0)
-            if ixd is not None:
-                xi = Y[:, ix]
-                stop = np.abs(xi) > lim
-                if stop.any():
-                    Y[:, ixd] = np.where(stop & (Y[:, ixd] * xi > 0), 0.0, Y[:, ixd])
-                    Y[:, ix] = np.clip(xi, -lim, lim)
-            if zmax is not None:
-                clamp = np.abs(Y[:, iz]) > zmax
-                if clamp.any():
-                    hit = np.flatnonzero(clamp.any(axis=1))
-                    Y[hit, iz] = np.clip(Y[hit, iz], -zmax[hit], zmax[hit])
-                    peaks.integrator_limited[hit] = True
-            bufs.reverse()
-    # the state at the last time has no step after it; its outputs come from the end of the last segment
-    X, Y = bufs
-    K = len(times) - 1
-    X[:, n] = X[:, n + 1] = (wn[-1] * s_plant[-1]).T
-    np.matmul(M_b, X, out=Y)
-    alpha = _angle_of_attack(X, ipsi, iv, wn[-1], inv_v[-1])
-    own = alpha - wn[-1] * inv_v[-1]
-    bad = ~(own[0] ** 2 + own[1] ** 2 <= alive ** 2)
-    if bad.any():
-        peaks.diverge(bad, times[K], X[:, sysm.index["y"]] if "y" in sysm.index else np.zeros((N, 2)))
-        alpha[:, bad] = 0.0
-    peaks.record(K, path, st, alpha, Y[:, n:n + len(rows)].transpose(1, 2, 0).copy(), X[:, ix].T.copy(), X, sysm,
-                 wn[-1] * inv_v[-1])
-    return peaks.result(ascent, times, path, h, len(edges) - 1, X, sysm)
+        limited = _LimitedSteps(ascent, condition, structure, factors, (t_a, t_b), h, N, x.shape[-1])
+        samples = np.arange(N)
+        while samples.size:              # again for the samples that stopped for their limited step matrices
+            fly_segment(samples, x, M_a, M_b - M_a, theta, aw.normal(a, b + 1), s_plant, inv_v,
+                        path["dynamic_pressure"][a:b + 1], a, times, _kernel_index(sysm), zmax,
+                        ascent.engine_limit, ascent.divergence_alpha, st.window(a, b + 1), st.inertial, b == K,
+                        limited.slot, limited.pool, peaks.need, peaks.resume, peaks.fpk, peaks.qa_k,
+                        peaks.bm, peaks.bm_k, peaks.flags, peaks.divergence_time, peaks.drift_at_divergence,
+                        peaks.hist_slot, peaks.hist)
+            samples = np.flatnonzero(peaks.need >= 0)
+            limited.add(samples, peaks.need[samples])
+    return peaks.result(ascent, times, path, h, len(edges) - 1, x, sysm)
 
 
-def _carry_filter_state(X, sysm, old, new):
+def _kernel_index(sysm):
+    """State indices (psi, v, xi, xi_dot, integrator, y) of :func:`~dispersion.loads.kernel.fly_segment`."""
+    return tuple(int(sysm.index.get(k, -1)) for k in ("psi", "v", "xi", "xi_dot", "integrator", "y"))
+
+
+def _carry_filter_state(x, sysm, old, new):
     """At a filter switch keep the filter output and its first derivatives continuous.
 
     The new state matches ``C A^j x`` (j < order) of the old one: for a filter of relative degree
     equal to its order (eq 146's form) that is the output and all its derivatives a state can
-    hold, whatever the input.
+    hold, whatever the input. ``x`` is (N, 2, n).
     """
     if "filter" not in sysm.index or not old[1]:
         return                                    # a pure gain has no state to carry
@@ -324,15 +271,7 @@ def _carry_filter_state(X, sysm, old, new):
     obs = lambda a, c: np.array([c @ np.linalg.matrix_power(a, j) for j in range(len(c))])
     T = np.linalg.solve(obs(a1, c1), obs(a0, c0))
     f0, f1 = sysm.index["filter"]
-    X[:, f0:f1] = np.einsum("ij,njp->nip", T, X[:, f0:f1])
-
-
-def _angle_of_attack(X, ipsi, iv, wn, inv_v):
-    """alpha = psi - v/V + w_n/V (eq 1) at one step, (plane, N)."""
-    alpha = X[:, ipsi].T + wn * inv_v
-    if iv is not None:
-        alpha -= X[:, iv].T * inv_v
-    return alpha
+    x[:, :, f0:f1] = np.einsum("ij,npj->npi", T, x[:, :, f0:f1])
 
 
 def _check_winds(winds):
@@ -365,69 +304,51 @@ def _output_rows(inertial):
     return rows
 
 
-def _step_matrix(sysm, rows, h, width):
-    """``[[Phi, G0, G1], [C, D_w, 0]]`` (N, width, width) at one time.
-
-    Square, so that the product's lower rows (outputs) can take the next inputs.
-    """
+def _step_matrix(sysm, rows, h):
+    """Transposed step matrix ``[[Phi, G0, G1], [C, D_w, 0]]^T`` (N, n + 2, n + r) at one time (kernel notes)."""
     Phi, G0, G1, _ = discretize(sysm.A, sysm.B_w, sysm.B_d, h)
     N, n = G0.shape
-    M = np.zeros((N, width, width))
-    M[:, :n, :n] = Phi
-    M[:, :n, n] = G0
-    M[:, :n, n + 1] = G1
+    Mt = np.zeros((N, n + 2, n + len(rows)))
+    Mt[:, :n, :n] = Phi.transpose(0, 2, 1)
+    Mt[:, n, :n] = G0
+    Mt[:, n + 1, :n] = G1
     for i, r in enumerate(rows):
         C, D_w = sysm.outputs[r]
-        M[:, n + i, :n] = C
-        M[:, n + i, n] = D_w
-    return M
+        Mt[:, :n, n + i] = C
+        Mt[:, n, n + i] = D_w
+    return Mt
 
 
 class _LimitedSteps:
-    """Exact steps of the samples whose engine or integrator is at its limit (sections 3.2.1, 3.2.2).
+    """Step matrices of the samples whose engine or integrator is at its limit (sections 3.2.1, 3.2.2).
 
     While the command is beyond the engine limit the engine input is the limit itself, a
     constant; while the integrator sits at its limit pushed outward it holds still. Either way the
     loop is linear again (:meth:`FlySystem.limited`) and is discretised exactly like the free
-    loop, at both segment ends and interpolated the same way, for the samples that need it
-    (computed on first use, with those whose command is past half the limit, likely to follow).
+    loop, at both segment ends, for the samples and modes the kernel asks for (its ``slot`` and
+    ``pool``).
     """
 
-    def __init__(self, ascent, condition, structure, factors, t_a, t_b, h):
-        self.args = ascent, condition, structure, factors, h
-        self.times = (t_a, t_b)
-        self.modes = {}                           # (engine held, integrator held) -> (positions, matrices)
+    MODES = ((True, False), (False, True), (True, True))     # (engine held, integrator held), the kernel's order
 
-    def _ensure(self, mode, samples):
-        ascent, condition, structure, factors, h = self.args
-        pos, mats = self.modes.get(mode, ({}, None))
-        new = [i for i in samples if i not in pos]
-        if new:
-            idx = np.array(new)
+    def __init__(self, ascent, condition, structure, factors, ends, h, N, n):
+        self.args = ascent, condition, structure, factors, ends, h
+        self.slot = np.full((N, 3), -1, dtype=np.int64)
+        self.pool = (np.zeros((0, n, n)), np.zeros((0, n, n)), np.zeros((0, 3, n)), np.zeros((0, 3, n)))
+
+    def add(self, samples, modes):
+        ascent, condition, structure, factors, ends, h = self.args
+        for mode in np.unique(modes):
+            idx = samples[modes == mode]
             sub = {k: (kind, f[idx]) for k, (kind, f) in factors.items()}
-            ends = []
-            for t in self.times:
-                p = apply_dispersion(nominal_parameters(ascent, condition, t), sub, len(idx))
-                ends.append(discretize(*flythrough_system(structure, p).limited(*mode), h))
-            more = tuple(ends[0]) + tuple(m1 - m0 for m0, m1 in zip(*ends))
-            start = 0 if mats is None else mats[0].shape[0]
-            mats = more if mats is None else tuple(np.concatenate([m0, m1]) for m0, m1 in zip(mats, more))
-            pos.update({i: start + k for k, i in enumerate(new)})
-            self.modes[mode] = (pos, mats)
-        return pos, mats
-
-    def step(self, X, Y, over, clamped, sign, n, lim, near, theta):
-        for mode in ((True, False), (False, True), (True, True)):
-            plane, sample = np.nonzero((over == mode[0]) & (clamped == mode[1]))
-            if not sample.size:
-                continue
-            extra = np.flatnonzero(near | over.any(axis=0)) if mode[0] else np.unique(sample)
-            pos, mats = self._ensure(mode, [int(i) for i in np.union1d(extra, sample)])
-            k = np.array([pos[int(i)] for i in sample])
-            Phi, G0, G1, Gl = (mats[i][k] + theta * mats[4 + i][k] for i in range(4))
-            x = X[sample, :n, plane]
-            Y[sample, :n, plane] = (np.einsum("mij,mj->mi", Phi, x) + G0 * X[sample, n, plane][:, None]
-                                    + G1 * X[sample, n + 1, plane][:, None] + Gl * (sign[plane, sample] * lim)[:, None])
+            (Phi0, *G0), (Phi1, *G1) = (
+                discretize(*flythrough_system(structure, apply_dispersion(
+                    nominal_parameters(ascent, condition, t), sub, idx.size)).limited(*self.MODES[mode]), h)
+                for t in ends)
+            G0, G1 = np.stack(G0, axis=1), np.stack(G1, axis=1)
+            more = (Phi0.transpose(0, 2, 1), (Phi1 - Phi0).transpose(0, 2, 1), G0, G1 - G0)
+            self.slot[idx, mode] = self.pool[0].shape[0] + np.arange(idx.size)
+            self.pool = tuple(np.concatenate(pair) for pair in zip(self.pool, more))
 
 
 def _integrator_bound(ascent, p, sysm):
@@ -472,17 +393,15 @@ class _WindInput:
         hk = np.clip(path["altitude"], z[0], z[-1])
         self.i = np.clip(np.searchsorted(z, hk, side="right") - 1, 0, len(z) - 2)
         self.f = (hk - z[self.i]) / (z[self.i + 1] - z[self.i])
-        self.along = np.ascontiguousarray(winds.along.T)          # (G, N): a step reads rows
-        self.cross = np.ascontiguousarray(winds.cross.T)
+        self.along, self.cross = winds.along, winds.cross
         self.sin_gamma = path["sin_gamma"]
 
     def normal(self, a, b):
-        """Wind normal to the flight path at steps a..b-1, (b - a, plane, N) [m/s]; steps past the end repeat it."""
-        k = np.minimum(np.arange(a, b), len(self.i) - 1)
-        i, f = self.i[k], self.f[k, None]
-        out = np.empty((b - a, 2, self.along.shape[1]))
-        out[:, 0] = (self.along[i] * (1 - f) + self.along[i + 1] * f) * self.sin_gamma[k, None]
-        out[:, 1] = self.cross[i] * (1 - f) + self.cross[i + 1] * f
+        """Wind normal to the flight path at steps a..b-1, (N, plane, b - a) [m/s]."""
+        i, f = self.i[a:b], self.f[a:b]
+        out = np.empty((self.along.shape[0], 2, b - a))
+        out[:, 0] = (self.along[:, i] * (1 - f) + self.along[:, i + 1] * f) * self.sin_gamma[a:b]
+        out[:, 1] = self.cross[:, i] * (1 - f) + self.cross[:, i + 1] * f
         return out
 
 
@@ -494,110 +413,65 @@ class _StationCoefficients:
         col = lambda key: (np.stack([interpolate_rows(ascent.time, getattr(x, key), times) for x in s], axis=1)
                            if s else np.zeros((len(times), 0)))
         self.A, self.B, self.C_y, self.C_psi, self.allowable = (col(k) for k in ("A", "B", "C_y", "C_psi", "allowable"))
-        self.inertial = bool(s) and (np.any(self.C_y) or np.any(self.C_psi))
+        self.inertial = bool(s) and bool(np.any(self.C_y) or np.any(self.C_psi))
+
+    def window(self, a, b):
+        """The coefficients at steps a..b-1, as the kernel takes them."""
+        return tuple(np.ascontiguousarray(c[a:b]) for c in (self.A, self.B, self.C_y, self.C_psi, self.allowable))
 
 
 class _Peaks:
-    """Running peaks of a batch, updated once per step without a loop over samples.
+    """Running peaks of a batch in the kernel's arrays (:mod:`~dispersion.loads.kernel`), and the result."""
 
-    Arrays are (plane, N) or (station, N): the sample axis last keeps the
-    per-step elementwise work contiguous.
-    """
-
-    def __init__(self, N, S, histories):
-        self.qa = np.zeros(N)
-        self.qa_k = np.zeros(N, int)
-        self.qa_plane = np.zeros((2, N))
-        self.alpha = np.zeros(N)
-        self.alpha_plane = np.zeros((2, N))
-        self.xi = np.zeros(N)
-        self.xi_plane = np.zeros((2, N))
-        self.bm = np.zeros((S, N))
-        self.bm_k = np.zeros((S, N), int)
-        self.engine_limited = np.zeros(N, bool)
-        self.integrator_limited = np.zeros(N, bool)
-        self.divergent = np.zeros(N, bool)
+    def __init__(self, N, S, histories, steps):
+        self.fpk = np.zeros((N, 9))
+        self.qa_k = np.zeros(N, np.int64)
+        self.bm = np.zeros((N, S))
+        self.bm_k = np.zeros((N, S), np.int64)
+        self.flags = np.zeros((N, 3), bool)                  # engine limited, integrator limited, divergent
         self.divergence_time = np.full(N, np.nan)
         self.drift_at_divergence = np.zeros((N, 2))
-        self.frozen = {}
-        self.hist_index = np.asarray(histories, int)
-        self.hist = {}
+        self.need = np.full(N, -1, np.int64)
+        self.resume = np.zeros(N, np.int64)
+        self.hist_index = np.asarray(histories, np.int64).reshape(-1)
+        self.hist_slot = np.full(N, -1, np.int64)
+        self.hist_slot[self.hist_index] = np.arange(self.hist_index.size)
+        self.hist = np.full((max(1, self.hist_index.size), steps if self.hist_index.size else 1,
+                             HISTORY_STATIONS + S), np.nan)
 
-    _PEAKS = ("qa", "qa_k", "qa_plane", "alpha", "alpha_plane", "xi", "xi_plane", "bm", "bm_k",
-              "engine_limited", "integrator_limited")
-
-    def record(self, k, path, st, alpha, out, xi, X, sysm, wind_alpha):
-        """Peaks at step k from alpha, the outputs ``out`` (rows, plane, N) and engine angles ``xi``, each (plane, N)."""
-        q = path["dynamic_pressure"][k]
-        abs_alpha = np.abs(alpha)
-        total = np.sqrt(alpha[0] ** 2 + alpha[1] ** 2)
-        qa = q * total
-        np.copyto(self.qa_k, k, where=qa > self.qa)
-        np.maximum(self.qa, qa, out=self.qa)
-        np.maximum(self.qa_plane, q * abs_alpha, out=self.qa_plane)
-        np.maximum(self.alpha, total, out=self.alpha)
-        np.maximum(self.alpha_plane, abs_alpha, out=self.alpha_plane)
-        np.maximum(self.xi, np.sqrt(xi[0] ** 2 + xi[1] ** 2), out=self.xi)
-        np.maximum(self.xi_plane, np.abs(xi), out=self.xi_plane)
-        ratio = None
-        if self.bm.shape[0]:
-            bm = (st.A[k] * q)[:, None, None] * alpha + st.B[k][:, None, None] * xi      # (S, plane, N)
-            if st.inertial:
-                bm -= st.C_y[k][:, None, None] * out[2] + st.C_psi[k][:, None, None] * out[3]
-            ratio = np.sqrt(bm[:, 0] ** 2 + bm[:, 1] ** 2) / st.allowable[k][:, None]
-            np.copyto(self.bm_k, k, where=ratio > self.bm)
-            np.maximum(self.bm, ratio, out=self.bm)
-        if self.hist_index.size:
-            self.keep(alpha, out, xi, qa, ratio, X, sysm, wind_alpha)
-
-    def keep(self, alpha, out, xi, qa, ratio, X, sysm, wind_alpha):
-        """Append this step of the kept samples' histories, each (H, 2) or (H, S)."""
-        j = self.hist_index
-        for key, value in (("error", out[1][:, j].T), ("alpha", alpha[:, j].T), ("engine_deflection", xi[:, j].T),
-                           ("q_alpha", qa[j]), ("command", out[0][:, j].T), ("psi", X[j, sysm.index["psi"]]),
-                           ("wind_angle_of_attack", wind_alpha[:, j].T),
-                           ("integrator", X[j, sysm.index["integrator"]] if "integrator" in sysm.index else None),
-                           ("bending_moment_ratio", None if ratio is None else ratio[:, j].T)):
-            if value is not None:
-                self.hist.setdefault(key, []).append(np.array(value))
-
-    def diverge(self, bad, t, y):
-        new = bad & ~self.divergent
-        if not new.any():
-            return
-        self.drift_at_divergence[new] = y[new]
-        for key in self._PEAKS:
-            current = getattr(self, key)
-            self.frozen.setdefault(key, current.copy())[..., new] = current[..., new]
-        self.divergent |= new
-        self.divergence_time[new] = t
-
-    def result(self, ascent, times, path, h, segments, X, sysm):
-        get = lambda key: (np.where(self.divergent, self.frozen[key], getattr(self, key)).T
-                           if key in self.frozen else getattr(self, key).T)
-        qa, k = get("qa"), get("qa_k")
-        bm = get("bm")
-        xi_plane = get("xi_plane")
-        drift = X[:, sysm.index["y"]] if "y" in sysm.index else np.zeros((qa.shape[0], 2))
-        passed = {"stable": ~self.divergent,
-                  "engine_deflection": ~get("engine_limited") & (xi_plane.max(axis=1) < ascent.engine_limit)}
+    def result(self, ascent, times, path, h, segments, x, sysm):
+        qa, k = self.fpk[:, QA], self.qa_k
+        engine_limited, integrator_limited, divergent = self.flags.T
+        xi_plane = self.fpk[:, [XI_PITCH, XI_YAW]]
+        drift = x[:, :, sysm.index["y"]] if "y" in sysm.index else np.zeros((qa.shape[0], 2))
+        passed = {"stable": ~divergent,
+                  "engine_deflection": ~engine_limited & (xi_plane.max(axis=1) < ascent.engine_limit)}
         if ascent.q_alpha_limit is not None:
             passed["q_alpha"] = qa <= ascent.q_alpha_limit
-        if bm.shape[1]:
-            passed["bending_moment"] = (bm <= 1.0).all(axis=1)
-        histories = {}
-        if self.hist_index.size:
-            histories = {key: np.stack(v) for key, v in self.hist.items()}
-            histories.update(time=times, altitude=path["altitude"], dynamic_pressure=path["dynamic_pressure"],
-                             samples=self.hist_index)
+        if self.bm.shape[1]:
+            passed["bending_moment"] = (self.bm <= 1.0).all(axis=1)
         return FlyResult(
             max_q_alpha=qa, max_q_alpha_time=times[k], max_q_alpha_altitude=path["altitude"][k],
-            max_q_alpha_plane=get("qa_plane"), max_alpha=get("alpha"), max_alpha_plane=get("alpha_plane"),
-            max_engine_deflection=get("xi"), max_engine_deflection_plane=xi_plane,
-            engine_limited=get("engine_limited"), integrator_limited=get("integrator_limited"),
-            bending_moment_ratio=bm, bending_moment_ratio_time=times[get("bm_k")],
-            drift=np.where(self.divergent[:, None], self.drift_at_divergence, drift),
-            divergent=self.divergent.copy(), divergence_time=self.divergence_time,
+            max_q_alpha_plane=self.fpk[:, [QA_PITCH, QA_YAW]], max_alpha=self.fpk[:, ALPHA],
+            max_alpha_plane=self.fpk[:, [ALPHA_PITCH, ALPHA_YAW]],
+            max_engine_deflection=self.fpk[:, XI], max_engine_deflection_plane=xi_plane,
+            engine_limited=engine_limited.copy(), integrator_limited=integrator_limited.copy(),
+            bending_moment_ratio=self.bm, bending_moment_ratio_time=times[self.bm_k],
+            drift=np.where(divergent[:, None], self.drift_at_divergence, drift),
+            divergent=divergent.copy(), divergence_time=self.divergence_time,
             passed=passed, stations=tuple(s.name for s in ascent.stations), engine_limit=ascent.engine_limit,
             q_alpha_limit=ascent.q_alpha_limit, step=h, segments=segments,
-            start_time=float(times[0]), end_time=float(times[-1]), histories=histories)
+            start_time=float(times[0]), end_time=float(times[-1]),
+            histories=self.histories(times, path, sysm))
+
+    def histories(self, times, path, sysm):
+        if not self.hist_index.size:
+            return {}
+        out = {key: self.hist[:, :, c0:c1].transpose(1, 0, 2) for key, (c0, c1) in HISTORY_COLUMNS.items()
+               if key != "integrator" or "integrator" in sysm.index}
+        out["q_alpha"] = out["q_alpha"][:, :, 0]
+        if self.bm.shape[1]:
+            out["bending_moment_ratio"] = self.hist[:, :, HISTORY_STATIONS:].transpose(1, 0, 2)
+        out.update(time=times, altitude=path["altitude"], dynamic_pressure=path["dynamic_pressure"],
+                   samples=self.hist_index)
+        return out

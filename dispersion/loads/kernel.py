@@ -1,0 +1,225 @@
+"""The step loop of a fly-through segment, compiled: each sample through all its steps, both planes.
+
+:func:`fly_segment` is the hot path of :func:`dispersion.loads.flythrough.fly_through`. A step is
+the product of the sample's step matrix with its state and wind inputs (exact for the loop frozen
+over the step), the peaks of that step, and the limits (section 3.2.2). The samples are
+independent, so a sample's numbers never depend on its batch; the loop over samples is compiled
+because a step is a few hundred multiply-adds, far too little work for one numpy call.
+
+Layouts (N samples, n states, r output rows, planes ordered pitch, yaw):
+
+* state ``x`` (N, 2, n);
+* step matrix, transposed so a step is a sum of columns: ``Mt`` (N, n + 2, n + r), input ``j``
+  (a state, then the wind input at the step's start and end) to output ``o`` (the next state,
+  then the rows ``command``, ``error`` and optionally the two accelerations);
+* engine- or integrator-limited step matrices in a pool: ``slot[i, mode]`` is the row of sample
+  ``i``'s matrices for ``mode`` (0 engine at its limit, 1 integrator held, 2 both), -1 while not
+  yet computed; then the sample stops with ``need[i] = mode`` at step ``resume[i]``, to go on from
+  there once the caller has filled its slot.
+"""
+import numba
+import numpy as np
+
+#: steps between refreshes of the interpolated step matrices (0.2 s at the largest step)
+SUBSTEPS = 8
+
+#: columns of the float peaks ``fpk`` (N, 9)
+QA, QA_PITCH, QA_YAW, ALPHA, ALPHA_PITCH, ALPHA_YAW, XI, XI_PITCH, XI_YAW = range(9)
+#: columns of the kept histories (H, K + 1, 15 + S): the bending-moment ratios follow
+HISTORY_COLUMNS = {"alpha": (0, 2), "engine_deflection": (2, 4), "q_alpha": (4, 5), "command": (5, 7),
+                   "error": (7, 9), "psi": (9, 11), "wind_angle_of_attack": (11, 13), "integrator": (13, 15)}
+HISTORY_STATIONS = 15
+
+
+@numba.njit(cache=True, inline="always")
+def _interpolate(out, a, d, theta):
+    flat_o, flat_a, flat_d = out.ravel(), a.ravel(), d.ravel()
+    for e in range(flat_o.size):
+        flat_o[e] = flat_a[e] + theta * flat_d[e]
+
+
+@numba.njit(cache=True, inline="always")
+def _record(i, k, jl, q, alpha0, alpha1, y, n, x, ipsi, ix, iz, st, inertial, fpk, qa_k, bm, bm_k, hist_slot, hist,
+            wind0, wind1):
+    """Peaks of sample i at global step k (segment step jl) from its angles and output rows."""
+    total = np.sqrt(alpha0 * alpha0 + alpha1 * alpha1)
+    qa = q * total
+    if qa > fpk[i, QA]:
+        fpk[i, QA] = qa
+        qa_k[i] = k
+    fpk[i, QA_PITCH] = max(fpk[i, QA_PITCH], q * abs(alpha0))
+    fpk[i, QA_YAW] = max(fpk[i, QA_YAW], q * abs(alpha1))
+    fpk[i, ALPHA] = max(fpk[i, ALPHA], total)
+    fpk[i, ALPHA_PITCH] = max(fpk[i, ALPHA_PITCH], abs(alpha0))
+    fpk[i, ALPHA_YAW] = max(fpk[i, ALPHA_YAW], abs(alpha1))
+    xi0, xi1 = x[0, ix], x[1, ix]
+    fpk[i, XI] = max(fpk[i, XI], np.sqrt(xi0 * xi0 + xi1 * xi1))
+    fpk[i, XI_PITCH] = max(fpk[i, XI_PITCH], abs(xi0))
+    fpk[i, XI_YAW] = max(fpk[i, XI_YAW], abs(xi1))
+    A, B, C_y, C_psi, allowable = st
+    h = hist_slot[i]
+    for s in range(bm.shape[1]):
+        m0 = A[jl, s] * q * alpha0 + B[jl, s] * xi0
+        m1 = A[jl, s] * q * alpha1 + B[jl, s] * xi1
+        if inertial:
+            m0 -= C_y[jl, s] * y[0, n + 2] + C_psi[jl, s] * y[0, n + 3]
+            m1 -= C_y[jl, s] * y[1, n + 2] + C_psi[jl, s] * y[1, n + 3]
+        ratio = np.sqrt(m0 * m0 + m1 * m1) / allowable[jl, s]
+        if ratio > bm[i, s]:
+            bm[i, s] = ratio
+            bm_k[i, s] = k
+        if h >= 0:
+            hist[h, k, HISTORY_STATIONS + s] = ratio
+    if h >= 0:
+        row = hist[h, k]
+        row[0], row[1], row[2], row[3], row[4] = alpha0, alpha1, xi0, xi1, qa
+        row[5], row[6], row[7], row[8] = y[0, n], y[1, n], y[0, n + 1], y[1, n + 1]
+        row[11], row[12] = wind0, wind1
+        for p in range(2):
+            row[9 + p] = x[p, ipsi]
+            if iz >= 0:
+                row[13 + p] = x[p, iz]
+
+
+@numba.njit(cache=True)
+def fly_segment(samples, x, Mt, dMt, theta, wn, s_plant, inv_v, q, k0, times, index, zmax, lim, alive,
+                st, inertial, last, slot, pool, need, resume, fpk, qa_k, bm, bm_k, flags, div_time, drift_div,
+                hist_slot, hist):
+    """Fly ``samples`` from their ``resume`` step through the segment's ``theta.size`` steps.
+
+    Parameters
+    ----------
+    samples : int array
+        The samples to fly; each starts at ``resume[i]`` (0 for a fresh segment).
+    x : (N, 2, n)
+        States at that step, overwritten with the states at the segment's end.
+    Mt, dMt : (N, n + 2, n + r)
+        Transposed step matrix at the segment's start and its change over the segment.
+    theta : (steps,)
+        Interpolation fraction of each step (constant over each group of ``SUBSTEPS``).
+    wn : (N, 2, steps + 1)
+        Wind normal to the flight path at the segment's steps [m/s].
+    s_plant : (steps,)
+        The 1/V the plant divides the wind by over each step.
+    inv_v, q : (steps + 1,)
+        1/V and dynamic pressure at the steps, for the angle of attack and the peaks.
+    k0 : int
+        Global index of the segment's first step; ``times`` are the global step times.
+    index : (psi, v, xi, xi_dot, integrator, y) state indices, -1 where the loop has none.
+    zmax : (N,)
+        Integrator bound over the segment (inf without one).
+    lim, alive : float
+        Engine limit and divergence angle [rad].
+    st : tuple of (steps + 1, S) arrays
+        Station coefficients A, B, C_y, C_psi and allowables.
+    inertial : bool
+        Whether the rows carry the accelerations of the inertial bending-moment terms.
+    last : bool
+        Also record the segment's end (the flight's last time).
+    slot, pool, need, resume
+        The limited steps (module notes); ``pool`` is (Phi^T, dPhi^T, G, dG), ``G`` (P, 3, n)
+        holding the wind input at the step's start and end and the engine's limit input.
+    fpk, qa_k, bm, bm_k, flags, div_time, drift_div
+        Running peaks (N, 9), (N,), (N, S), (N, S); flags (N, 3): engine limited, integrator
+        limited, divergent; divergence time (N,) and drift at divergence (N, 2).
+    hist_slot, hist
+        Row of sample i in the kept histories (H, K + 1, 15 + S), -1 if not kept.
+    """
+    ipsi, iv, ix, ixd, iz, iy = index
+    n = x.shape[2]
+    w_in, w_out = Mt.shape[1], Mt.shape[2]
+    steps = theta.size
+    Mk = np.empty((w_in, w_out))
+    y = np.empty((2, w_out))
+    xin = np.empty((2, w_in))
+    u = np.empty((2, 2))
+    Lt, dLt, LG, dLG = pool
+    for ii in range(samples.size):
+        i = samples[ii]
+        if flags[i, 2]:
+            continue
+        xs = x[i]
+        j0 = resume[i]
+        need[i] = -1
+        for j in range(j0, steps + (1 if last else 0)):
+            final = j == steps
+            if final:
+                _interpolate(Mk, Mt[i], dMt[i], 1.0)
+                for p in range(2):
+                    u[p, 0] = u[p, 1] = wn[i, p, j] * s_plant[steps - 1]
+            else:
+                if j == j0 or j % SUBSTEPS == 0:
+                    _interpolate(Mk, Mt[i], dMt[i], theta[j])
+                for p in range(2):
+                    u[p, 0] = wn[i, p, j] * s_plant[j]
+                    u[p, 1] = wn[i, p, j + 1] * s_plant[j]
+            # y = [x; u0; u1] @ Mk: the next state, then the output rows at this step
+            for p in range(2):
+                for c in range(n):
+                    xin[p, c] = xs[p, c]
+                xin[p, n], xin[p, n + 1] = u[p, 0], u[p, 1]
+            y0, y1, x0, x1 = y[0], y[1], xin[0], xin[1]
+            y0[:] = 0.0
+            y1[:] = 0.0
+            for c in range(w_in):
+                a0, a1, row = x0[c], x1[c], Mk[c]
+                for o in range(w_out):
+                    y0[o] += row[o] * a0
+                    y1[o] += row[o] * a1
+            # eq 1: alpha = psi - v/V + w_n/V; the vehicle's own angle leaves the wind's out
+            wa0, wa1 = wn[i, 0, j] * inv_v[j], wn[i, 1, j] * inv_v[j]
+            alpha0, alpha1 = xs[0, ipsi] + wa0, xs[1, ipsi] + wa1
+            if iv >= 0:
+                alpha0 -= xs[0, iv] * inv_v[j]
+                alpha1 -= xs[1, iv] * inv_v[j]
+            own0, own1 = alpha0 - wa0, alpha1 - wa1
+            if not own0 * own0 + own1 * own1 <= alive * alive:     # also catches NaN
+                flags[i, 2] = True
+                div_time[i] = times[k0 + j]
+                if iy >= 0:
+                    drift_div[i, 0], drift_div[i, 1] = xs[0, iy], xs[1, iy]
+                break
+            _record(i, k0 + j, j, q[j], alpha0, alpha1, y, n, xs, ipsi, ix, iz, st, inertial, fpk, qa_k, bm, bm_k,
+                    hist_slot, hist, wa0, wa1)
+            if final:
+                break
+            stop = False
+            for p in range(2):
+                cmd, err = y[p, n], y[p, n + 1]
+                over = abs(cmd) > lim
+                clamped = iz >= 0 and abs(xs[p, iz]) >= zmax[i] * (1 - 1e-12) and xs[p, iz] * err > 0
+                if not (over or clamped):
+                    continue
+                mode = 2 if over and clamped else (0 if over else 1)
+                s = slot[i, mode]
+                if s < 0:                 # the caller computes this sample's limited matrices and resumes here
+                    need[i], resume[i] = mode, j
+                    stop = True
+                    break
+                th = theta[j]
+                d = lim if cmd > 0 else -lim
+                for o in range(n):
+                    y[p, o] = (LG[s, 0, o] + th * dLG[s, 0, o]) * u[p, 0] + (LG[s, 1, o] + th * dLG[s, 1, o]) * u[p, 1] \
+                        + (LG[s, 2, o] + th * dLG[s, 2, o]) * d
+                for c in range(n):
+                    xc = xs[p, c]
+                    for o in range(n):
+                        y[p, o] += (Lt[s, c, o] + th * dLt[s, c, o]) * xc
+                if over:
+                    flags[i, 0] = True
+            if stop:
+                break
+            for p in range(2):
+                if ixd >= 0:                  # the engine stops at its limit
+                    xi = y[p, ix]
+                    if abs(xi) > lim:
+                        if y[p, ixd] * xi > 0:
+                            y[p, ixd] = 0.0
+                        y[p, ix] = min(max(xi, -lim), lim)
+                if iz >= 0 and abs(y[p, iz]) > zmax[i]:
+                    y[p, iz] = min(max(y[p, iz], -zmax[i]), zmax[i])
+                    flags[i, 1] = True
+                for o in range(n):
+                    xs[p, o] = y[p, o]
+        if need[i] < 0:
+            resume[i] = 0

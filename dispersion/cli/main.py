@@ -11,7 +11,7 @@ from dispersion.errors import DispersionError
 
 
 def build_parser():
-    from dispersion.cli import analyze, fly, winds
+    from dispersion.cli import analyze, fly, submit, winds
 
     parser = argparse.ArgumentParser(
         prog="dispersion",
@@ -21,6 +21,7 @@ def build_parser():
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     analyze.register(sub)
     fly.register(sub)
+    submit.register(sub)
     winds.register(sub)
     return parser
 

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from dispersion.errors import ScenarioError
 from dispersion.scenario.ascent import parse_ascent
+from dispersion.scenario.campaign import parse_campaign
 from dispersion.scenario.schema import (
     CONDITION_KEYS, CORRELATION, FILTER, LOAD_RELIEF, MODE_SECTIONS, REQUIRED,
     SECTIONS, TOLERANCE,
@@ -105,6 +106,7 @@ class Scenario:
     correlations: tuple
     raw: dict = field(repr=False, compare=False)
     ascent: object = None              # Ascent (dispersion.scenario.ascent) or None
+    campaign: object = None            # Campaign (dispersion.scenario.campaign)
 
     def condition(self, name=None):
         """The named condition, or the first one when ``name`` is None."""
@@ -156,9 +158,9 @@ def read_scenario(path):
 def parse_scenario(doc, path="<scenario>", content_hash=""):
     """Validate an already-parsed TOML document (see :func:`read_scenario`)."""
     p = _Parser(str(path))
-    unknown = set(doc) - {"scenario", "condition", "tolerances", "correlation", "ascent"}
+    unknown = set(doc) - {"scenario", "condition", "tolerances", "correlation", "ascent", "campaign"}
     if unknown:
-        p.fail(sorted(unknown)[0], "unknown top-level key; expected scenario, condition, tolerances, correlation, ascent")
+        p.fail(sorted(unknown)[0], "unknown top-level key; expected scenario, condition, tolerances, correlation, ascent, campaign")
     head = p.table(doc, "scenario", "scenario", required=True)
     p.only(head, "scenario", {"name", "description", "units", "source"})
     units = head.get("units")
@@ -192,8 +194,9 @@ def parse_scenario(doc, path="<scenario>", content_hash=""):
     ascent = None
     if "ascent" in doc:
         ascent = parse_ascent(p, doc["ascent"], conditions, unit_system, parameter_dimension, parameter_check)
+    campaign = parse_campaign(p, doc.get("campaign", {}), path, conditions, unit_system, ascent is not None)
     return Scenario(str(path), name, head.get("description", ""), unit_system, content_hash,
-                    conditions, tolerances, correlations, doc, ascent)
+                    conditions, tolerances, correlations, doc, ascent, campaign)
 
 
 def _merge(base, over):

@@ -181,3 +181,49 @@ STATION = {
     "C_y": Field("mass*length", "inertial term: bending moment per unit lateral acceleration (minus sign applied)", 0.0, "finite"),
     "C_psi": Field("inertia", "inertial term: bending moment per unit angular acceleration (minus sign applied)", 0.0, "finite"),
 }
+
+# How a campaign samples and what it runs (monograph section 4.3.3.1.3); command-line flags override.
+CAMPAIGN = {
+    "samples": Field(None, "samples N per sweep point (an exhaustive wind draw sets N itself)", 1000, "int"),
+    "seed": Field(None, "campaign seed: with the chunk index it fixes every draw", 0, "int"),
+    "design": Field(None, "mc (plain Monte Carlo), lhs (Latin hypercube per chunk) or sobol (scrambled, one sequence)", "mc",
+                    "choice:mc|lhs|sobol"),
+    "chunk_size": Field(None, "samples per chunk, one task and one Parquet file; by default about a second of work", None, "int"),
+    "conditions": Field(None, "flight conditions whose stability is analysed for every sample (default: all)", None, "list"),
+    "flythrough": Field(None, "fly every sample up through its wind (default: when the scenario has [ascent])", None, "bool"),
+    "timeout_s": Field(None, "a chunk running longer than this [s] is ended and counts as a failure", 600.0, "float"),
+    "retries": Field(None, "times a failed chunk is run again before it is recorded as failed", 2, "int"),
+    "winds": Field(None, "table: the wind-profile window", None, "table"),
+    "gust": Field(None, "table: the discrete gust superimposed on every profile", None, "table"),
+}
+
+CAMPAIGN_WINDS = {
+    "store": Field(None, "wind-profile store, relative to the scenario file (--store overrides)", None, "str"),
+    "stations": Field(None, "stations of the window (default: every station)", None, "list"),
+    "months": Field(None, "months of the window, 1-12 (default: all)", None, "list"),
+    "draw": Field(None, "replacement | without_replacement | exhaustive (every profile x per_profile vehicles)",
+                  "replacement", "choice:replacement|without_replacement|exhaustive"),
+    "per_profile": Field(None, "exhaustive: vehicle dispersions flown through every profile", 1, "int"),
+}
+
+#: each of amplitude, half_wavelength, altitude is a number or a table {distribution, ...} in file units
+GUST = {
+    "amplitude": Field("velocity", "gust amplitude V_m of the 1 - cos gust [eq 20]", REQUIRED, "distribution"),
+    "half_wavelength": Field("length", "gust half-wavelength (altitude over which it builds up)", REQUIRED, "distribution"),
+    "altitude": Field("length", "altitude where the gust begins", REQUIRED, "distribution"),
+    "plane": Field(None, "pitch | yaw | random (each with probability 1/2)", "random", "choice:pitch|yaw|random"),
+    "sign": Field(None, "positive | negative | random: the gust adds to or opposes the wind component", "random",
+                  "choice:positive|negative|random"),
+}
+
+#: a drawn scalar of the campaign (gust): distribution and its parameters, file units
+DRAW = {
+    "distribution": Field(None, "uniform | normal | truncated_normal | lognormal | choice", REQUIRED,
+                          "choice:uniform|normal|truncated_normal|lognormal|choice"),
+    "range": Field(None, "uniform: [low, high]", None, "list"),
+    "nominal": Field(None, "normal, truncated_normal, lognormal: the mean (median for lognormal)", None, "float"),
+    "tolerance": Field(None, "normal, truncated_normal: 3 sigma; lognormal: nominal + tolerance is 3 sigma of the log", None, "float"),
+    "truncate_at": Field(None, "truncated_normal: truncation in sigmas", 3.0, "float"),
+    "values": Field(None, "choice: the values", None, "list"),
+    "weights": Field(None, "choice: their probabilities", None, "list"),
+}

@@ -18,6 +18,7 @@ from datetime import timezone
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.dataset as ds
@@ -143,9 +144,15 @@ class WindStore:
             .to_table(filter=ds.field("profile_id") == profile_id)
         return table.to_pandas().sort_values("altitude_m", kind="stable").reset_index(drop=True)
 
-    def grid(self, profile_ids=None, station=None, month=None):
-        """Accepted profiles on the fixed altitude grid (pandas), optionally only ``profile_ids``."""
-        files = self._files("grid", station, month)
+    def grid(self, profile_ids=None, station=None, month=None, partitions=None):
+        """Accepted profiles on the fixed altitude grid (pandas), optionally only ``profile_ids``.
+
+        ``partitions``, a collection of ``(station, month)``, restricts the files read to those.
+        """
+        if partitions is None:
+            files = self._files("grid", station, month)
+        else:
+            files = sorted({f for s, m in partitions for f in self._files("grid", s, int(m))})
         if not files:
             return GRID_SCHEMA.empty_table().to_pandas()
         flt = ds.field("profile_id").isin(list(profile_ids)) if profile_ids is not None else None
@@ -153,8 +160,14 @@ class WindStore:
             flt = (ds.field("station") == station) if flt is None else flt & (ds.field("station") == station)
         return ds.dataset(files, schema=GRID_SCHEMA, format="parquet").to_table(filter=flt).to_pandas()
 
-    def grid_arrays(self, profile_ids):
+    def grid_arrays(self, profile_ids, partitions=None):
         """Profiles ``profile_ids`` on one shared altitude grid, in that order.
+
+        Parameters
+        ----------
+        profile_ids : sequence of str
+        partitions : collection of (station, month), optional
+            Where the profiles are (:meth:`window` gives them): only those files are read.
 
         Returns
         -------
@@ -169,7 +182,7 @@ class WindStore:
             Naming the first id that is not an accepted profile of the store.
         """
         ids = list(profile_ids)
-        frame = self.grid(sorted(set(ids)))
+        frame = self.grid(sorted(set(ids)), partitions=partitions)
         groups = {pid: g.sort_values("altitude_m") for pid, g in frame.groupby("profile_id")}
         missing = [pid for pid in ids if pid not in groups]
         if missing:
@@ -178,6 +191,20 @@ class WindStore:
         u = np.stack([np.interp(z, groups[i].altitude_m, groups[i].u_ms) for i in ids])
         v = np.stack([np.interp(z, groups[i].altitude_m, groups[i].v_ms) for i in ids])
         return z, u, v
+
+    def window(self, stations=None, months=None):
+        """Accepted profiles of the given stations and months (all when None), in a fixed order.
+
+        Returns
+        -------
+        pandas.DataFrame
+            ``profile_id``, ``station``, ``month``, ``time_utc``, sorted by station, time and id.
+        """
+        cols = ["profile_id", "station", "month", "time_utc", "accepted"]
+        frames = [self.profiles(s, m, columns=cols) for s in (stations or [None]) for m in (months or [None])]
+        frame = pd.concat(frames, ignore_index=True) if frames else PROFILE_SCHEMA.empty_table().to_pandas()
+        frame = frame[frame.accepted].drop(columns="accepted").drop_duplicates("profile_id")
+        return frame.sort_values(["station", "time_utc", "profile_id"], kind="stable").reset_index(drop=True)
 
     def snapshot(self):
         """Identifier of the store's content: a hash of its import ids (for result provenance)."""

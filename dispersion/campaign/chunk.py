@@ -1,0 +1,213 @@
+"""One chunk of a campaign: draw its samples, run the kernels, write its Parquet part.
+
+This is the task the cluster runs. It is a pure function of the job and the
+chunk index (the draws come from the campaign seed and the chunk index), so a
+chunk computed twice, on any worker, writes the same numbers.
+
+Columns (SI units and radians; the part's metadata has each column's unit):
+
+* ``sample_id`` (0..N-1 within a sweep point), ``chunk``, ``sweep``, ``profile_id``;
+* ``input.<condition>.<variate>``: every drawn vehicle value at each
+  condition, ``input.gust.*`` and ``input.sweep.<path>``;
+* ``<condition>.*``: stability at each analysed condition (stable, margins,
+  Nyquist consistency, complex gain margin, each mode's frequency and damping);
+* ``loads.*``: the fly-through's peaks, flags and pass/fail per criterion;
+* ``passed``: stable at every analysed condition and every loads criterion met.
+"""
+import ctypes
+import threading
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import pyarrow as pa
+
+from dispersion.campaign.results import failure_path, part_is_valid, write_part
+from dispersion.errors import DispersionError
+from dispersion.loads import add_gusts, condition_reference, dispersion_factors, fly_through, in_plane_winds
+from dispersion.loads.trajectory import relative_paths
+from dispersion.sampling.plan import draw_chunk
+from dispersion.scenario.load import parameter_dimension
+from dispersion.stability.analysis import stability_analysis
+from dispersion.units import UnitSystem
+
+
+#: units of the loads columns (per-plane and per-station columns take their base column's)
+LOADS_UNITS = {"max_q_alpha": "Pa*rad", "max_q_alpha_time": "s", "max_q_alpha_altitude": "m", "max_alpha": "rad",
+               "max_engine_deflection": "rad", "drift": "m", "divergence_time": "s", "bending_moment_ratio_time": "s"}
+
+
+class ChunkTimeout(DispersionError):
+    """A chunk ran past the campaign's per-chunk timeout."""
+
+
+@dataclass(frozen=True)
+class CampaignJob:
+    """Everything a chunk task needs; sent to each worker once.
+
+    ``profiles`` are the wind window's ids in the plan's order and ``partitions`` their
+    ``(station, month)``, so that a chunk reads only the store files of its own profiles.
+    """
+
+    campaign_id: str
+    directory: str
+    definition_hash: str
+    scenario: object
+    plan: object
+    store: object
+    profiles: tuple
+    partitions: tuple
+    timeout_s: float
+    provenance: dict
+
+
+def run_chunk(job, chunk):
+    """Compute and write chunk ``chunk`` unless its part is already valid; a small status dict."""
+    t0 = time.perf_counter()
+    _, _, rows = job.plan.chunk_range(chunk)
+    if part_is_valid(job.directory, chunk, job.definition_hash, rows):
+        return {"chunk": chunk, "rows": rows, "seconds": 0.0, "computed": False}
+    table, units = _call_with_timeout(lambda: chunk_table(job, chunk), job.timeout_s, job, chunk)
+    meta = dict(job.provenance, campaign_id=job.campaign_id, definition_hash=job.definition_hash, chunk=chunk,
+                rows=table.num_rows, units=units)
+    write_part(job.directory, chunk, table, meta)
+    failure_path(job.directory, chunk).unlink(missing_ok=True)
+    return {"chunk": chunk, "rows": rows, "seconds": time.perf_counter() - t0, "computed": True}
+
+
+def chunk_table(job, chunk):
+    """The chunk's samples as a pyarrow Table, and the unit of each column."""
+    sc, plan = job.scenario, job.plan
+    d = draw_chunk(plan, chunk, sc.conditions)
+    n = d.sample_id.size
+    cols = {"sample_id": d.sample_id.astype(np.int64), "chunk": np.full(n, chunk, np.int32),
+            "sweep": np.full(n, d.sweep, np.int32)}
+    units = {}
+    passed = np.ones(n, bool)
+    for key, value in d.inputs.items():
+        cols[f"input.{key}"] = value
+        units[f"input.{key}"] = input_unit(key)
+    for name in sc.campaign.conditions:
+        out, u = stability_columns(name, stability_analysis(sc.condition(name).structure, d.params[name]))
+        cols.update(out)
+        units.update(u)
+        passed &= out[f"{name}.stable"]
+    if plan.profiles:
+        ids = [job.profiles[i] for i in d.profile_index]
+        out, u = loads_columns(job, d, ids)
+        cols.update(out)
+        units.update(u)
+        passed &= out["loads.passed"]
+    cols["passed"] = passed
+    return pa.table(cols), units
+
+
+def input_unit(key):
+    """SI unit of an input column ``<condition>.<variate>``, ``gust.<name>`` or ``sweep.<path>``."""
+    head, _, rest = key.partition(".")
+    if head == "gust":
+        return {"amplitude": "m/s", "half_wavelength": "m", "altitude": "m"}.get(rest, "1")
+    si = UnitSystem("SI")
+    return "*".join(f"({si.symbol(parameter_dimension(p))})" if "*" in rest else si.symbol(parameter_dimension(p))
+                    for p in rest.split("*"))
+
+
+def stability_columns(name, res):
+    """Columns ``<name>.*`` of a StabilityResult, and their units."""
+    m = res.margins
+    out = {
+        "stable": res.stable, "closed_loop_rhp_roots": res.closed_loop_rhp_roots.astype(np.int32),
+        "nyquist_consistent": res.nyquist_consistent,
+        "gain_margin_low_db": m.gain_margin_low_db, "gain_margin_low_omega": m.gain_margin_low_omega,
+        "gain_margin_high_db": m.gain_margin_high_db, "gain_margin_high_omega": m.gain_margin_high_omega,
+        "phase_margin_deg": m.phase_margin_deg, "phase_margin_omega": m.phase_margin_omega,
+        "complex_gain_margin": res.complex_gain_margin, "complex_gain_margin_omega": res.complex_gain_margin_omega,
+    }
+    out.update(res.mode_table())
+    unit = lambda k: ("dB" if k.endswith("_db") else "deg" if k.endswith("_deg") else
+                      "rad/s" if k.endswith(("omega", "frequency")) else "1")
+    return {f"{name}.{k}": v for k, v in out.items()}, {f"{name}.{k}": unit(k) for k in out}
+
+
+def loads_columns(job, d, profile_ids):
+    """Columns ``loads.*`` of the chunk's fly-through, and their units."""
+    sc = job.scenario
+    a = sc.ascent
+    c = sc.condition(a.condition)
+    z, u, v = job.store.grid_arrays(profile_ids, partitions=set(job.partitions[i] for i in d.profile_index))
+    winds = in_plane_winds(z, u, v, a.azimuth_deg)
+    if d.gust:
+        g = d.gust
+        winds = add_gusts(winds, g["altitude"], g["amplitude"], g["half_wavelength"], g["yaw"], g["sign"])
+    factors = dispersion_factors(d.params[a.condition], condition_reference(c), relative_paths(sc.tolerances))
+    r = fly_through(a, c, winds, factors)
+    planes = lambda key, x: {f"{key}_pitch": x[:, 0], f"{key}_yaw": x[:, 1]}
+    out = {"max_q_alpha": r.max_q_alpha, "max_q_alpha_time": r.max_q_alpha_time,
+           "max_q_alpha_altitude": r.max_q_alpha_altitude, **planes("max_q_alpha", r.max_q_alpha_plane),
+           "max_alpha": r.max_alpha, **planes("max_alpha", r.max_alpha_plane),
+           "max_engine_deflection": r.max_engine_deflection,
+           **planes("max_engine_deflection", r.max_engine_deflection_plane),
+           "max_bending_moment_ratio": r.max_bending_moment_ratio, **planes("drift", r.drift),
+           "engine_limited": r.engine_limited, "integrator_limited": r.integrator_limited,
+           "divergent": r.divergent, "divergence_time": r.divergence_time}
+    for j, s in enumerate(r.stations):
+        out[f"bending_moment_ratio.{s}"] = r.bending_moment_ratio[:, j]
+        out[f"bending_moment_ratio_time.{s}"] = r.bending_moment_ratio_time[:, j]
+    for k, flags in r.passed.items():
+        out[f"passed.{k}"] = flags
+    out["passed"] = r.all_passed
+    unit = lambda k: LOADS_UNITS.get(k.split(".")[0].removesuffix("_pitch").removesuffix("_yaw"), "1")
+    cols = {f"loads.{k}": v for k, v in out.items()}
+    cols = {"profile_id": np.asarray(profile_ids, dtype=object), **cols}
+    return cols, {f"loads.{k}": unit(k) for k in out}
+
+
+def _call_with_timeout(fn, timeout_s, job, chunk):
+    """``fn()``, ended with ChunkTimeout if it runs past ``timeout_s``.
+
+    The timeout is raised inside the task's thread between two Python steps (dask has no task
+    timeout of its own). A chunk stuck inside one compiled call past a further ``timeout_s``
+    takes its worker process down with it, leaving a note in ``failures/``: the scheduler then
+    counts a lost worker and, after its allowed failures, the runner records the chunk as failed.
+    """
+    tid, lock, state = threading.get_ident(), threading.Lock(), {"done": False}
+
+    def interrupt():
+        with lock:
+            if not state["done"]:
+                ctypes.pythonapi.PyThreadState_SetAsyncExc(ctypes.c_ulong(tid), ctypes.py_object(ChunkTimeout))
+                hard = threading.Timer(timeout_s, kill)
+                hard.daemon = True
+                hard.start()
+
+    def kill():
+        with lock:
+            if state["done"] or not _in_worker():
+                return
+            path = failure_path(job.directory, chunk)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(f"chunk {chunk} hung past its timeout of {timeout_s:g} s twice over; its worker was ended\n")
+            import os
+            import signal
+            os.kill(os.getpid(), signal.SIGKILL)
+
+    timer = threading.Timer(timeout_s, interrupt)
+    timer.daemon = True
+    timer.start()
+    try:
+        return fn()
+    except ChunkTimeout:
+        raise ChunkTimeout(f"chunk {chunk} ran past its timeout of {timeout_s:g} s") from None
+    finally:
+        with lock:
+            state["done"] = True
+        timer.cancel()
+
+
+def _in_worker():
+    try:
+        from distributed import get_worker
+        get_worker()
+        return True
+    except (ImportError, ValueError):
+        return False

@@ -1,0 +1,121 @@
+"""A campaign's results on disk: the manifest and one Parquet part per chunk.
+
+Layout::
+
+    RESULTS/<campaign-id>/manifest.json
+    RESULTS/<campaign-id>/samples/part-00000.parquet    one row per sample of chunk 0
+    RESULTS/<campaign-id>/failures/chunk-00003.txt      why a chunk was ended, while it is failing
+
+Every write goes to a temporary file beside its target, then one rename, so a
+killed process never leaves a half-written part or manifest; readers
+(``pyarrow.dataset`` ignores names starting with a dot) never see the
+temporary files. A part carries its campaign's definition hash, its chunk
+index and its row count in its schema metadata: a part is valid when those
+match, and a valid part is never computed again.
+"""
+import json
+import os
+import re
+import uuid
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from dispersion.errors import DispersionError
+
+#: a campaign name or id: letters, digits, '.', '_', '-'; not starting with '.'; at most 100 characters
+NAME = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9._-]{0,99}")
+META_KEY = b"dispersion"
+
+
+class CampaignError(DispersionError, ValueError):
+    """A campaign cannot be started or resumed as asked."""
+
+
+def check_name(name, what="campaign name"):
+    """``name`` if it is a safe single path component (module notes), else CampaignError."""
+    if not isinstance(name, str) or not NAME.fullmatch(name) or name in (".", ".."):
+        raise CampaignError(f"{what} {name!r}: use 1-100 letters, digits, '.', '_' or '-', not starting with '.'")
+    return name
+
+
+def campaign_dir(results, campaign_id):
+    """The campaign's directory under ``results``; refuses any id that would leave it."""
+    root = Path(results).resolve()
+    path = (root / check_name(campaign_id, "campaign id")).resolve()
+    if path.parent != root:
+        raise CampaignError(f"campaign id {campaign_id!r} leaves the results directory {root}")
+    return path
+
+
+def part_path(directory, chunk):
+    return Path(directory) / "samples" / f"part-{chunk:05d}.parquet"
+
+
+def failure_path(directory, chunk):
+    return Path(directory) / "failures" / f"chunk-{chunk:05d}.txt"
+
+
+def atomic_write_bytes(path, data):
+    """Write ``data`` to ``path`` through a temporary file and a rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.parent / f".{path.name}.{uuid.uuid4().hex}.tmp"
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def write_manifest(directory, manifest):
+    atomic_write_bytes(Path(directory) / "manifest.json", (json.dumps(manifest, indent=1) + "\n").encode())
+
+
+def read_manifest(directory):
+    """The manifest, or None when the campaign does not exist yet."""
+    path = Path(directory) / "manifest.json"
+    if not path.exists():
+        return None
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError) as e:
+        raise CampaignError(f"{path}: unreadable manifest ({e}); move the directory away to start afresh") from e
+
+
+def write_part(directory, chunk, table, meta):
+    """Write one chunk's table atomically, with ``meta`` (JSON) in its schema metadata."""
+    table = table.replace_schema_metadata({META_KEY: json.dumps(meta).encode()})
+    path = part_path(directory, chunk)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.parent / f".{path.name}.{uuid.uuid4().hex}.tmp"
+    try:
+        pq.write_table(table, tmp, compression="zstd")
+        with open(tmp, "rb+") as f:
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
+
+
+def part_meta(path):
+    """The metadata of a part file, or None if it is missing or unreadable."""
+    try:
+        md = pq.read_schema(path).metadata or {}
+        meta = json.loads(md[META_KEY])
+        meta["num_rows"] = pq.read_metadata(path).num_rows
+        return meta
+    except (OSError, KeyError, ValueError, pa.ArrowException):
+        return None
+
+
+def part_is_valid(directory, chunk, definition_hash, rows):
+    """Whether chunk ``chunk``'s part exists, is readable, and belongs to this campaign with ``rows`` rows."""
+    meta = part_meta(part_path(directory, chunk))
+    return (meta is not None and meta.get("definition_hash") == definition_hash and meta.get("chunk") == chunk
+            and meta.get("rows") == rows == meta["num_rows"])

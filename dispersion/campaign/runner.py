@@ -1,0 +1,267 @@
+"""Run a campaign: cut it into chunks, farm them out to a dask cluster, keep the manifest.
+
+A campaign is defined by its scenario file (content hash), the sampling
+settings, the wind window (store snapshot) and the package version; the hash
+of that definition names the campaign unless ``name`` is given. Running the
+same definition again resumes it: only chunks without a valid part are
+computed, so an interrupted campaign ends with exactly its N samples.
+
+Failures: a chunk that raises is run again up to ``retries`` times, then
+recorded as failed with its error while the rest of the campaign completes; a
+chunk past ``timeout_s`` is ended (:func:`~dispersion.campaign.chunk.run_chunk`);
+a lost worker's chunks are recomputed elsewhere by the scheduler.
+"""
+import collections
+import dataclasses
+import datetime
+import hashlib
+import json
+import platform
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from dispersion import __version__
+from dispersion.campaign.chunk import CampaignJob, run_chunk
+from dispersion.campaign.cluster import connect
+from dispersion.campaign.progress import Progress
+from dispersion.campaign.results import (
+    CampaignError, campaign_dir, check_name, failure_path, part_is_valid, read_manifest, write_manifest,
+)
+from dispersion.loads.flythrough import TRAJECTORY
+from dispersion.sampling.design import DESIGNS
+from dispersion.sampling.plan import sample_plan
+from dispersion.scenario import read_scenario
+from dispersion.winds.store import WindStore
+
+#: default samples per chunk, about a second of one core's work (benchmarks/README.md):
+#: a fly-through and stability at two conditions, or stability alone at up to three
+CHUNK_FLYTHROUGH, CHUNK_STABILITY = 256, 2048
+
+#: at most this often the manifest is rewritten while chunks finish [s]
+MANIFEST_EVERY_S = 2.0
+
+
+@dataclass
+class CampaignResult:
+    """What :func:`run_campaign` did.
+
+    Attributes
+    ----------
+    campaign_id : str
+    results_path : Path
+        The campaign's directory (manifest.json, samples/).
+    samples : int
+        Samples in the campaign (N times the sweep points).
+    status : str
+        ``complete``, or ``failed`` when some chunks failed (``failed`` maps them to their errors).
+    """
+
+    campaign_id: str
+    results_path: Path
+    samples: int
+    status: str
+    failed: dict
+    computed_chunks: int
+    seconds: float
+
+    def to_dict(self):
+        return {"campaign_id": self.campaign_id, "results_path": str(self.results_path), "samples": self.samples,
+                "status": self.status}
+
+
+def prepare_campaign(scenario_path, samples=None, seed=None, design=None, chunk_size=None, results="results",
+                     name=None, store=None, timeout_s=None, retries=None):
+    """The job of a campaign and its manifest (nothing is run or written).
+
+    Parameters override the scenario's ``[campaign]`` table; ``store`` overrides
+    ``campaign.winds.store``.
+
+    Returns
+    -------
+    CampaignJob, dict
+    """
+    sc = read_scenario(scenario_path)
+    over = {k: v for k, v in dict(samples=samples, seed=seed, design=design, timeout_s=timeout_s,
+                                  retries=retries).items() if v is not None}
+    camp = dataclasses.replace(sc.campaign, **over)
+    if camp.samples < 1:
+        raise CampaignError(f"--samples must be at least 1, got {camp.samples}")
+    if camp.seed < 0:
+        raise CampaignError(f"--seed must be a non-negative integer, got {camp.seed}")
+    if camp.design not in DESIGNS:
+        raise CampaignError(f"--design must be one of {', '.join(DESIGNS)}, got {camp.design!r}")
+    sc = dataclasses.replace(sc, campaign=camp)
+    window, wind_store = None, None
+    if camp.flythrough:
+        fixed = sorted({t.path for t in sc.tolerances} & TRAJECTORY)
+        if fixed:
+            raise CampaignError(f"{sc.path}: tolerances.{fixed[0]}: the ascent's trajectory is flown as tabulated; "
+                                "a fly-through campaign cannot disperse it")
+        root = store or camp.winds.store
+        if root is None:
+            raise CampaignError(f"{sc.path}: the campaign flies through measured winds: give --store or "
+                                "campaign.winds.store")
+        if not (Path(root) / "imports").is_dir():
+            raise CampaignError(f"{root}: not a wind-profile store (no imports/); create one with "
+                                "'dispersion winds import'")
+        wind_store = WindStore(Path(root).resolve())
+        window = wind_store.window(camp.winds.stations, camp.winds.months)
+    chunk = chunk_size or camp.chunk_size or (CHUNK_FLYTHROUGH if camp.flythrough else CHUNK_STABILITY)
+    if chunk < 1:
+        raise CampaignError(f"--chunk-size must be at least 1, got {chunk}")
+    plan = sample_plan(sc, camp, camp.samples, chunk, 0 if window is None else len(window))
+    plan = dataclasses.replace(plan, chunk_size=min(chunk, plan.samples))
+    definition = {
+        "scenario_hash": sc.content_hash, "scenario": sc.name, "seed": camp.seed, "samples": plan.samples,
+        "design": camp.design, "chunk_size": plan.chunk_size, "sweeps": [dict(s) for s in plan.sweeps],
+        "conditions": list(camp.conditions), "flythrough": camp.flythrough, "package_version": __version__,
+        "winds": None if window is None else {
+            "store_snapshot": wind_store.snapshot(), "stations": camp.winds.stations, "months": camp.winds.months,
+            "draw": plan.profile_draw, "per_profile": plan.per_profile, "profiles": len(window)},
+        "gust": None if camp.gust is None else {k: (dataclasses.asdict(v) if hasattr(v, "distribution") else v)
+                                                 for k, v in camp.gust.items()},
+    }
+    definition_hash = hashlib.sha256(json.dumps(definition, sort_keys=True, default=list).encode()).hexdigest()
+    campaign_id = check_name(name) if name is not None else f"{check_name(sc.name, 'scenario name')}-{definition_hash[:10]}"
+    directory = campaign_dir(results, campaign_id)
+    provenance = {"scenario_file": str(Path(sc.path).resolve()), "scenario_hash": sc.content_hash, "seed": camp.seed,
+                  "package_version": __version__,
+                  "wind_store_snapshot": None if window is None else definition["winds"]["store_snapshot"]}
+    job = CampaignJob(campaign_id, str(directory), definition_hash, sc, plan, wind_store,
+                      () if window is None else tuple(window.profile_id),
+                      () if window is None else tuple(zip(window.station, window.month.astype(int))),
+                      float(camp.timeout_s), provenance)
+    manifest = {"campaign_id": campaign_id, **provenance, "definition_hash": definition_hash,
+                "definition": definition, "wind_store": None if wind_store is None else str(wind_store.root),
+                "samples_per_sweep": plan.samples, "total_samples": plan.samples * len(plan.sweeps),
+                "chunks": plan.chunks, "retries": camp.retries, "timeout_s": camp.timeout_s}
+    return job, manifest
+
+
+def run_campaign(scenario_path, samples=None, seed=None, design=None, chunk_size=None, workers=None, scheduler=None,
+                 results="results", name=None, store=None, progress=True, chunk_task=run_chunk, **overrides):
+    """Run (or resume) a campaign on a dask cluster and return where its results are.
+
+    Parameters
+    ----------
+    scenario_path : str or Path
+    samples, seed, design, chunk_size
+        Override the scenario's ``[campaign]``: N per sweep point, the seed, ``mc``/``lhs``/``sobol``,
+        samples per chunk.
+    workers : int, optional
+        Worker processes of the embedded cluster (default: one per core).
+    scheduler : str, optional
+        ``tcp://HOST:PORT`` or a scheduler file of a running cluster instead of the embedded one.
+    results : str or Path
+        Directory holding every campaign's directory.
+    name : str, optional
+        Campaign id; by default the scenario name and a hash of the campaign's definition.
+    store : str or Path, optional
+        Wind-profile store (overrides ``campaign.winds.store``).
+    progress : bool or Progress
+        Show progress on standard error.
+    chunk_task : callable
+        ``chunk_task(job, chunk)``, the task run per chunk (:func:`~dispersion.campaign.chunk.run_chunk`).
+    **overrides
+        ``timeout_s``, ``retries``.
+
+    Returns
+    -------
+    CampaignResult
+    """
+    t0 = time.monotonic()
+    job, manifest = prepare_campaign(scenario_path, samples, seed, design, chunk_size, results, name, store, **overrides)
+    directory, plan = Path(job.directory), job.plan
+    old = read_manifest(directory)
+    if old is not None and old.get("definition_hash") != job.definition_hash:
+        raise CampaignError(f"{directory} holds another campaign ({_difference(old.get('definition', {}), manifest['definition'])}); "
+                            "give another --name or --results")
+    rows = [plan.chunk_range(c)[2] for c in range(plan.chunks)]
+    status = ["done" if part_is_valid(directory, c, job.definition_hash, rows[c]) else "pending"
+              for c in range(plan.chunks)]
+    manifest.update(created=(old or {}).get("created", _now()), started=_now(), ended=None, status="running",
+                    chunk_status=status, errors={}, host=platform.node())
+    write_manifest(directory, manifest)
+    todo = collections.deque(c for c in range(plan.chunks) if status[c] == "pending")
+    show = progress if isinstance(progress, Progress) else Progress(
+        plan.chunks, manifest["total_samples"], quiet=not progress)
+    for c in range(plan.chunks):
+        if status[c] == "done":
+            show.done(rows[c], computed=False)
+    computed, errors = 0, {}
+    try:
+        if todo:
+            with connect(scheduler, workers) as client:
+                manifest["cluster"] = {"scheduler": client.scheduler.address, "workers": len(client.nthreads()),
+                                       "dashboard": client.dashboard_link}
+                show.note(f"campaign {job.campaign_id}: {len(todo)} of {plan.chunks} chunks to run on "
+                          f"{len(client.nthreads())} workers; dashboard {client.dashboard_link}")
+                computed = _run_chunks(client, job, chunk_task, todo, status, errors, manifest, show)
+    except KeyboardInterrupt:
+        manifest.update(status="interrupted", ended=_now(), errors=errors)
+        write_manifest(directory, manifest)
+        raise
+    finally:
+        show.close()
+    final = "complete" if all(s == "done" for s in status) else "failed"
+    manifest.update(status=final, ended=_now(), errors=errors)
+    write_manifest(directory, manifest)
+    return CampaignResult(job.campaign_id, directory, manifest["total_samples"], final,
+                          {int(k): v for k, v in errors.items()}, computed, time.monotonic() - t0)
+
+
+def _run_chunks(client, job, chunk_task, todo, status, errors, manifest, show):
+    """Submit the chunks in ``todo`` with a bounded number in flight; retry and record failures."""
+    from distributed import as_completed
+
+    retries = manifest["retries"]
+    job_data = client.scatter(job, broadcast=True, hash=False)
+    in_flight = max(4, 3 * sum(client.nthreads().values()))
+    attempts = collections.Counter()
+    queue = as_completed()
+    chunk_of = {}
+
+    def submit(c):
+        fut = client.submit(chunk_task, job_data, c, key=f"{job.campaign_id}-chunk-{c}-try-{attempts[c]}", pure=False)
+        chunk_of[fut.key] = c
+        queue.add(fut)
+
+    for _ in range(min(in_flight, len(todo))):
+        submit(todo.popleft())
+    computed, last_write = 0, time.monotonic()
+    for fut in queue:
+        c = chunk_of.pop(fut.key)
+        try:
+            out = fut.result()
+        except Exception as e:                     # the chunk's own error, a timeout, or its workers all lost
+            attempts[c] += 1
+            if attempts[c] <= retries:
+                submit(c)
+                continue
+            note = failure_path(job.directory, c)
+            errors[str(c)] = f"{type(e).__name__}: {e}" + (f" ({note.read_text().strip()})" if note.exists() else "")
+            status[c] = "failed"
+            show.done(0, failed=True)
+        else:
+            status[c] = "done"
+            computed += out["computed"]
+            show.done(out["rows"], computed=out["computed"])
+        finally:
+            fut.release()
+        if todo:
+            submit(todo.popleft())
+        if time.monotonic() - last_write > MANIFEST_EVERY_S:
+            manifest["errors"] = errors
+            write_manifest(job.directory, manifest)
+            last_write = time.monotonic()
+    return computed
+
+
+def _difference(old, new):
+    keys = [k for k in sorted(set(old) | set(new)) if old.get(k) != new.get(k)]
+    return ", ".join(f"{k}: {old.get(k)!r} there, {new.get(k)!r} here" for k in keys[:3]) or "different definition"
+
+
+def _now():
+    return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")

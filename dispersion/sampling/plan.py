@@ -1,0 +1,198 @@
+"""What every sample of a campaign draws, chunk by chunk (monograph section 4.3.3.1.3).
+
+A sample is a dispersed vehicle (one uniform per tolerance variate, shared by
+every flight condition so that a sample is the same vehicle at each), a wind
+profile from the campaign's window, and a discrete gust. Analytical
+uncertainties (``distribution = "sweep"``, section 3.4.2) are not drawn: each
+point of their grid is a sub-campaign of N samples, and every sub-campaign
+reuses the same draws (common random numbers), so that the difference between
+two sweep points is the swept parameter's effect alone.
+"""
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+
+from dispersion.errors import ModelError
+from dispersion.sampling.design import PROFILES, VEHICLES, design_uniforms, rng
+from dispersion.sampling.distributions import Variate, _sigma, draw, variates, variates_to_parameters
+
+#: gust inputs drawn from uniforms, in design-column order
+GUST_COLUMNS = ("amplitude", "half_wavelength", "altitude", "plane", "sign")
+
+
+@dataclass(frozen=True)
+class SamplePlan:
+    """The draws of a campaign, small enough to send to every worker.
+
+    Attributes
+    ----------
+    samples : int
+        N, per sweep point.
+    chunk_size : int
+    columns : tuple of str
+        Vehicle variate names, one design column each (union over ``conditions``).
+    conditions : dict of str to tuple of Variate
+        Every condition drawn (analysed ones and the ascent's).
+    sweeps : tuple of dict
+        Sweep points, parameter path -> SI value; ``({},)`` without sweeps.
+    gust : dict or None
+        ``amplitude``, ``half_wavelength``, ``altitude`` -> Variate; ``plane``, ``sign`` -> str.
+    profiles : int
+        Profiles in the wind window (0: no winds drawn).
+    profile_draw : str
+        ``replacement``, ``without_replacement`` or ``exhaustive``.
+    per_profile : int
+        Exhaustive draw: vehicles per profile (N = profiles x per_profile).
+    """
+
+    design: str
+    seed: int
+    samples: int
+    chunk_size: int
+    columns: tuple
+    conditions: dict
+    correlations: tuple
+    sweeps: tuple
+    gust: object
+    profiles: int
+    profile_draw: str
+    per_profile: int
+
+    @property
+    def chunks_per_sweep(self):
+        return -(-self.samples // self.chunk_size)
+
+    @property
+    def chunks(self):
+        return self.chunks_per_sweep * len(self.sweeps)
+
+    def chunk_range(self, chunk):
+        """``(sweep, first sample, size)`` of a chunk."""
+        sweep, local = divmod(chunk, self.chunks_per_sweep)
+        start = local * self.chunk_size
+        return sweep, start, min(self.chunk_size, self.samples - start)
+
+
+def sample_plan(scenario, campaign, samples, chunk_size, profiles):
+    """The :class:`SamplePlan` of a scenario's campaign.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    campaign : Campaign
+        The scenario's ``[campaign]`` with the command line's overrides.
+    samples, chunk_size : int
+    profiles : int
+        Size of the wind window (0 without a fly-through).
+
+    Raises
+    ------
+    ModelError
+        If the wind draw cannot give N samples.
+    """
+    names = list(campaign.conditions)
+    if campaign.flythrough and scenario.ascent.condition not in names:
+        names.append(scenario.ascent.condition)
+    sampled = [t for t in scenario.tolerances if not t.is_sweep]
+    conds = {n: tuple(variates(sampled, scenario.condition(n), scenario.units)) for n in names}
+    columns = tuple(dict.fromkeys(v.name for vs in conds.values() for v in vs))
+    sweep_tols = [t for t in scenario.tolerances if t.is_sweep]
+    sweeps = tuple(dict(zip([t.path for t in sweep_tols], point))
+                   for point in itertools.product(*[t.values for t in sweep_tols]))
+    winds = campaign.winds
+    draw_kind = winds.draw if winds else "replacement"
+    per = winds.per_profile if winds else 1
+    if campaign.flythrough:
+        if profiles == 0:
+            raise ModelError("the wind window holds no accepted profile: check campaign.winds stations and months")
+        if draw_kind == "exhaustive":
+            samples = profiles * per
+        elif draw_kind == "without_replacement" and samples > profiles:
+            raise ModelError(f"{samples} samples without replacement from a window of {profiles} profiles: "
+                             "ask for fewer samples or draw with replacement")
+    gust = None
+    if campaign.gust:
+        gust = {k: _variate(f"gust.{k}", d) for k, d in campaign.gust.items() if k in GUST_COLUMNS[:3]}
+        gust.update(plane=campaign.gust["plane"], sign=campaign.gust["sign"])
+    return SamplePlan(campaign.design, campaign.seed, samples, chunk_size, columns, conds, scenario.correlations,
+                      sweeps, gust, profiles if campaign.flythrough else 0, draw_kind, per)
+
+
+def _variate(name, d):
+    """A campaign :class:`~dispersion.scenario.campaign.Draw` as a Variate (``fixed``: a one-value choice)."""
+    if d.distribution == "fixed":
+        return Variate(name, name, "choice", d.nominal, 0.0, 0.0, values=(d.nominal,), weights=(1.0,))
+    return Variate(name, name, d.distribution, d.nominal, _sigma(d.distribution, d.half_width, d.nominal, d),
+                   d.half_width, None, d.truncate_at, d.values, d.weights)
+
+
+@dataclass
+class ChunkDraws:
+    """The draws of one chunk's n samples.
+
+    Attributes
+    ----------
+    sample_id : ndarray, int, (n,)
+    sweep : int
+    params : dict of str to dict
+        Per condition, SI parameters (n,) for the model.
+    inputs : dict of str to ndarray
+        Every drawn value, by column name (``<condition>.<variate>``, ``gust.*``, ``sweep.<path>``), SI.
+    profile_index : ndarray, int, (n,) or None
+        Position of each sample's profile in the wind window.
+    gust : dict of str to ndarray or None
+        ``amplitude``, ``half_wavelength``, ``altitude`` (SI), ``yaw`` (bool), ``sign`` (+-1).
+    """
+
+    sample_id: np.ndarray
+    sweep: int
+    params: dict
+    inputs: dict
+    profile_index: object
+    gust: object
+
+
+def draw_chunk(plan, chunk, conditions):
+    """The draws of chunk ``chunk`` (module notes); ``conditions`` maps names to Condition."""
+    sweep, start, n = plan.chunk_range(chunk)
+    local = chunk % plan.chunks_per_sweep
+    sample_id = np.arange(start, start + n)
+    exhaustive = plan.profile_draw == "exhaustive" and plan.profiles
+    n_gust = len(GUST_COLUMNS) if plan.gust else 0
+    n_profile = 1 if plan.profiles and plan.profile_draw == "replacement" else 0
+    n_vehicle = 0 if exhaustive else len(plan.columns)
+    u = design_uniforms(plan.design, plan.seed, (local,), start, n, n_vehicle + n_gust + n_profile)
+    if exhaustive:        # the same per_profile vehicles fly through every profile
+        vehicles = design_uniforms(plan.design, plan.seed, VEHICLES, 0, plan.per_profile, len(plan.columns))
+        u_vehicle = vehicles[sample_id % plan.per_profile]
+    else:
+        u_vehicle = u[:, :n_vehicle]
+    params, inputs = {}, {}
+    for name, var in plan.conditions.items():
+        cols = [plan.columns.index(v.name) for v in var]
+        values = draw(var, u_vehicle[:, cols], plan.correlations)
+        p = variates_to_parameters(conditions[name], var, values)
+        for path, value in plan.sweeps[sweep].items():
+            if path in p:
+                p[path] = np.full(n, value)
+        params[name] = p
+        inputs.update({f"{name}.{v.name}": values[:, i] for i, v in enumerate(var)})
+    inputs.update({f"sweep.{path}": np.full(n, value) for path, value in plan.sweeps[sweep].items()})
+    gust = None
+    if plan.gust:
+        g = u[:, n_vehicle:n_vehicle + n_gust]
+        gust = {k: plan.gust[k].ppf(g[:, i]) for i, k in enumerate(GUST_COLUMNS[:3])}
+        gust["yaw"] = {"yaw": np.ones(n, bool), "pitch": np.zeros(n, bool)}.get(plan.gust["plane"], g[:, 3] < 0.5)
+        gust["sign"] = {"positive": np.ones(n), "negative": -np.ones(n)}.get(
+            plan.gust["sign"], np.where(g[:, 4] < 0.5, -1.0, 1.0))
+        inputs.update({f"gust.{k}": v for k, v in gust.items()})
+    index = None
+    if plan.profiles:
+        if plan.profile_draw == "replacement":
+            index = np.minimum((u[:, -1] * plan.profiles).astype(np.int64), plan.profiles - 1)
+        elif plan.profile_draw == "without_replacement":
+            index = rng(plan.seed, PROFILES).permutation(plan.profiles)[sample_id]
+        else:
+            index = sample_id // plan.per_profile
+    return ChunkDraws(sample_id, sweep, params, inputs, index, gust)

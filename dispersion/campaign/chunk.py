@@ -67,7 +67,7 @@ def run_chunk(job, chunk):
     _, _, rows = job.plan.chunk_range(chunk)
     if part_is_valid(job.directory, chunk, job.definition_hash, rows):
         return {"chunk": chunk, "rows": rows, "seconds": 0.0, "computed": False}
-    table, units = _call_with_timeout(lambda: chunk_table(job, chunk), job.timeout_s, job, chunk)
+    table, units = chunk_table(job, chunk)
     meta = dict(job.provenance, campaign_id=job.campaign_id, definition_hash=job.definition_hash, chunk=chunk,
                 rows=table.num_rows, units=units)
     write_part(job.directory, chunk, table, meta)
@@ -162,14 +162,15 @@ def loads_columns(job, d, profile_ids):
     return cols, {f"loads.{k}": unit(k) for k in out}
 
 
-def _call_with_timeout(fn, timeout_s, job, chunk):
-    """``fn()``, ended with ChunkTimeout if it runs past ``timeout_s``.
+def run_with_timeout(task, job, chunk):
+    """``task(job, chunk)``, ended with ChunkTimeout if it runs past the job's ``timeout_s``.
 
     The timeout is raised inside the task's thread between two Python steps (dask has no task
     timeout of its own). A chunk stuck inside one compiled call past a further ``timeout_s``
     takes its worker process down with it, leaving a note in ``failures/``: the scheduler then
     counts a lost worker and, after its allowed failures, the runner records the chunk as failed.
     """
+    timeout_s = job.timeout_s
     tid, lock, state = threading.get_ident(), threading.Lock(), {"done": False}
 
     def interrupt():
@@ -195,7 +196,7 @@ def _call_with_timeout(fn, timeout_s, job, chunk):
     timer.daemon = True
     timer.start()
     try:
-        return fn()
+        return task(job, chunk)
     except ChunkTimeout:
         raise ChunkTimeout(f"chunk {chunk} ran past its timeout of {timeout_s:g} s") from None
     finally:

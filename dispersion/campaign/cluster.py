@@ -17,8 +17,6 @@ def connect(scheduler=None, workers=None):
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
-        if workers is not None:
-            raise CampaignError("--workers sizes the embedded cluster; a running cluster at --scheduler has its own")
         kw = {"scheduler_file": scheduler} if Path(scheduler).is_file() else {"address": scheduler}
         try:
             client = Client(timeout="20s", **kw)
@@ -27,9 +25,7 @@ def connect(scheduler=None, workers=None):
         with client:
             yield client
         return
-    n = workers or os.cpu_count() or 1
-    if n < 1:
-        raise CampaignError(f"--workers must be at least 1, got {n}")
+    n = (os.cpu_count() or 1) if workers is None else workers
     with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                       dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
         yield client

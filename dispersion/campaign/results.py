@@ -73,7 +73,11 @@ def atomic_write_bytes(path, data):
 
 
 def write_manifest(directory, manifest):
-    atomic_write_bytes(Path(directory) / "manifest.json", (json.dumps(manifest, indent=1) + "\n").encode())
+    path = Path(directory) / "manifest.json"
+    try:
+        atomic_write_bytes(path, (json.dumps(manifest, indent=1) + "\n").encode())
+    except OSError as e:
+        raise CampaignError(f"{path}: cannot write the manifest: {e.strerror or e}") from e
 
 
 def read_manifest(directory):

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from dispersion import __version__
-from dispersion.campaign.chunk import CampaignJob, run_chunk
+from dispersion.campaign.chunk import CampaignJob, run_chunk, run_with_timeout
 from dispersion.campaign.cluster import connect
 from dispersion.campaign.progress import Progress
 from dispersion.campaign.results import (
@@ -55,6 +55,10 @@ class CampaignResult:
         Samples in the campaign (N times the sweep points).
     status : str
         ``complete``, or ``failed`` when some chunks failed (``failed`` maps them to their errors).
+    computed_chunks : int
+        Chunks computed by this call (the others were already there).
+    seconds, compute_seconds : float
+        Wall time of the call, and the time the chunk tasks took, summed over them [s].
     """
 
     campaign_id: str
@@ -64,6 +68,7 @@ class CampaignResult:
     failed: dict
     computed_chunks: int
     seconds: float
+    compute_seconds: float
 
     def to_dict(self):
         return {"campaign_id": self.campaign_id, "results_path": str(self.results_path), "samples": self.samples,
@@ -107,7 +112,8 @@ def prepare_campaign(scenario_path, samples=None, seed=None, design=None, chunk_
                                 "'dispersion winds import'")
         wind_store = WindStore(Path(root).resolve())
         window = wind_store.window(camp.winds.stations, camp.winds.months)
-    chunk = chunk_size or camp.chunk_size or (CHUNK_FLYTHROUGH if camp.flythrough else CHUNK_STABILITY)
+    chunk = next((c for c in (chunk_size, camp.chunk_size) if c is not None),
+                 CHUNK_FLYTHROUGH if camp.flythrough else CHUNK_STABILITY)
     if chunk < 1:
         raise CampaignError(f"--chunk-size must be at least 1, got {chunk}")
     plan = sample_plan(sc, camp, camp.samples, chunk, 0 if window is None else len(window))
@@ -171,6 +177,10 @@ def run_campaign(scenario_path, samples=None, seed=None, design=None, chunk_size
     CampaignResult
     """
     t0 = time.monotonic()
+    if workers is not None and workers < 1:
+        raise CampaignError(f"--workers must be at least 1, got {workers}")
+    if workers is not None and scheduler is not None:
+        raise CampaignError("--workers sizes the embedded cluster; a running cluster at --scheduler has its own")
     job, manifest = prepare_campaign(scenario_path, samples, seed, design, chunk_size, results, name, store, **overrides)
     directory, plan = Path(job.directory), job.plan
     old = read_manifest(directory)
@@ -189,7 +199,7 @@ def run_campaign(scenario_path, samples=None, seed=None, design=None, chunk_size
     for c in range(plan.chunks):
         if status[c] == "done":
             show.done(rows[c], computed=False)
-    computed, errors = 0, {}
+    computed, busy, errors = 0, 0.0, {}
     try:
         if todo:
             with connect(scheduler, workers) as client:
@@ -197,9 +207,10 @@ def run_campaign(scenario_path, samples=None, seed=None, design=None, chunk_size
                                        "dashboard": client.dashboard_link}
                 show.note(f"campaign {job.campaign_id}: {len(todo)} of {plan.chunks} chunks to run on "
                           f"{len(client.nthreads())} workers; dashboard {client.dashboard_link}")
-                computed = _run_chunks(client, job, chunk_task, todo, status, errors, manifest, show)
-    except KeyboardInterrupt:
-        manifest.update(status="interrupted", ended=_now(), errors=errors)
+                computed, busy = _run_chunks(client, job, chunk_task, todo, status, errors, manifest, show)
+    except BaseException as e:                     # interrupted, or the cluster could not be reached
+        manifest.update(status="interrupted" if isinstance(e, KeyboardInterrupt) else "error", ended=_now(),
+                        errors=errors, error=f"{type(e).__name__}: {e}")
         write_manifest(directory, manifest)
         raise
     finally:
@@ -208,11 +219,14 @@ def run_campaign(scenario_path, samples=None, seed=None, design=None, chunk_size
     manifest.update(status=final, ended=_now(), errors=errors)
     write_manifest(directory, manifest)
     return CampaignResult(job.campaign_id, directory, manifest["total_samples"], final,
-                          {int(k): v for k, v in errors.items()}, computed, time.monotonic() - t0)
+                          {int(k): v for k, v in errors.items()}, computed, time.monotonic() - t0, busy)
 
 
 def _run_chunks(client, job, chunk_task, todo, status, errors, manifest, show):
-    """Submit the chunks in ``todo`` with a bounded number in flight; retry and record failures."""
+    """Submit the chunks in ``todo`` with a bounded number in flight; retry and record failures.
+
+    Returns the number of chunks computed and the seconds their tasks took.
+    """
     from distributed import as_completed
 
     retries = manifest["retries"]
@@ -223,13 +237,14 @@ def _run_chunks(client, job, chunk_task, todo, status, errors, manifest, show):
     chunk_of = {}
 
     def submit(c):
-        fut = client.submit(chunk_task, job_data, c, key=f"{job.campaign_id}-chunk-{c}-try-{attempts[c]}", pure=False)
+        fut = client.submit(run_with_timeout, chunk_task, job_data, c, pure=False,
+                            key=f"{job.campaign_id}-chunk-{c}-try-{attempts[c]}")
         chunk_of[fut.key] = c
         queue.add(fut)
 
     for _ in range(min(in_flight, len(todo))):
         submit(todo.popleft())
-    computed, last_write = 0, time.monotonic()
+    computed, busy, last_write = 0, 0.0, time.monotonic()
     for fut in queue:
         c = chunk_of.pop(fut.key)
         try:
@@ -246,6 +261,7 @@ def _run_chunks(client, job, chunk_task, todo, status, errors, manifest, show):
         else:
             status[c] = "done"
             computed += out["computed"]
+            busy += out["seconds"]
             show.done(out["rows"], computed=out["computed"])
         finally:
             fut.release()
@@ -255,7 +271,7 @@ def _run_chunks(client, job, chunk_task, todo, status, errors, manifest, show):
             manifest["errors"] = errors
             write_manifest(job.directory, manifest)
             last_write = time.monotonic()
-    return computed
+    return computed, busy
 
 
 def _difference(old, new):

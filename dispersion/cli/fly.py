@@ -26,7 +26,6 @@ def register(sub):
 
 def load_profile(spec, store, index=None):
     """Altitude grid and u, v (1, G) of a store id or a sounding file, with its id and a label."""
-    import numpy as np
 
     from dispersion.errors import DispersionError
     from dispersion.winds.formats import read_profiles

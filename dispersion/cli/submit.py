@@ -1,5 +1,6 @@
 """``dispersion submit SCENARIO``: run (or resume) a Monte Carlo campaign on a dask cluster."""
 import json
+import os
 import sys
 
 
@@ -15,8 +16,11 @@ def register(sub):
     p.add_argument("--design", choices=["mc", "lhs", "sobol"], help="Monte Carlo, Latin hypercube or Sobol")
     p.add_argument("--chunk-size", type=int, metavar="C", help="samples per chunk (one task, one Parquet file)")
     p.add_argument("--workers", type=int, metavar="W", help="worker processes of the embedded cluster (default: cores)")
-    p.add_argument("--scheduler", metavar="ADDR", help="tcp://HOST:PORT or scheduler file of a running dask cluster")
-    p.add_argument("--results", default="results", metavar="DIR", help="results directory (default: results)")
+    p.add_argument("--scheduler", metavar="ADDR", default=os.environ.get("DISPERSION_SCHEDULER"),
+                   help="tcp://HOST:PORT or scheduler file of a running dask cluster (default: $DISPERSION_SCHEDULER, "
+                        "else an embedded cluster)")
+    p.add_argument("--results", metavar="DIR", default=os.environ.get("DISPERSION_RESULTS", "results"),
+                   help="results directory (default: $DISPERSION_RESULTS, else results)")
     p.add_argument("--name", help="campaign id (default: scenario name and a hash of the campaign)")
     p.add_argument("--store", metavar="DIR", help="wind-profile store (default: campaign.winds.store)")
     p.add_argument("--quiet", action="store_true", help="no progress output")

@@ -9,7 +9,7 @@ text: ``alpha`` is the angle of attack (the yaw-plane examples' beta), ``c``
 the control (``mu_c`` is the monograph's mu_xi or mu_delta). A glossary is in
 ``docs`` of each field and in the README.
 """
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 
 @dataclass(frozen=True)

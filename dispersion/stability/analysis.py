@@ -5,7 +5,7 @@ the open-loop frequency response at the autopilot loop break (eq 195), gain
 margins on both sides and the phase margin, the Nyquist count (eq 76) and
 the complex gain margin against a zone of exclusion (eqs 79/80 or 103).
 """
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 

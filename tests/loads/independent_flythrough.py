@@ -12,7 +12,6 @@ usage: python xfly.py SOUNDING [--dt 0.001] [--filter-state output|ccf]
 import argparse
 import json
 import math
-import sys
 import tomllib
 
 import numpy as np

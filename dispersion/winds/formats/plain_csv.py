@@ -17,7 +17,6 @@ blows FROM) or ``u_<unit>`` and ``v_<unit>`` (toward east and north), with
 speed units ms, kt, fts or kmh.
 """
 import csv
-import io
 from datetime import datetime
 
 import numpy as np

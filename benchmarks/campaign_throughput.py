@@ -1,0 +1,127 @@
+"""Campaign throughput on a two-worker local cluster against the single-process kernel, and memory.
+
+    python benchmarks/campaign_throughput.py [--samples 200000] [--memory-samples 2000000] [--json]
+
+Work per sample: stability at three flight conditions plus one fly-through
+(``scenarios/atlas_centaur_ascent.toml`` with its campaign's two max-q
+conditions and a third, ``maxq_soft``, the bending condition with a 10 % lower
+first-mode frequency), its wind from the embedded store and a gust. Measured
+in one run:
+
+* the kernel: :func:`dispersion.campaign.chunk.chunk_table` on chunks of the
+  default size in this process, one core;
+* the campaign: :func:`dispersion.campaign.run_campaign` of ``--samples`` on
+  an embedded cluster of two single-threaded worker processes (two cores);
+  parallel efficiency = campaign samples/s / (2 x kernel samples/s);
+* scheduler overhead per chunk: (2 x wall time - the chunk tasks' own time) / chunks;
+* peak resident memory of each worker after the ``--samples`` campaign and
+  after a ``--memory-samples`` one (stability at the three conditions only: a
+  fly-through of that many samples would take hours here), each on a fresh
+  cluster: bounded by the chunk, not by N.
+"""
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")      # the kernel on one core, as each worker runs it
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("MKL_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from distributed import Client, LocalCluster  # noqa: E402
+
+from dispersion.campaign import prepare_campaign, run_campaign  # noqa: E402
+from dispersion.campaign.chunk import chunk_table  # noqa: E402
+
+THIRD = """
+[[condition]]
+name = "maxq_soft"
+based_on = "maxq_bending"
+[[condition.bending]]
+name = "first"
+omega = {omega}
+"""
+
+
+def scenario_file(directory, flythrough):
+    """The ascent scenario with a third condition (module notes), written beside the original's store."""
+    text = (ROOT / "scenarios" / "atlas_centaur_ascent.toml").read_text()
+    import tomllib
+    raw = tomllib.loads(text)
+    first = next(c for c in raw["condition"] if c["name"] == "maxq_bending")["bending"][0]
+    block = "".join(f"{k} = {json.dumps(v)}\n" for k, v in first.items() if k not in ("name", "omega"))
+    text = text.replace('conditions = ["maxq", "maxq_bending"]', 'conditions = ["maxq", "maxq_bending", "maxq_soft"]'
+                        + ("" if flythrough else "\nflythrough = false"))
+    text = text.replace('store = "../wind_profiles/embedded"', f'store = "{ROOT / "wind_profiles" / "embedded"}"')
+    if not flythrough:
+        text = text[:text.index("[campaign.gust]")]
+    path = Path(directory) / ("three_conditions.toml" if flythrough else "three_conditions_stability.toml")
+    path.write_text(text + THIRD.format(omega=0.9 * first["omega"]) + block)
+    return path
+
+
+def kernel_rate(scenario, chunks=8):
+    """Samples per second of chunk_table in this process (after one warm-up chunk)."""
+    job, _ = prepare_campaign(scenario, samples=(chunks + 1) * 256, results=tempfile.mkdtemp())
+    chunk_table(job, 0)
+    t = time.perf_counter()
+    n = sum(chunk_table(job, c)[0].num_rows for c in range(1, chunks + 1))
+    return n / (time.perf_counter() - t)
+
+
+def campaign_run(scenario, samples, results):
+    """One campaign on a fresh two-worker cluster; the result and each worker's peak RSS [MB]."""
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        res = run_campaign(scenario, samples=samples, results=results, scheduler=cluster.scheduler_address,
+                           progress=False)
+        peak = client.run(peak_rss_mb)
+    return res, sorted(peak.values())
+
+
+def peak_rss_mb():
+    """This process's peak resident memory (VmHWM: unlike ru_maxrss, not inherited across fork and exec)."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--samples", type=int, default=200_000)
+    ap.add_argument("--memory-samples", type=int, default=2_000_000)
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args()
+    tmp = Path(tempfile.mkdtemp(prefix="campaign-bench-"))
+    fly, stab = scenario_file(tmp, True), scenario_file(tmp, False)
+    kernel = kernel_rate(fly)
+    res, peak = campaign_run(fly, args.samples, tmp / "results")
+    rate = res.samples / res.seconds
+    out = {
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}",
+        "samples": res.samples, "chunks": -(-res.samples // 256), "status": res.status,
+        "kernel_samples_per_s_one_core": kernel, "campaign_samples_per_s_two_workers": rate,
+        "parallel_efficiency": rate / (2 * kernel), "campaign_wall_s": res.seconds,
+        "overhead_per_chunk_s": (2 * res.seconds - res.compute_seconds) / res.computed_chunks,
+        "worker_peak_rss_mb": peak,
+    }
+    if args.memory_samples:
+        mem, mem_peak = campaign_run(stab, args.memory_samples, tmp / "results")
+        out.update(memory_campaign_samples=mem.samples, memory_campaign_status=mem.status,
+                   memory_campaign_chunks=mem.computed_chunks, memory_campaign_wall_s=mem.seconds,
+                   memory_campaign_worker_peak_rss_mb=mem_peak,
+                   client_peak_rss_mb=peak_rss_mb())
+    print(json.dumps(out, indent=2) if args.json else "\n".join(f"{k:40s} {v}" for k, v in out.items()))
+
+
+if __name__ == "__main__":
+    main()

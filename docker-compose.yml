@@ -1,0 +1,51 @@
+# A dispersion cluster: one dask scheduler, WORKERS workers and a shared results volume, all from the
+# image of this repository (Dockerfile, dask pinned by DASK_VERSION).
+#
+#   WORKERS=4 docker compose up -d --build
+#   docker compose run --rm submit dispersion submit scenarios/atlas_centaur_ascent.toml --samples 100000
+#
+# The scheduler (8786) and its dashboard (8787) are published on the host's loopback only; to reach them
+# from other machines, change the 127.0.0.1 below, knowing that dask's protocol has no authentication.
+# Workers and the submitting client see the same /results and the same /opt/dispersion (scenarios,
+# wind_profiles): a campaign's paths must be the same on every node. Mount your own wind store at the
+# same path in every service (e.g. ./my_store:/winds) and pass --store /winds.
+
+x-node: &node
+  build:
+    context: .
+    args:
+      DASK_VERSION: "2026.11.0"
+  image: dispersion:dask-2026.11.0
+  volumes:
+    - results:/results
+  restart: unless-stopped
+
+services:
+  scheduler:
+    <<: *node
+    command: ["dask", "scheduler", "--host", "0.0.0.0", "--port", "8786", "--dashboard-address", ":8787"]
+    ports:
+      - "127.0.0.1:${SCHEDULER_PORT:-8786}:8786"
+      - "127.0.0.1:${DASHBOARD_PORT:-8787}:8787"
+
+  worker:
+    <<: *node
+    command: ["dask", "worker", "tcp://scheduler:8786", "--nthreads", "1", "--nworkers", "1", "--no-dashboard"]
+    depends_on: [scheduler]
+    deploy:
+      replicas: ${WORKERS:-2}
+
+  submit:
+    <<: *node
+    profiles: ["client"]
+    restart: "no"
+    depends_on: [scheduler]
+    entrypoint: []
+    environment:
+      DISPERSION_SCHEDULER: tcp://scheduler:8786
+      DISPERSION_RESULTS: /results
+    working_dir: /opt/dispersion
+    command: ["dispersion", "--help"]
+
+volumes:
+  results:

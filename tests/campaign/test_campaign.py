@@ -1,0 +1,164 @@
+"""Campaigns on an embedded dask cluster: bit-for-bit results, resume, failures, timeouts, the CLI."""
+import json
+import sys
+import time
+from pathlib import Path
+
+import cloudpickle
+import pyarrow.dataset as ds
+import pyarrow.parquet as pq
+import pytest
+from distributed import LocalCluster
+
+from dispersion.campaign import CampaignError, prepare_campaign, run_campaign
+from dispersion.campaign.chunk import chunk_table, run_chunk
+from dispersion.campaign.results import part_path
+from dispersion.cli.main import main
+
+ROOT = Path(__file__).resolve().parents[2]
+RIGID = ROOT / "scenarios" / "seed_rigid_maxq.toml"
+ATLAS = ROOT / "scenarios" / "atlas_centaur_ascent.toml"
+EMBEDDED = ROOT / "wind_profiles" / "embedded"
+
+cloudpickle.register_pickle_by_value(sys.modules[__name__])      # the chunk tasks below run on the workers
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as c:
+        yield c.scheduler_address
+
+
+def table(result):
+    t = ds.dataset(str(result.results_path / "samples")).to_table().to_pandas()
+    return t.sort_values(["sweep", "sample_id"]).reset_index(drop=True)
+
+
+def reference(scenario, **kw):
+    """The same campaign computed chunk by chunk in this process, no cluster."""
+    job, _ = prepare_campaign(scenario, **kw)
+    import pandas as pd
+    parts = [chunk_table(job, c)[0].to_pandas() for c in range(job.plan.chunks)]
+    return pd.concat(parts).sort_values(["sweep", "sample_id"]).reset_index(drop=True)
+
+
+def test_embedded_cluster_gives_the_in_process_numbers(tmp_path):
+    """Two worker processes, chunks in any order: the same bits as one process computing them in turn."""
+    kw = dict(samples=3000, chunk_size=1000, seed=42, results=tmp_path)
+    res = run_campaign(RIGID, workers=2, progress=False, **kw)
+    assert res.status == "complete" and res.samples == 3000 and res.computed_chunks == 3
+    got = table(res)
+    assert got.sample_id.tolist() == list(range(3000)) and sorted(got.chunk.unique()) == [0, 1, 2]
+    ref = reference(RIGID, **kw)
+    assert got.columns.tolist() == ref.columns.tolist()
+    assert got.equals(ref)
+    manifest = json.loads((res.results_path / "manifest.json").read_text())
+    assert manifest["status"] == "complete" and manifest["chunk_status"] == ["done"] * 3
+    assert manifest["seed"] == 42 and manifest["total_samples"] == 3000 and len(manifest["scenario_hash"]) == 64
+    meta = json.loads(pq.read_schema(part_path(res.results_path, 1)).metadata[b"dispersion"])
+    assert meta["chunk"] == 1 and meta["rows"] == 1000 and meta["seed"] == 42
+    assert meta["units"]["maxq.gain_margin_low_db"] == "dB" and meta["units"]["input.maxq.autopilot.K_A*autopilot.K_R"] == "(-)*(s)"
+    assert not list((res.results_path / "samples").glob(".*"))      # no temporary file left
+
+
+def test_resume_computes_only_missing_or_invalid_chunks(tmp_path, cluster):
+    kw = dict(samples=4000, chunk_size=1000, seed=3, results=tmp_path, name="resume")
+    first = run_campaign(RIGID, scheduler=cluster, progress=False, **kw)
+    before = table(first)
+    part_path(first.results_path, 1).unlink()                              # lost
+    part_path(first.results_path, 2).write_bytes(b"PAR1 truncated")        # half-written by another tool
+    (first.results_path / "samples" / ".part-00003.parquet.dead.tmp").write_bytes(b"x")   # a killed write
+    again = run_campaign(RIGID, scheduler=cluster, progress=False, **kw)
+    assert again.status == "complete" and again.computed_chunks == 2
+    after = table(again)
+    assert len(after) == 4000 and after.sample_id.is_unique and after.equals(before)
+    assert run_campaign(RIGID, scheduler=cluster, progress=False, **kw).computed_chunks == 0
+
+
+def test_another_campaign_under_the_same_name_is_refused(tmp_path, cluster):
+    run_campaign(RIGID, samples=100, seed=1, results=tmp_path, name="x", scheduler=cluster, progress=False)
+    with pytest.raises(CampaignError, match="holds another campaign"):
+        run_campaign(RIGID, samples=100, seed=2, results=tmp_path, name="x", scheduler=cluster, progress=False)
+
+
+@pytest.mark.parametrize("name", ["../escape", "a/b", ".hidden", "", "x" * 101])
+def test_names_cannot_leave_the_results_directory(tmp_path, name):
+    with pytest.raises(CampaignError, match="campaign name"):
+        prepare_campaign(RIGID, results=tmp_path, name=name)
+
+
+def failing_task(job, chunk):
+    """Chunk 1 always raises; chunk 2 raises on its first attempt only."""
+    if chunk == 1:
+        raise RuntimeError("injected failure")
+    marker = Path(job.directory) / "flaky-2"
+    if chunk == 2 and not marker.exists():
+        marker.write_text("once")
+        raise RuntimeError("flaky")
+    return run_chunk(job, chunk)
+
+
+def test_failed_chunks_are_retried_then_recorded(tmp_path, cluster):
+    res = run_campaign(RIGID, samples=4000, chunk_size=1000, results=tmp_path, scheduler=cluster, progress=False,
+                       chunk_task=failing_task, retries=1)
+    assert res.status == "failed" and list(res.failed) == [1]
+    assert "RuntimeError: injected failure" in res.failed[1]
+    manifest = json.loads((res.results_path / "manifest.json").read_text())
+    assert manifest["chunk_status"] == ["done", "failed", "done", "done"] and manifest["status"] == "failed"
+    assert sorted(table(res).chunk.unique()) == [0, 2, 3]
+    # once the cause is gone, re-running completes the campaign with only the failed chunk computed
+    again = run_campaign(RIGID, samples=4000, chunk_size=1000, results=tmp_path, scheduler=cluster, progress=False)
+    assert again.status == "complete" and again.computed_chunks == 1 and len(table(again)) == 4000
+
+
+def hanging_task(job, chunk):
+    if chunk == 0:
+        t = time.monotonic()
+        while time.monotonic() - t < 60:
+            time.sleep(0.01)
+    return run_chunk(job, chunk)
+
+
+def test_a_hanging_chunk_is_ended_by_its_timeout(tmp_path, cluster):
+    t = time.monotonic()
+    res = run_campaign(RIGID, samples=2000, chunk_size=1000, results=tmp_path, scheduler=cluster, progress=False,
+                       chunk_task=hanging_task, timeout_s=1.5, retries=1)
+    assert time.monotonic() - t < 30
+    assert res.status == "failed" and list(res.failed) == [0]
+    assert "ChunkTimeout: chunk 0 ran past its timeout of 1.5 s" in res.failed[0]
+
+
+def test_flythrough_campaign_columns(tmp_path, cluster):
+    res = run_campaign(ATLAS, samples=24, chunk_size=12, seed=5, results=tmp_path, scheduler=cluster, progress=False)
+    t = table(res)
+    from dispersion.winds.store import WindStore
+    window = set(WindStore(EMBEDDED).window().profile_id)
+    assert set(t.profile_id) <= window and len(t) == 24
+    assert (t["loads.max_q_alpha"] > 0).all() and t["loads.passed"].dtype == bool
+    ft = 0.3048
+    assert t["input.gust.amplitude"].between(0, 30 * ft).all()
+    assert {"maxq.stable", "maxq_bending.stable", "loads.bending_moment_ratio.interstage", "passed"} <= set(t.columns)
+    assert (t.passed == (t["maxq.stable"] & t["maxq_bending.stable"] & t["loads.passed"])).all()
+    meta = json.loads(pq.read_schema(part_path(res.results_path, 0)).metadata[b"dispersion"])
+    assert meta["units"]["loads.max_q_alpha"] == "Pa*rad" and meta["wind_store_snapshot"]
+
+
+def test_cli_submit_json_and_bad_input(tmp_path, capsys, cluster):
+    code = main(["submit", str(RIGID), "--samples", "500", "--results", str(tmp_path), "--scheduler", cluster,
+                 "--quiet", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert code == 0 and set(out) == {"campaign_id", "results_path", "samples", "status"}
+    assert out["status"] == "complete" and out["samples"] == 500 and Path(out["results_path"]).is_dir()
+    assert main(["submit", str(RIGID), "--results", str(tmp_path), "--name", "../up", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "campaign name '../up'" in err and "Traceback" not in err
+    assert main(["submit", str(ATLAS), "--results", str(tmp_path), "--store", str(tmp_path / "none"), "--quiet"]) == 2
+    assert "not a wind-profile store" in capsys.readouterr().err
+    assert main(["submit", str(RIGID), "--results", str(tmp_path), "--scheduler", "tcp://127.0.0.1:9", "--quiet"]) == 2
+    assert "cannot reach the dask scheduler" in capsys.readouterr().err
+    for flag, message in (("--workers", "--workers must be at least 1"), ("--chunk-size", "--chunk-size must be at least 1"),
+                          ("--samples", "--samples must be at least 1")):
+        assert main(["submit", str(RIGID), "--results", str(tmp_path / "z"), flag, "0", "--quiet"]) == 2
+        assert message in capsys.readouterr().err
+    assert not (tmp_path / "z").exists()                  # refused before anything was written

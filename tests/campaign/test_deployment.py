@@ -1,0 +1,29 @@
+"""docker-compose.yml and the Dockerfile: one image with one pinned dask, ports on the loopback only.
+
+The machine that runs the tests has no container runtime; these checks read the files as
+Compose and Docker would and hold them to what the README promises.
+"""
+import re
+from pathlib import Path
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_compose_file():
+    doc = yaml.safe_load((ROOT / "docker-compose.yml").read_text())
+    services = doc["services"]
+    assert {"scheduler", "worker", "submit"} <= set(services)
+    pinned = re.search(r"ARG DASK_VERSION=(\S+)", (ROOT / "Dockerfile").read_text()).group(1)
+    for name, s in services.items():
+        assert s["build"]["args"]["DASK_VERSION"] == pinned, name            # the same dask on every node
+        assert s["image"] == services["scheduler"]["image"], name
+        assert "results:/results" in s["volumes"], name                       # the shared results volume
+    assert services["scheduler"]["command"][:2] == ["dask", "scheduler"]
+    assert services["worker"]["command"][:2] == ["dask", "worker"]
+    assert "${WORKERS:-2}" in str(services["worker"]["deploy"]["replicas"])
+    ports = services["scheduler"]["ports"]
+    assert len(ports) == 2 and all(p.startswith("127.0.0.1:") for p in ports)
+    assert not any("ports" in s for n, s in services.items() if n != "scheduler")
+    assert "results" in doc["volumes"]

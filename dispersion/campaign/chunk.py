@@ -6,7 +6,8 @@ chunk computed twice, on any worker, writes the same numbers.
 
 Columns (SI units and radians; the part's metadata has each column's unit):
 
-* ``sample_id`` (0..N-1 within a sweep point), ``chunk``, ``sweep``, ``profile_id``;
+* ``sample_id`` (0..N-1 within a sweep point), ``chunk``, ``sweep``, and the wind's ``profile_id``,
+  ``profile_station`` and ``profile_month``;
 * ``input.<condition>.<variate>``: every drawn vehicle value at each
   condition, ``input.gust.*`` and ``input.sweep.<path>``;
 * ``<condition>.*``: stability at each analysed condition (stable, margins,
@@ -158,7 +159,10 @@ def loads_columns(job, d, profile_ids):
     out["passed"] = r.all_passed
     unit = lambda k: LOADS_UNITS.get(k.split(".")[0].removesuffix("_pitch").removesuffix("_yaw"), "1")
     cols = {f"loads.{k}": v for k, v in out.items()}
-    cols = {"profile_id": np.asarray(profile_ids, dtype=object), **cols}
+    where = [job.partitions[i] for i in d.profile_index]
+    cols = {"profile_id": np.asarray(profile_ids, dtype=object),
+            "profile_station": np.asarray([w[0] for w in where], dtype=object),
+            "profile_month": np.asarray([w[1] for w in where], np.int8), **cols}
     return cols, {f"loads.{k}": unit(k) for k in out}
 
 

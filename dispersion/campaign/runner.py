@@ -139,6 +139,7 @@ def prepare_campaign(scenario_path, samples=None, seed=None, design=None, chunk_
                       () if window is None else tuple(zip(window.station, window.month.astype(int))),
                       float(camp.timeout_s), provenance)
     manifest = {"campaign_id": campaign_id, **provenance, "definition_hash": definition_hash,
+                "limits": _limits(sc, camp),
                 "definition": definition, "wind_store": None if wind_store is None else str(wind_store.root),
                 "samples_per_sweep": plan.samples, "total_samples": plan.samples * len(plan.sweeps),
                 "chunks": plan.chunks, "retries": camp.retries, "timeout_s": camp.timeout_s}
@@ -272,6 +273,20 @@ def _run_chunks(client, job, chunk_task, todo, status, errors, manifest, show):
             write_manifest(job.directory, manifest)
             last_write = time.monotonic()
     return computed, busy
+
+
+def _limits(sc, camp):
+    """The campaign's criteria as column -> {"max": v} or {"min": v}, SI (for the aggregation)."""
+    out = {f"{c}.complex_gain_margin": {"min": 1.0} for c in camp.conditions}
+    if camp.flythrough:
+        a = sc.ascent
+        out.update({"loads.max_engine_deflection_pitch": {"max": a.engine_limit},
+                    "loads.max_engine_deflection_yaw": {"max": a.engine_limit},
+                    "loads.max_bending_moment_ratio": {"max": 1.0}})
+        out.update({f"loads.bending_moment_ratio.{s.name}": {"max": 1.0} for s in a.stations})
+        if a.q_alpha_limit is not None:
+            out["loads.max_q_alpha"] = {"max": a.q_alpha_limit}
+    return out
 
 
 def _difference(old, new):

@@ -1,0 +1,114 @@
+"""Monte Carlo statistics of one output (monograph section 4.3.3.1.3, step 4).
+
+Pure functions on arrays: moments, exact percentiles, the probability of
+exceeding a limit with its binomial confidence interval, and how many samples
+a percentile claim needs.
+"""
+import numpy as np
+from scipy import stats
+
+#: the one-sided 3-sigma points and the median [%]
+PERCENTILES = (0.135, 2.275, 50.0, 97.725, 99.865)
+
+
+def moments(x):
+    """Count, mean, sample standard deviation (n - 1), minimum and maximum of the finite values of ``x``."""
+    x = np.asarray(x, float)
+    x = x[np.isfinite(x)]
+    if not x.size:
+        return 0, np.nan, np.nan, np.nan, np.nan
+    return x.size, float(x.mean()), float(x.std(ddof=1)) if x.size > 1 else np.nan, float(x.min()), float(x.max())
+
+
+def binomial_interval(k, n, confidence=0.95, method="wilson"):
+    """Confidence interval of a probability from ``k`` successes in ``n`` trials.
+
+    Parameters
+    ----------
+    k, n : int or ndarray
+    confidence : float
+    method : {"wilson", "clopper_pearson"}
+        Wilson's score interval, or the exact (conservative) Clopper-Pearson interval.
+
+    Returns
+    -------
+    low, high : ndarray
+        NaN where ``n`` is 0.
+    """
+    k, n = np.asarray(k, float), np.asarray(n, float)
+    alpha = 1.0 - confidence
+    with np.errstate(invalid="ignore", divide="ignore"):
+        if method == "wilson":
+            z = stats.norm.ppf(1 - alpha / 2)
+            p = k / n
+            centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+            half = z / (1 + z * z / n) * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+            low, high = np.clip(centre - half, 0, 1), np.clip(centre + half, 0, 1)
+        elif method == "clopper_pearson":
+            low = np.where(k > 0, stats.beta.ppf(alpha / 2, k, n - k + 1), 0.0)
+            high = np.where(k < n, stats.beta.ppf(1 - alpha / 2, k + 1, n - k), 1.0)
+        else:
+            raise ValueError(f"unknown interval method {method!r}; expected wilson or clopper_pearson")
+    bad = n <= 0
+    return np.where(bad, np.nan, low), np.where(bad, np.nan, high)
+
+
+def samples_for_percentile(p, confidence=0.95, rank=1):
+    """Fewest samples for the ``rank``-th largest to exceed the ``p``-quantile with ``confidence``.
+
+    With ``n`` samples, the ``rank``-th largest exceeds the p-quantile unless fewer than ``rank``
+    samples lie above it: P = P(Binomial(n, 1 - p) >= rank). For ``rank`` 1 this is
+    ``n >= ln(1 - confidence) / ln(p)``: 2,218 samples for the 99.865 % point at 95 %.
+    """
+    if not 0 < p < 1 or not 0 < confidence < 1 or rank < 1:
+        raise ValueError("need 0 < p < 1, 0 < confidence < 1 and rank >= 1")
+    n = max(rank, int(np.floor(np.log1p(-confidence) / np.log(p))))
+    while stats.binom.sf(rank - 1, n, 1 - p) < confidence:
+        n += 1
+    while n > rank and stats.binom.sf(rank - 1, n - 1, 1 - p) >= confidence:
+        n -= 1
+    return n
+
+
+def percentiles(x, q=PERCENTILES):
+    """Percentiles ``q`` [%] of the finite values of ``x`` (linear interpolation between order statistics)."""
+    x = np.asarray(x, float)
+    x = x[np.isfinite(x)]
+    return np.percentile(x, q) if x.size else np.full(len(q), np.nan)
+
+
+#: eq 96: the 99.73 % (3-sigma) ellipse of a bivariate normal is sqrt(chi2.ppf(0.9973, 2)) = 3.44 sigmas
+THREE_SIGMA = 0.9973
+
+
+def ellipse(x, y, probability=THREE_SIGMA):
+    """The ``probability`` ellipse of the bivariate sample (x, y), from its mean and covariance.
+
+    The ellipse is ``d^T C^-1 d = k^2`` with ``k = sqrt(chi2.ppf(probability, 2))`` (3.44 for
+    99.73 %, eq 96), not three standard deviations along each axis.
+
+    Returns
+    -------
+    dict
+        ``centre_x``, ``centre_y``, ``semi_major``, ``semi_minor``, ``angle_deg`` (of the major
+        axis from the x axis), ``scale`` k, ``n`` and ``coverage``: the fraction of the
+        samples inside.
+    """
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    ok = np.isfinite(x) & np.isfinite(y)
+    x, y = x[ok], y[ok]
+    k = float(np.sqrt(stats.chi2.ppf(probability, 2)))
+    nan = dict(centre_x=np.nan, centre_y=np.nan, semi_major=np.nan, semi_minor=np.nan, angle_deg=np.nan,
+               scale=k, n=int(x.size), coverage=np.nan)
+    if x.size < 3:
+        return nan
+    centre = np.array([x.mean(), y.mean()])
+    cov = np.cov(np.stack([x, y]))
+    w, v = np.linalg.eigh(cov)
+    if w[0] <= 0:
+        return {**nan, "centre_x": centre[0], "centre_y": centre[1]}
+    d = np.stack([x, y], axis=1) - centre
+    inside = np.einsum("ni,ij,nj->n", d, np.linalg.inv(cov), d) <= k * k
+    return dict(centre_x=float(centre[0]), centre_y=float(centre[1]), semi_major=float(k * np.sqrt(w[1])),
+                semi_minor=float(k * np.sqrt(w[0])), angle_deg=float(np.degrees(np.arctan2(v[1, 1], v[0, 1]))),
+                scale=k, n=int(x.size), coverage=float(inside.mean()))

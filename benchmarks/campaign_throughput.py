@@ -9,10 +9,15 @@ first-mode frequency), its wind from the embedded store and a gust. Measured
 in one run:
 
 * the kernel: :func:`dispersion.campaign.chunk.chunk_table` on chunks of the
-  default size in this process, one core;
+  default size in this process, one core, just before and just after the
+  campaign (this shared machine's speed drifts by tens of percent over minutes,
+  so the two are averaged and both reported);
 * the campaign: :func:`dispersion.campaign.run_campaign` of ``--samples`` on
   an embedded cluster of two single-threaded worker processes (two cores);
   parallel efficiency = campaign samples/s / (2 x kernel samples/s);
+* where an efficiency below 1 comes from: utilisation = the chunk tasks' own
+  time / (2 x wall time), and the workers' compute rate (samples / task time)
+  against the kernel's: two processes share caches and memory bandwidth;
 * scheduler overhead per chunk: (2 x wall time - the chunk tasks' own time) / chunks;
 * peak resident memory of each worker after the ``--samples`` campaign and
   after a ``--memory-samples`` one (stability at the three conditions only: a
@@ -39,7 +44,7 @@ sys.path.insert(0, str(ROOT))
 from distributed import Client, LocalCluster  # noqa: E402
 
 from dispersion.campaign import prepare_campaign, run_campaign  # noqa: E402
-from dispersion.campaign.chunk import chunk_table  # noqa: E402
+from dispersion.campaign.chunk import chunk_table, tune_allocator  # noqa: E402
 
 THIRD = """
 [[condition]]
@@ -69,7 +74,8 @@ def scenario_file(directory, flythrough):
 
 
 def kernel_rate(scenario, chunks=8):
-    """Samples per second of chunk_table in this process (after one warm-up chunk)."""
+    """Samples per second of chunk_table in this process (after one warm-up chunk), allocator as on the workers."""
+    tune_allocator()
     job, _ = prepare_campaign(scenario, samples=(chunks + 1) * 256, results=tempfile.mkdtemp())
     chunk_table(job, 0)
     t = time.perf_counter()
@@ -103,14 +109,19 @@ def main():
     args = ap.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="campaign-bench-"))
     fly, stab = scenario_file(tmp, True), scenario_file(tmp, False)
-    kernel = kernel_rate(fly)
+    before = kernel_rate(fly)
     res, peak = campaign_run(fly, args.samples, tmp / "results")
+    after = kernel_rate(fly)
+    kernel = 0.5 * (before + after)
     rate = res.samples / res.seconds
     out = {
         "machine": f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}",
         "samples": res.samples, "chunks": -(-res.samples // 256), "status": res.status,
-        "kernel_samples_per_s_one_core": kernel, "campaign_samples_per_s_two_workers": rate,
+        "kernel_samples_per_s_one_core_before": before, "kernel_samples_per_s_one_core_after": after,
+        "campaign_samples_per_s_two_workers": rate,
         "parallel_efficiency": rate / (2 * kernel), "campaign_wall_s": res.seconds,
+        "utilisation": res.compute_seconds / (2 * res.seconds),
+        "worker_compute_samples_per_s": res.samples / res.compute_seconds,
         "overhead_per_chunk_s": (2 * res.seconds - res.compute_seconds) / res.computed_chunks,
         "worker_peak_rss_mb": peak,
     }

@@ -39,9 +39,10 @@ def campaign_parts(path):
     return manifest, parts
 
 
-def output_columns(schema):
-    """Numeric and boolean outputs of a part schema (inputs and identities excluded)."""
-    return [f.name for f in schema if f.name not in IDENTITY and not f.name.startswith("input.")
+def output_columns(schemas):
+    """Numeric and boolean outputs of the parts' schemas (inputs and identities excluded), in order."""
+    fields = {f.name: f for schema in schemas for f in schema}
+    return [f.name for f in fields.values() if f.name not in IDENTITY and not f.name.startswith("input.")
             and (pa.types.is_floating(f.type) or pa.types.is_integer(f.type) or pa.types.is_boolean(f.type))]
 
 
@@ -50,12 +51,20 @@ def _units(part):
 
 
 def read_columns(parts, columns):
-    """``columns`` of every part, concatenated in chunk order, with the sweep index."""
-    tables = [pq.read_table(p, columns=["sweep", *columns]) for p in parts]
-    return pa.concat_tables(tables).to_pandas()
+    """``columns`` of every part, concatenated in chunk order, with the sweep index.
+
+    A column a part lacks (a mode no sample of that chunk had, in campaigns written before
+    every chunk carried every mode) reads as missing values.
+    """
+    frames = []
+    for p in parts:
+        have = set(pq.read_schema(p).names)
+        frame = pq.read_table(p, columns=["sweep", *[c for c in columns if c in have]]).to_pandas()
+        frames.append(frame.reindex(columns=["sweep", *columns]))
+    return pd.concat(frames, ignore_index=True)
 
 
-def summary(path, memory_mb=512):
+def summary(path, memory_mb=128):
     """Statistics of every output of a campaign, per sweep point (``summary.parquet``'s rows).
 
     Returns
@@ -69,8 +78,7 @@ def summary(path, memory_mb=512):
         needs at 95 % confidence (order statistics), with ``sufficient``.
     """
     manifest, parts = campaign_parts(path)
-    schema = pq.read_schema(parts[0])
-    outputs = output_columns(schema)
+    outputs = output_columns(pq.read_schema(p) for p in parts)
     units = _units(parts[0])
     limits = manifest.get("limits", {})
     n_rows = sum(pq.read_metadata(p).num_rows for p in parts)
@@ -82,6 +90,8 @@ def summary(path, memory_mb=512):
         frame = read_columns(parts, cols)
         for sweep, sub in frame.groupby("sweep", sort=True):
             for col in cols:
+                if sub[col].dtype == object:           # a boolean column some parts lack
+                    sub = sub.assign(**{col: sub[col].astype(float)})
                 rows.append(_row(int(sweep), col, sub[col].to_numpy(), units.get(col, ""), limits.get(col),
                                  n_required))
     out = pd.DataFrame(rows)
@@ -179,7 +189,7 @@ def _availability_row(sweep, station, month, sub, criteria, probability):
             "limiting_criterion": worst, "limiting_failures": fails.get(worst, 0)}
 
 
-def ellipses(path, pairs=None, probability=THREE_SIGMA):
+def ellipses(path, pairs=None, probability=THREE_SIGMA, memory_mb=128):
     """99.73 % ellipses of pairs of outputs, per sweep point (``ellipses.parquet``'s rows).
 
     ``pairs`` of column names; by default q-alpha and engine deflection pitch against yaw, and
@@ -199,9 +209,15 @@ def ellipses(path, pairs=None, probability=THREE_SIGMA):
     if missing:
         raise CampaignError(f"{path}: no output column {missing[0]!r}")
     rows = []
-    for x, y in pairs:
+    n_rows = sum(pq.read_metadata(p).num_rows for p in parts)
+    per_group = max(1, int(memory_mb * 2**20 // (16 * max(n_rows, 1))))       # pairs of columns per read
+    frames = None
+    for i, (x, y) in enumerate(pairs):
         cols = needed(x, y)
-        frame = read_columns(parts, cols)
+        if i % per_group == 0:                 # the next group of pairs in one pass over the parts
+            group = sorted({c for p in pairs[i:i + per_group] for c in needed(*p)})
+            frames = read_columns(parts, group)
+        frame = frames[["sweep", *cols]]
         for sweep, sub in frame.groupby("sweep", sort=True):
             if y is None:                      # a mode's root: s = -zeta w +- j w sqrt(1 - zeta^2), upper half
                 w, z = sub[cols[0]].to_numpy(), sub[cols[1]].to_numpy()
@@ -225,8 +241,78 @@ def aggregate_campaign(path, probability=THREE_SIGMA):
     tables = {"summary": summary(path), "ellipses": ellipses(path, probability=probability)}
     if "profile_id" in pq.read_schema(parts[0]).names:
         tables["availability"] = availability(path, probability)
+    if manifest["definition"]["conditions"]:
+        tables["rss"], tables["contributors"] = levels(path)
     meta = {"campaign_id": manifest["campaign_id"], "definition_hash": manifest["definition_hash"],
             "probability": probability}
     for name, frame in tables.items():
         write_table(frame, path, f"{name}.parquet", meta)
     return tables
+
+
+def levels(path):
+    """Worst case, RSS and Monte Carlo side by side for every stability output (section 4.3.3.1).
+
+    Sensitivities come from the same batched stability kernel the campaign ran, at the nominal
+    of each condition (and sweep point), by central differences (:mod:`~dispersion.aggregate.techniques`).
+    The fly-through's outputs depend on the wind as much as on the vehicle, so they have no
+    single nominal and are left to the Monte Carlo statistics of :func:`summary`.
+
+    Returns
+    -------
+    rss : pandas.DataFrame
+        Per (sweep, output): ``nominal``, ``rss_mean`` (eq 198), ``rss_std`` (eq 200),
+        ``worst_low``, ``worst_high``, ``mc_mean``, ``mc_std``, ``mc_min``, ``mc_max`` and
+        ``rss_over_mc`` = rss_std / mc_std.
+    contributors : pandas.DataFrame
+        Per (sweep, output, parameter): ``rss_share`` of the eq 200 variance and ``mc_share``,
+        the squared standardised regression coefficient on the samples (with the fit's ``r2``).
+    """
+    from dispersion.aggregate.techniques import regression_shares, rss, sensitivities, worst_case
+    from dispersion.campaign.chunk import stability_columns
+    from dispersion.sampling.distributions import variates, variates_to_parameters
+    from dispersion.scenario import read_scenario
+    from dispersion.stability.analysis import stability_analysis
+
+    manifest, parts = campaign_parts(path)
+    sc = read_scenario(manifest["scenario_file"])
+    if sc.content_hash != manifest["scenario_hash"]:
+        raise CampaignError(f"{manifest['scenario_file']} changed since the campaign ran (its hash differs); "
+                            "the sensitivities would not be of the campaign's vehicle")
+    definition = manifest["definition"]
+    sampled = [t for t in sc.tolerances if not t.is_sweep]
+    rss_rows, share_rows = [], []
+    for name in definition["conditions"]:
+        cond = sc.condition(name)
+        var = variates(sampled, cond, sc.units)
+        nominal, sigma = np.array([v.nominal for v in var]), np.array([v.sigma for v in var])
+        half = np.array([v.half_width for v in var])
+        inputs = [f"input.{name}.{v.name}" for v in var]
+        for sweep, point in enumerate(definition["sweeps"]):
+            outputs = []
+
+            def phi(x):
+                p = variates_to_parameters(cond, var, x)
+                p.update({k: np.full(x.shape[0], v) for k, v in point.items() if k in p})
+                cols, _ = stability_columns(name, stability_analysis(cond.structure, p))
+                if not outputs:
+                    outputs.extend(k for k, v in cols.items() if np.asarray(v).dtype.kind == "f")
+                return np.stack([cols[k] for k in outputs], axis=1)
+
+            value, d1, d2 = sensitivities(phi, nominal, sigma)
+            mean, std, shares = rss(value, d1, d2, sigma)
+            low, high = worst_case(phi, nominal, half, d1)
+            frame = read_columns(parts, [*inputs, *outputs])
+            sub = frame[frame.sweep == sweep]
+            x = sub[inputs].to_numpy(float)
+            for j, out in enumerate(outputs):
+                y = sub[out].to_numpy(float)
+                n, mc_mean, mc_std, mc_min, mc_max = moments(y)
+                rss_rows.append({"sweep": sweep, "output": out, "nominal": value[j], "rss_mean": mean[j],
+                                 "rss_std": std[j], "worst_low": low[j], "worst_high": high[j], "mc_n": n,
+                                 "mc_mean": mc_mean, "mc_std": mc_std, "mc_min": mc_min, "mc_max": mc_max,
+                                 "rss_over_mc": std[j] / mc_std if mc_std else np.nan})
+                mc_shares, r2 = regression_shares(x, y)
+                share_rows += [{"sweep": sweep, "output": out, "parameter": v.name, "rss_share": shares[i, j],
+                                "mc_share": mc_shares[i], "r2": r2} for i, v in enumerate(var)]
+    return pd.DataFrame(rss_rows), pd.DataFrame(share_rows)

@@ -62,8 +62,23 @@ class CampaignJob:
     provenance: dict
 
 
+def tune_allocator():
+    """Keep freed memory in the process (glibc): the kernels allocate and free many arrays of a
+    few MB per segment, which dask's MALLOC_TRIM_THRESHOLD_ of 64 kB and glibc's 128 kB mmap
+    threshold hand back to the system and fault in again each time (benchmarks/README.md: 16 %
+    slower with dask's setting, 10 % faster than glibc's defaults). Memory stays bounded by the
+    chunk. Nothing happens off glibc."""
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+    except OSError:
+        return
+    libc.mallopt(-1, 256 << 20)          # M_TRIM_THRESHOLD
+    libc.mallopt(-3, 64 << 20)           # M_MMAP_THRESHOLD
+
+
 def run_chunk(job, chunk):
     """Compute and write chunk ``chunk`` unless its part is already valid; a small status dict."""
+    tune_allocator()
     t0 = time.perf_counter()
     _, _, rows = job.plan.chunk_range(chunk)
     if part_is_valid(job.directory, chunk, job.definition_hash, rows):
@@ -124,7 +139,7 @@ def stability_columns(name, res):
         "phase_margin_deg": m.phase_margin_deg, "phase_margin_omega": m.phase_margin_omega,
         "complex_gain_margin": res.complex_gain_margin, "complex_gain_margin_omega": res.complex_gain_margin_omega,
     }
-    out.update(res.mode_table())
+    out.update(res.mode_table(drop_missing=False))          # the same columns in every chunk
     unit = lambda k: ("dB" if k.endswith("_db") else "deg" if k.endswith("_deg") else
                       "rad/s" if k.endswith(("omega", "frequency")) else "1")
     return {f"{name}.{k}": v for k, v in out.items()}, {f"{name}.{k}": unit(k) for k in out}

@@ -64,8 +64,11 @@ class StabilityResult:
     def nyquist_consistent(self):
         return self.encirclements == self.closed_loop_rhp_roots - self.open_loop_rhp_poles
 
-    def mode_table(self):
+    def mode_table(self, drop_missing=True):
         """Per-sample frequency [rad/s] and damping [-] of each mode's least damped root.
+
+        ``drop_missing`` leaves out modes no sample of the batch has; False keeps them (NaN),
+        so that batches of one structure always give the same keys.
 
         Returns
         -------
@@ -74,7 +77,7 @@ class StabilityResult:
         out = {}
         for name in dict.fromkeys(self.roots.names):
             r = self.roots.mode(name)
-            if np.all(np.isnan(r)):
+            if drop_missing and np.all(np.isnan(r)):
                 continue
             w = np.abs(r)
             out[f"{name}.frequency"] = w

@@ -10,6 +10,7 @@ import pyarrow.parquet as pq
 import pytest
 from distributed import LocalCluster
 
+from dispersion.aggregate import levels
 from dispersion.campaign import CampaignError, prepare_campaign, run_campaign
 from dispersion.campaign.chunk import chunk_table, run_chunk
 from dispersion.campaign.results import part_path
@@ -60,6 +61,13 @@ def test_embedded_cluster_gives_the_in_process_numbers(tmp_path):
     assert meta["chunk"] == 1 and meta["rows"] == 1000 and meta["seed"] == 42
     assert meta["units"]["maxq.gain_margin_low_db"] == "dB" and meta["units"]["input.maxq.autopilot.K_A*autopilot.K_R"] == "(-)*(s)"
     assert not list((res.results_path / "samples").glob(".*"))      # no temporary file left
+    # section 4.3.3.1 on the campaign: RSS (eq 200) of the rigid-body damping against the samples' spread
+    rss, contributors = levels(res.results_path)
+    row = rss.set_index("output").loc["maxq.rigid_body.damping"]
+    assert row.nominal == pytest.approx(ref["maxq.rigid_body.damping"].median(), rel=0.05)
+    assert 0.8 < row.rss_over_mc < 1.25 and row.worst_low < row.mc_min and row.worst_high > row.mc_max
+    shares = contributors[contributors.output == "maxq.rigid_body.damping"]
+    assert shares.rss_share.sum() == pytest.approx(1.0) and shares.mc_share.sum() <= 1.0 + 1e-9
 
 
 def test_resume_computes_only_missing_or_invalid_chunks(tmp_path, cluster):

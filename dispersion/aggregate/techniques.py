@@ -1,0 +1,105 @@
+"""The three levels of section 4.3.3.1 for an output w = phi(x_1, ..., x_n) of independent variates.
+
+* worst case (4.3.3.1.1): every variate at the end of its tolerance band that moves w the
+  adverse way, the way found from the sign of the sensitivity, and phi evaluated there (not
+  extrapolated);
+* RSS (4.3.3.1.2): ``sigma_w^2 = sum (dphi/dx_i)^2 sigma_i^2`` (eq 200) from sensitivities at
+  the nominal, with the second-order mean shift ``1/2 sum d2phi/dx_i^2 sigma_i^2`` (eq 198);
+* Monte Carlo (4.3.3.1.3): the samples' own statistics, and each variate's share of their
+  variance by squared standardised regression coefficients.
+
+``phi`` maps an (m, n) array of variate values to an (m, k) array of outputs, so that one call
+evaluates all the perturbed points (the kernels are vectorised over samples).
+"""
+import numpy as np
+
+#: central-difference step in standard deviations of each variate
+STEP_SIGMAS = 0.05
+
+
+def sensitivities(phi, nominal, sigma, step=STEP_SIGMAS):
+    """Value, first and second derivatives of ``phi`` at ``nominal`` by central differences.
+
+    Parameters
+    ----------
+    phi : callable
+        (m, n) -> (m, k).
+    nominal, sigma : ndarray, (n,)
+    step : float
+        Step in standard deviations (the error of both differences is O(step^2)).
+
+    Returns
+    -------
+    value : ndarray, (k,)
+    d1, d2 : ndarray, (n, k)
+        dphi/dx_i and d2phi/dx_i^2.
+    """
+    nominal, sigma = np.asarray(nominal, float), np.asarray(sigma, float)
+    n = nominal.size
+    h = step * sigma
+    x = np.tile(nominal, (1 + 2 * n, 1))
+    x[1 + np.arange(n), np.arange(n)] += h
+    x[1 + n + np.arange(n), np.arange(n)] -= h
+    f = np.asarray(phi(x), float)
+    f0, fp, fm = f[0], f[1:1 + n], f[1 + n:]
+    return f0, (fp - fm) / (2 * h[:, None]), (fp - 2 * f0 + fm) / (h * h)[:, None]
+
+
+def rss(value, d1, d2, sigma):
+    """Eq 200's standard deviation, eq 198's mean and each variate's share of the variance.
+
+    Returns
+    -------
+    mean, std : ndarray, (k,)
+    shares : ndarray, (n, k)
+        ``(dphi/dx_i)^2 sigma_i^2 / sigma_w^2``.
+    """
+    s2 = np.asarray(sigma, float)[:, None] ** 2
+    terms = d1 * d1 * s2
+    var = terms.sum(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        shares = terms / var
+    return value + 0.5 * (d2 * s2).sum(axis=0), np.sqrt(var), shares
+
+
+def worst_case(phi, nominal, half_width, d1):
+    """phi at the corners of the tolerance box where each output is lowest and highest.
+
+    Each variate goes to the end of its band on the side the sign of its sensitivity says
+    lowers (raises) the output; a zero sensitivity leaves it at the nominal.
+
+    Returns
+    -------
+    low, high : ndarray, (k,)
+    """
+    nominal, half_width = np.asarray(nominal, float), np.asarray(half_width, float)
+    k = d1.shape[1]
+    direction = np.sign(np.nan_to_num(d1)).T                       # (k, n); an output without a value stays put
+    corners = np.concatenate([nominal - direction * half_width, nominal + direction * half_width])
+    f = np.asarray(phi(corners), float)
+    return f[np.arange(k), np.arange(k)], f[k + np.arange(k), np.arange(k)]
+
+
+def regression_shares(x, y):
+    """Each input's share of the variance of ``y`` from the samples: squared standardised
+    regression coefficients (for independent inputs they sum to the R^2 of the linear fit).
+
+    Parameters
+    ----------
+    x : ndarray, (N, n)
+    y : ndarray, (N,)
+
+    Returns
+    -------
+    shares : ndarray, (n,)
+    r2 : float
+    """
+    ok = np.isfinite(y) & np.all(np.isfinite(x), axis=1)
+    x, y = x[ok], y[ok]
+    if y.size <= x.shape[1] + 1 or y.std() == 0:
+        return np.full(x.shape[1], np.nan), np.nan
+    zx = (x - x.mean(axis=0)) / x.std(axis=0)
+    zy = (y - y.mean()) / y.std()
+    beta, *_ = np.linalg.lstsq(zx, zy, rcond=None)
+    r2 = 1.0 - np.mean((zy - zx @ beta) ** 2)
+    return beta * beta, float(r2)

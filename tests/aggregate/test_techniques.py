@@ -1,0 +1,48 @@
+"""Worst case, RSS and Monte Carlo levels (section 4.3.3.1) on outputs with known answers."""
+import numpy as np
+import pytest
+from scipy import stats
+
+from dispersion.aggregate.techniques import regression_shares, rss, sensitivities, worst_case
+
+A = np.array([[2.0, -1.0], [-0.5, 3.0], [1.5, 0.0]])       # 3 variates, 2 linear outputs
+B = np.array([10.0, -4.0])
+NOMINAL = np.array([1.0, 2.0, -1.0])
+SIGMA = np.array([0.1, 0.3, 0.2])
+
+
+def linear(x):
+    return x @ A + B
+
+
+def test_linear_output_of_gaussian_inputs():
+    """RSS sigma equals the Monte Carlo sigma within its sampling interval; the worst case is the sum
+    of the extremes; the regression shares equal the RSS shares."""
+    value, d1, d2 = sensitivities(linear, NOMINAL, SIGMA)
+    np.testing.assert_allclose(d1, A, rtol=1e-10)
+    np.testing.assert_allclose(d2, 0.0, atol=1e-6)
+    mean, std, shares = rss(value, d1, d2, SIGMA)
+    np.testing.assert_allclose(std, np.sqrt(((A * SIGMA[:, None]) ** 2).sum(axis=0)), rtol=1e-12)
+    n = 20_000
+    x = NOMINAL + SIGMA * np.random.default_rng(5).standard_normal((n, 3))
+    w = linear(x)
+    for j in range(2):
+        # 99 % interval of sigma from a normal sample's s: s / sqrt(chi2_{0.995, 0.005} / (n - 1))
+        r_high, r_low = np.sqrt(stats.chi2.ppf([0.995, 0.005], n - 1) / (n - 1))
+        s = w[:, j].std(ddof=1)
+        assert s / r_high <= std[j] <= s / r_low
+        share, r2 = regression_shares(x, w[:, j])
+        assert r2 == pytest.approx(1.0, abs=1e-12)
+        np.testing.assert_allclose(share, shares[:, j], atol=0.01)
+    half = 3 * SIGMA
+    low, high = worst_case(linear, NOMINAL, half, d1)
+    np.testing.assert_allclose(high, linear(NOMINAL[None])[0] + (np.abs(A) * half[:, None]).sum(axis=0), rtol=1e-12)
+    np.testing.assert_allclose(low, linear(NOMINAL[None])[0] - (np.abs(A) * half[:, None]).sum(axis=0), rtol=1e-12)
+
+
+def test_eq198_mean_shift_of_a_quadratic():
+    """w = x^2 of x ~ N(mu, s^2): E w = mu^2 + s^2 exactly; eq 198 gives that; eq 200 gives 2 mu s."""
+    phi = lambda x: x ** 2
+    value, d1, d2 = sensitivities(phi, [3.0], [0.5])
+    mean, std, _ = rss(value, d1, d2, [0.5])
+    assert mean[0] == pytest.approx(9.25, rel=1e-9) and std[0] == pytest.approx(3.0, rel=1e-9)

@@ -34,8 +34,8 @@ from dispersion.sampling.plan import sample_plan
 from dispersion.scenario import read_scenario
 from dispersion.winds.store import WindStore
 
-#: default samples per chunk, about a second of one core's work (benchmarks/README.md):
-#: a fly-through and stability at two conditions, or stability alone at up to three
+#: default samples per chunk, one to two seconds of one core's work (benchmarks/README.md):
+#: a fly-through and stability at two or three conditions, or stability alone at up to three
 CHUNK_FLYTHROUGH, CHUNK_STABILITY = 256, 2048
 
 #: at most this often the manifest is rewritten while chunks finish [s]

@@ -6,7 +6,6 @@ by the number of columns, and the numbers never depend on how the chunks were
 scheduled. Tables are written next to the samples, atomically, and are
 byte-identical when the same campaign is aggregated again.
 """
-import io
 import json
 from pathlib import Path
 
@@ -18,7 +17,7 @@ import pyarrow.parquet as pq
 from dispersion.aggregate.statistics import (
     PERCENTILES, THREE_SIGMA, binomial_interval, ellipse, moments, percentiles, samples_for_percentile,
 )
-from dispersion.campaign.results import CampaignError, atomic_write_bytes, read_manifest
+from dispersion.campaign.results import CampaignError, read_manifest, write_parquet
 
 #: columns that identify a sample rather than describe it
 IDENTITY = {"sample_id", "chunk", "sweep", "profile_id", "profile_station", "profile_month"}
@@ -73,7 +72,7 @@ def summary(path, memory_mb=128):
         One row per (sweep, output): ``n`` finite samples, ``mean``, ``std``, ``min``,
         ``p0.135`` ... ``p99.865``, ``max``; where the campaign has a limit for the output,
         ``limit`` and ``limit_kind`` (``max``: exceeding fails, ``min``: falling below fails),
-        the ``failures`` count and their probability ``p_fail`` with its 95 % Wilson interval
+        the ``failures`` count (-1 without a limit) and their probability ``p_fail`` with its 95 % Wilson interval
         ``p_fail_low``, ``p_fail_high``; and ``n_required``, the samples the 99.865 % point
         needs at 95 % confidence (order statistics), with ``sufficient``.
     """
@@ -90,8 +89,6 @@ def summary(path, memory_mb=128):
         frame = read_columns(parts, cols)
         for sweep, sub in frame.groupby("sweep", sort=True):
             for col in cols:
-                if sub[col].dtype == object:           # a boolean column some parts lack
-                    sub = sub.assign(**{col: sub[col].astype(float)})
                 rows.append(_row(int(sweep), col, sub[col].to_numpy(), units.get(col, ""), limits.get(col),
                                  n_required))
     out = pd.DataFrame(rows)
@@ -119,13 +116,8 @@ def _row(sweep, col, x, unit, limit, n_required):
 
 
 def write_table(frame, path, name, doc):
-    """Write ``frame`` as ``path/name`` atomically, with ``doc`` (column meanings) in its metadata."""
-    table = pa.Table.from_pandas(frame, preserve_index=False)
-    table = table.replace_schema_metadata({b"dispersion": json.dumps(doc, sort_keys=True).encode()})
-    buf = io.BytesIO()
-    pq.write_table(table, buf, compression="zstd")
-    atomic_write_bytes(Path(path) / name, buf.getvalue())
-    return Path(path) / name
+    """Write ``frame`` as ``path/name`` atomically, with ``doc`` in its metadata."""
+    return write_parquet(Path(path) / name, pa.Table.from_pandas(frame, preserve_index=False), doc)
 
 
 def criteria_columns(columns):

@@ -16,6 +16,8 @@ Columns (SI units and radians; the part's metadata has each column's unit):
 * ``passed``: stable at every analysed condition and every loads criterion met.
 """
 import ctypes
+import os
+import signal
 import threading
 import time
 from dataclasses import dataclass
@@ -109,8 +111,7 @@ def chunk_table(job, chunk):
         units.update(u)
         passed &= out[f"{name}.stable"]
     if plan.profiles:
-        ids = [job.profiles[i] for i in d.profile_index]
-        out, u = loads_columns(job, d, ids)
+        out, u = loads_columns(job, d)
         cols.update(out)
         units.update(u)
         passed &= out["loads.passed"]
@@ -145,12 +146,15 @@ def stability_columns(name, res):
     return {f"{name}.{k}": v for k, v in out.items()}, {f"{name}.{k}": unit(k) for k in out}
 
 
-def loads_columns(job, d, profile_ids):
-    """Columns ``loads.*`` of the chunk's fly-through, and their units."""
+def loads_columns(job, d):
+    """Columns ``loads.*`` of the chunk's fly-through (and its profiles'), and their units."""
     sc = job.scenario
     a = sc.ascent
     c = sc.condition(a.condition)
-    z, u, v = job.store.grid_arrays(profile_ids, partitions=set(job.partitions[i] for i in d.profile_index))
+    profile_ids = np.asarray(job.profiles, dtype=object)[d.profile_index]
+    station = np.asarray([s for s, _ in job.partitions], dtype=object)[d.profile_index]
+    month = np.asarray([m for _, m in job.partitions], np.int8)[d.profile_index]
+    z, u, v = job.store.grid_arrays(profile_ids, partitions=set(zip(station, month.astype(int))))
     winds = in_plane_winds(z, u, v, a.azimuth_deg)
     if d.gust:
         g = d.gust
@@ -174,10 +178,7 @@ def loads_columns(job, d, profile_ids):
     out["passed"] = r.all_passed
     unit = lambda k: LOADS_UNITS.get(k.split(".")[0].removesuffix("_pitch").removesuffix("_yaw"), "1")
     cols = {f"loads.{k}": v for k, v in out.items()}
-    where = [job.partitions[i] for i in d.profile_index]
-    cols = {"profile_id": np.asarray(profile_ids, dtype=object),
-            "profile_station": np.asarray([w[0] for w in where], dtype=object),
-            "profile_month": np.asarray([w[1] for w in where], np.int8), **cols}
+    cols = {"profile_id": profile_ids, "profile_station": station, "profile_month": month, **cols}
     return cols, {f"loads.{k}": unit(k) for k in out}
 
 
@@ -207,8 +208,6 @@ def run_with_timeout(task, job, chunk):
             path = failure_path(job.directory, chunk)
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(f"chunk {chunk} hung past its timeout of {timeout_s:g} s twice over; its worker was ended\n")
-            import os
-            import signal
             os.kill(os.getpid(), signal.SIGKILL)
 
     timer = threading.Timer(timeout_s, interrupt)

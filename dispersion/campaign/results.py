@@ -13,6 +13,7 @@ temporary files. A part carries its campaign's definition hash, its chunk
 index and its row count in its schema metadata: a part is valid when those
 match, and a valid part is never computed again.
 """
+import io
 import json
 import os
 import re
@@ -91,20 +92,18 @@ def read_manifest(directory):
         raise CampaignError(f"{path}: unreadable manifest ({e}); move the directory away to start afresh") from e
 
 
+def write_parquet(path, table, meta):
+    """Write ``table`` to ``path`` atomically, with ``meta`` (JSON, sorted keys) in its schema metadata."""
+    buf = io.BytesIO()
+    meta_bytes = json.dumps(meta, sort_keys=True).encode()
+    pq.write_table(table.replace_schema_metadata({META_KEY: meta_bytes}), buf, compression="zstd")
+    atomic_write_bytes(path, buf.getvalue())
+    return Path(path)
+
+
 def write_part(directory, chunk, table, meta):
-    """Write one chunk's table atomically, with ``meta`` (JSON) in its schema metadata."""
-    table = table.replace_schema_metadata({META_KEY: json.dumps(meta).encode()})
-    path = part_path(directory, chunk)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.parent / f".{path.name}.{uuid.uuid4().hex}.tmp"
-    try:
-        pq.write_table(table, tmp, compression="zstd")
-        with open(tmp, "rb+") as f:
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return path
+    """Write one chunk's table atomically, with its provenance ``meta``."""
+    return write_parquet(part_path(directory, chunk), table, meta)
 
 
 def part_meta(path):

@@ -1,4 +1,6 @@
 """Table 4's zone of exclusion (eqs 87-97), analytic against Monte Carlo from 100,000 samples."""
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -25,8 +27,7 @@ def test_table4_zone_analytic_against_monte_carlo(maxq):
     c = maxq.condition("maxq")
     var = variates(maxq.tolerances, c, maxq.units)
     zone = statistical_zone(c, var, "rigid_body")
-    plan = sample_plan(maxq, maxq.campaign, 100_000, 100_000, 0)
-    plan = plan.__class__(**{**plan.__dict__, "seed": 4})
+    plan = dataclasses.replace(sample_plan(maxq, maxq.campaign, 100_000, 100_000, 0), seed=4)
     values = np.stack([draw_chunk(plan, 0, maxq.conditions).inputs[f"maxq.{v.name}"] for v in var], axis=1)
     z = monte_carlo_zone(c, var, values, zone)
     assert z["n"] == 100_000

@@ -66,7 +66,8 @@ def test_same_vehicle_at_every_condition_and_declared_laws():
     s = 0.054 * 0.6 / 3
     assert stats.kstest(tau, stats.truncnorm(-1.5, 1.5, 0.054, s).cdf).pvalue > 1e-3
     assert np.abs(tau - 0.054).max() < 1.5 * s and np.sum(np.abs(tau - 0.054) > 1.499 * s) < 20
-    assert d.inputs["a.autopilot.K_A"] is not None and "a.autopilot.K_R" not in d.inputs
+    # every drawn value is kept; the swept K_R is no draw
+    assert np.array_equal(d.inputs["a.autopilot.K_A"], a["autopilot.K_A"]) and "a.autopilot.K_R" not in d.inputs
 
 
 def test_sweeps_are_sub_campaigns_with_common_random_numbers():

@@ -17,7 +17,15 @@ import pyarrow.parquet as pq
 from dispersion.aggregate.statistics import (
     PERCENTILES, THREE_SIGMA, binomial_interval, ellipse, moments, percentiles, samples_for_percentile,
 )
+from dispersion.aggregate.techniques import regression_shares, rss, sensitivities, worst_case
+from dispersion.aggregate.zones import compare_zones, zone_coordinates
+from dispersion.campaign.chunk import flythrough_columns, stability_columns
 from dispersion.campaign.results import CampaignError, read_manifest, write_parquet
+from dispersion.loads.flythrough import Winds, in_plane_winds
+from dispersion.sampling.distributions import variates, variates_to_parameters
+from dispersion.scenario import read_scenario
+from dispersion.stability.analysis import stability_analysis, statistical_zone
+from dispersion.winds.store import WindStore
 
 #: columns that identify a sample rather than describe it
 IDENTITY = {"sample_id", "chunk", "sweep", "profile_id", "profile_station", "profile_month"}
@@ -45,6 +53,11 @@ def output_columns(schemas):
             and (pa.types.is_floating(f.type) or pa.types.is_integer(f.type) or pa.types.is_boolean(f.type))]
 
 
+def sweep_points(manifest):
+    """A label per sweep point, ``path=value`` (SI) joined by commas; ``""`` without sweeps."""
+    return [", ".join(f"{k}={v:.6g}" for k, v in point.items()) for point in manifest["definition"]["sweeps"]]
+
+
 def _units(part):
     return json.loads(pq.read_schema(part).metadata[b"dispersion"]).get("units", {})
 
@@ -63,18 +76,21 @@ def read_columns(parts, columns):
     return pd.concat(frames, ignore_index=True)
 
 
-def summary(path, memory_mb=128):
+def summary(path, memory_mb=128, nominal=None):
     """Statistics of every output of a campaign, per sweep point (``summary.parquet``'s rows).
 
     Returns
     -------
     pandas.DataFrame
-        One row per (sweep, output): ``n`` finite samples, ``mean``, ``std``, ``min``,
+        One row per (sweep, output): the sweep ``point`` (:func:`sweep_points`), ``n`` finite
+        samples, ``mean``, ``std``, ``min``,
         ``p0.135`` ... ``p99.865``, ``max``; where the campaign has a limit for the output,
         ``limit`` and ``limit_kind`` (``max``: exceeding fails, ``min``: falling below fails),
         the ``failures`` count (-1 without a limit) and their probability ``p_fail`` with its 95 % Wilson interval
         ``p_fail_low``, ``p_fail_high``; and ``n_required``, the samples the 99.865 % point
-        needs at 95 % confidence (order statistics), with ``sufficient``.
+        needs at 95 % confidence (order statistics), with ``sufficient``; and ``nominal``
+        from ``nominal``, a mapping (sweep, output) -> the nominal vehicle's value (the
+        ``rss`` table of :func:`levels` for stability outputs), NaN where it has none.
     """
     manifest, parts = campaign_parts(path)
     outputs = output_columns(pq.read_schema(p) for p in parts)
@@ -92,6 +108,8 @@ def summary(path, memory_mb=128):
                 rows.append(_row(int(sweep), col, sub[col].to_numpy(), units.get(col, ""), limits.get(col),
                                  n_required))
     out = pd.DataFrame(rows)
+    out.insert(1, "point", [sweep_points(manifest)[i] for i in out.sweep])
+    out.insert(5, "nominal", [(nominal or {}).get((s, o), np.nan) for s, o in zip(out.sweep, out.output)])
     order = {c: i for i, c in enumerate(outputs)}
     return out.sort_values(["sweep", "output"], key=lambda s: s.map(order) if s.name == "output" else s,
                            kind="stable").reset_index(drop=True)
@@ -139,7 +157,9 @@ def availability(path, probability=THREE_SIGMA):
     -------
     pandas.DataFrame
         One row per (sweep, station, month), plus month 0 for all months of a station and
-        station ``"*"`` for the whole window: ``profiles``, ``samples``,
+        station ``"*"`` for the whole window: the sweep ``point`` (so that a campaign sweeping
+        a load-relief gain gives the availability with and without it, on the same winds and
+        vehicles), ``profiles``, ``samples``,
         ``vehicles_per_profile`` (smallest), ``available_profiles``, ``availability`` with its
         95 % Wilson interval, ``joint_success`` (the fraction of all samples, winds and
         dispersions together, that pass) with its interval, and ``limiting_criterion``, the
@@ -162,6 +182,7 @@ def availability(path, probability=THREE_SIGMA):
             rows.append(_availability_row(int(key[0]), station, int(key[2]) if month is None else 0, sub, criteria,
                                           probability))
     out = pd.DataFrame(rows)
+    out.insert(1, "point", [sweep_points(manifest)[i] for i in out.sweep])
     return out.sort_values(["sweep", "station", "month"], kind="stable").reset_index(drop=True)
 
 
@@ -188,6 +209,13 @@ def ellipses(path, pairs=None, probability=THREE_SIGMA, memory_mb=128):
     for every analysed mode its closed-loop root cloud in the s-plane (real part -zeta omega
     against imaginary part omega sqrt(1 - zeta^2), from the ``frequency`` and ``damping``
     columns; written ``<condition>.<mode>.root``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per (sweep, pair): ``kind`` (``outputs`` or ``roots``), ``x``, ``y`` and the
+        ellipse's ``centre_x``, ``centre_y``, ``semi_major``, ``semi_minor``, ``angle_deg`` (of
+        the major axis from x), ``scale`` (3.44 at 99.73 %), ``n`` and ``coverage``.
     """
     _, parts = campaign_parts(path)
     names = pq.read_schema(parts[0]).names
@@ -219,22 +247,99 @@ def ellipses(path, pairs=None, probability=THREE_SIGMA, memory_mb=128):
                     continue                   # a real root: no cloud in the upper half-plane
                 keep = z < 1
                 a, b = a[keep], b[keep]
-                row = {"sweep": int(sweep), "x": f"{mode(x)}.real", "y": f"{mode(x)}.imag"}
+                row = {"sweep": int(sweep), "kind": "roots", "x": f"{mode(x)}.real", "y": f"{mode(x)}.imag"}
             else:
                 a, b = sub[x].to_numpy(), sub[y].to_numpy()
-                row = {"sweep": int(sweep), "x": x, "y": y}
+                row = {"sweep": int(sweep), "kind": "outputs", "x": x, "y": y}
             rows.append({**row, **ellipse(a, b, probability)})
     return pd.DataFrame(rows)
+
+
+def zones(path, probability=THREE_SIGMA):
+    """Each analysed mode's zone of exclusion from the samples, beside eq 97's (section 4.3.3.3).
+
+    For every condition, sweep point and mode with a complex nominal closed-loop root ``s_bar``, the
+    samples' exact ``ln GH(s_bar) - ln GH_nominal(s_bar)`` in (gain dB, phase deg) and their
+    99.73 % ellipse, beside the analytic ellipse of eq 89's linearisation (:mod:`~dispersion.aggregate.zones`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``ellipses.parquet``'s rows of kind ``zone``: x ``<condition>.<mode>.gain_db``,
+        y ``<condition>.<mode>.phase_deg``, the Monte Carlo ellipse's columns, and
+        ``root_real``, ``root_imag``, ``analytic_sigma_x``, ``analytic_sigma_y``,
+        ``analytic_correlation``, ``analytic_semi_major``, ``analytic_semi_minor``,
+        ``analytic_angle_deg`` and ``analytic_coverage`` (the fraction of the samples inside
+        eq 97's ellipse).
+    """
+
+    manifest, parts = campaign_parts(path)
+    sc = campaign_scenario(manifest)
+    definition = manifest["definition"]
+    sampled = [t for t in sc.tolerances if not t.is_sweep]
+    rows = []
+    for name in definition["conditions"]:
+        cond = sc.condition(name)
+        var = variates(sampled, cond, sc.units)
+        inputs = [f"input.{name}.{v.name}" for v in var]
+        for sweep, point in enumerate(definition["sweeps"]):
+            nominal = stability_analysis(cond.structure, variates_to_parameters(
+                cond, var, np.array([[v.nominal for v in var]]), fixed=point))
+            modes = {m: complex(nominal.roots.mode(m)[0]) for m in dict.fromkeys(nominal.roots.names)}
+            modes = {m: r for m, r in modes.items() if np.isfinite(r) and r.imag > 0}   # oscillatory: a real
+            # root's GH(s_bar) stays real, its zone has no phase extent
+            if not modes or not var:
+                continue
+            roots = list(modes.values())
+            uv = []
+            for p in parts:                     # one part at a time: memory bounded by a chunk
+                t = pq.read_table(p, columns=["sweep", *inputs]).to_pandas()
+                values = t.loc[t.sweep == sweep, inputs].to_numpy(float)
+                if len(values):
+                    uv.append(zone_coordinates(cond, var, values, roots, point))
+            if not uv:
+                continue
+            u, v = np.concatenate([a for a, _ in uv]), np.concatenate([b for _, b in uv])
+            for k, (mode, root) in enumerate(modes.items()):
+                zone = statistical_zone(cond, var, mode, sc.correlations, root=root, fixed=point)
+                z = compare_zones(u[:, k], v[:, k], zone, probability)
+                rows.append({"sweep": sweep, "kind": "zone", "x": f"{name}.{mode}.gain_db",
+                             "y": f"{name}.{mode}.phase_deg", **ellipse(u[:, k], v[:, k], probability),
+                             "root_real": z["root_real"], "root_imag": z["root_imag"],
+                             "analytic_sigma_x": z["analytic_sigma_db"], "analytic_sigma_y": z["analytic_sigma_deg"],
+                             "analytic_correlation": z["analytic_correlation"],
+                             "analytic_semi_major": z["analytic_semi_major"],
+                             "analytic_semi_minor": z["analytic_semi_minor"],
+                             "analytic_angle_deg": z["analytic_angle_deg"],
+                             "analytic_coverage": z["analytic_coverage"]})
+    return pd.DataFrame(rows)
+
+
+def campaign_scenario(manifest):
+    """The campaign's scenario, read again from its file and refused if it changed since."""
+
+    sc = read_scenario(manifest["scenario_file"])
+    if sc.content_hash != manifest["scenario_hash"]:
+        raise CampaignError(f"{manifest['scenario_file']} changed since the campaign ran (its hash differs); "
+                            "the sensitivities would not be of the campaign's vehicle")
+    return sc
 
 
 def aggregate_campaign(path, probability=THREE_SIGMA):
     """Write a campaign's tables next to its samples; return them as pandas DataFrames by name."""
     manifest, parts = campaign_parts(path)
-    tables = {"summary": summary(path), "ellipses": ellipses(path, probability=probability)}
+    definition = manifest["definition"]
+    tables, nominal = {}, {}
+    if definition["conditions"] or definition["flythrough"]:
+        tables["rss"], tables["contributors"] = levels(path)
+        stab = tables["rss"][tables["rss"].profile_id == ""]
+        nominal = dict(zip(zip(stab.sweep, stab.output), stab.nominal))
+    tables["summary"] = summary(path, nominal=nominal)
+    tables["ellipses"] = ellipses(path, probability=probability)
+    if definition["conditions"]:
+        tables["ellipses"] = pd.concat([tables["ellipses"], zones(path, probability)], ignore_index=True)
     if "profile_id" in pq.read_schema(parts[0]).names:
         tables["availability"] = availability(path, probability)
-    if manifest["definition"]["conditions"]:
-        tables["rss"], tables["contributors"] = levels(path)
     meta = {"campaign_id": manifest["campaign_id"], "definition_hash": manifest["definition_hash"],
             "probability": probability}
     for name, frame in tables.items():
@@ -242,69 +347,123 @@ def aggregate_campaign(path, probability=THREE_SIGMA):
     return tables
 
 
-def levels(path):
-    """Worst case, RSS and Monte Carlo side by side for every stability output (section 4.3.3.1).
+#: the reference winds of the fly-through's levels: these percentiles of the profiles' mean q-alpha
+REFERENCE_PERCENTILES = (50.0, 95.0)
 
-    Sensitivities come from the same batched stability kernel the campaign ran, at the nominal
-    of each condition (and sweep point), by central differences (:mod:`~dispersion.aggregate.techniques`).
-    The fly-through's outputs depend on the wind as much as on the vehicle, so they have no
-    single nominal and are left to the Monte Carlo statistics of :func:`summary`.
+
+def levels(path, reference=REFERENCE_PERCENTILES, profiles=None):
+    """Worst case, RSS and Monte Carlo side by side for every output (section 4.3.3.1).
+
+    Sensitivities come from the kernels the campaign ran, at the nominal of each condition and
+    sweep point, by central differences (:mod:`~dispersion.aggregate.techniques`), over the
+    vehicle's tolerances. Stability outputs depend on the vehicle alone. The fly-through's
+    depend on the wind as much, so they are taken through reference profiles: ``profiles``
+    (ids), or the campaign's profiles at the ``reference`` percentiles of the profiles' mean
+    q-alpha over their samples (by default the median and the 95 % wind). The reference fly-throughs carry no discrete gust: the
+    gust belongs to the wind, and where the campaign drew gusts the Monte Carlo spread through
+    the profile includes theirs (``mc_gusts``), so that ``rss_over_mc`` is then below one.
+    Peak times and altitudes are left out: they jump from one peak to another.
 
     Returns
     -------
     rss : pandas.DataFrame
-        Per (sweep, output): ``nominal``, ``rss_mean`` (eq 198), ``rss_std`` (eq 200),
-        ``worst_low``, ``worst_high``, ``mc_mean``, ``mc_std``, ``mc_min``, ``mc_max`` and
-        ``rss_over_mc`` = rss_std / mc_std.
+        Per (sweep, output, profile_id; ``""`` for stability): ``nominal``, ``rss_mean``
+        (eq 198), ``rss_std`` (eq 200), ``worst_low``, ``worst_high``, the Monte Carlo ``mc_n``,
+        ``mc_mean``, ``mc_std``, ``mc_min``, ``mc_max`` (of the samples through the profile for
+        the fly-through), ``mc_gusts`` and ``rss_over_mc`` = rss_std / mc_std.
     contributors : pandas.DataFrame
-        Per (sweep, output, parameter): ``rss_share`` of the eq 200 variance and ``mc_share``,
-        the squared standardised regression coefficient on the samples (with the fit's ``r2``).
+        Per (sweep, output, profile_id, parameter): ``rss_share`` of the eq 200 variance and
+        ``mc_share``, the squared standardised regression coefficient on the samples (with the
+        fit's ``r2``).
     """
-    from dispersion.aggregate.techniques import regression_shares, rss, sensitivities, worst_case
-    from dispersion.campaign.chunk import stability_columns
-    from dispersion.sampling.distributions import variates, variates_to_parameters
-    from dispersion.scenario import read_scenario
-    from dispersion.stability.analysis import stability_analysis
 
     manifest, parts = campaign_parts(path)
-    sc = read_scenario(manifest["scenario_file"])
-    if sc.content_hash != manifest["scenario_hash"]:
-        raise CampaignError(f"{manifest['scenario_file']} changed since the campaign ran (its hash differs); "
-                            "the sensitivities would not be of the campaign's vehicle")
+    sc = campaign_scenario(manifest)
     definition = manifest["definition"]
     sampled = [t for t in sc.tolerances if not t.is_sweep]
     rss_rows, share_rows = [], []
+    names = pq.read_schema(parts[0]).names
+    flown = "profile_id" in names
+    gusts = any(c.startswith("input.gust.") for c in names)
     for name in definition["conditions"]:
-        cond = sc.condition(name)
-        var = variates(sampled, cond, sc.units)
-        nominal, sigma = np.array([v.nominal for v in var]), np.array([v.sigma for v in var])
-        half = np.array([v.half_width for v in var])
-        inputs = [f"input.{name}.{v.name}" for v in var]
+        var = variates(sampled, sc.condition(name), sc.units)
         for sweep, point in enumerate(definition["sweeps"]):
-            outputs = []
-
-            def phi(x):
-                p = variates_to_parameters(cond, var, x)
-                p.update({k: np.full(x.shape[0], v) for k, v in point.items() if k in p})
-                cols, _ = stability_columns(name, stability_analysis(cond.structure, p))
-                if not outputs:
-                    outputs.extend(k for k, v in cols.items() if np.asarray(v).dtype.kind == "f")
-                return np.stack([cols[k] for k in outputs], axis=1)
-
-            value, d1, d2 = sensitivities(phi, nominal, sigma)
-            mean, std, shares = rss(value, d1, d2, sigma)
-            low, high = worst_case(phi, nominal, half, d1)
-            frame = read_columns(parts, [*inputs, *outputs])
-            sub = frame[frame.sweep == sweep]
-            x = sub[inputs].to_numpy(float)
-            for j, out in enumerate(outputs):
-                y = sub[out].to_numpy(float)
-                n, mc_mean, mc_std, mc_min, mc_max = moments(y)
-                rss_rows.append({"sweep": sweep, "output": out, "nominal": value[j], "rss_mean": mean[j],
-                                 "rss_std": std[j], "worst_low": low[j], "worst_high": high[j], "mc_n": n,
-                                 "mc_mean": mc_mean, "mc_std": mc_std, "mc_min": mc_min, "mc_max": mc_max,
-                                 "rss_over_mc": std[j] / mc_std if mc_std else np.nan})
-                mc_shares, r2 = regression_shares(x, y)
-                share_rows += [{"sweep": sweep, "output": out, "parameter": v.name, "rss_share": shares[i, j],
-                                "mc_share": mc_shares[i], "r2": r2} for i, v in enumerate(var)]
+            phi = _outputs(lambda p: _stability_outputs(sc, name, p), sc.condition(name), var, point)
+            _level_rows(phi, var, name, sweep, "", parts, False, rss_rows, share_rows)
+    if flown:
+        a = sc.ascent
+        var = variates(sampled, sc.condition(a.condition), sc.units)
+        store = _campaign_store(manifest)
+        for sweep, point in enumerate(definition["sweeps"]):
+            for pid in profiles or reference_winds(parts, sweep, reference):
+                z, u, v = store.grid_arrays([pid])
+                winds = in_plane_winds(z, u, v, a.azimuth_deg)
+                phi = _outputs(lambda p: _flythrough_outputs(sc, p, winds), sc.condition(a.condition), var, point)
+                _level_rows(phi, var, a.condition, sweep, pid, parts, gusts, rss_rows, share_rows)
     return pd.DataFrame(rss_rows), pd.DataFrame(share_rows)
+
+
+def reference_winds(parts, sweep, percentiles_):
+    """The campaign's profiles at ``percentiles_`` of their mean q-alpha over their samples
+    (the lower order statistic, so that each is a profile of the campaign), without repeats."""
+    frame = read_columns(parts, ["profile_id", "loads.max_q_alpha"])
+    mean = frame[frame.sweep == sweep].groupby("profile_id", sort=True)["loads.max_q_alpha"].mean()
+    ranked = mean.sort_values(kind="stable")
+    picks = [ranked.index[int(np.floor(p / 100 * (len(ranked) - 1)))] for p in percentiles_]
+    return list(dict.fromkeys(picks))
+
+
+def _campaign_store(manifest):
+    root = manifest.get("wind_store")
+    if not root or not (Path(root) / "imports").is_dir():
+        raise CampaignError(f"the campaign's wind store {root} is gone; the reference fly-throughs need its profiles")
+    return WindStore(root)
+
+
+def _outputs(columns, condition, var, point):
+    """phi(x) for the techniques: variate values (m, n) -> the float outputs of ``columns`` (m, k),
+    in the order of the first call (``phi.outputs``)."""
+
+    def phi(x):
+        cols = columns(variates_to_parameters(condition, var, x, fixed=point))
+        if not phi.outputs:
+            phi.outputs.extend(k for k, v in cols.items() if np.asarray(v).dtype.kind == "f")
+        return np.stack([cols[k] for k in phi.outputs], axis=1)
+
+    phi.outputs = []
+    return phi
+
+
+def _stability_outputs(sc, name, p):
+    return stability_columns(name, stability_analysis(sc.condition(name).structure, p))[0]
+
+
+def _flythrough_outputs(sc, p, winds):
+    m = next(iter(p.values())).shape[0]
+    many = Winds(winds.altitude_m, np.repeat(winds.along, m, axis=0), np.repeat(winds.cross, m, axis=0))
+    cols, _ = flythrough_columns(sc, p, many)
+    return {k: v for k, v in cols.items() if "_time" not in k and "_altitude" not in k}
+
+
+def _level_rows(phi, var, name, sweep, pid, parts, gusts, rss_rows, share_rows):
+    """The three levels of phi's outputs beside the campaign's samples (through profile ``pid``, if any)."""
+
+    nominal, sigma = np.array([v.nominal for v in var]), np.array([v.sigma for v in var])
+    half = np.array([v.half_width for v in var])
+    value, d1, d2 = sensitivities(phi, nominal, sigma)
+    mean, std, shares = rss(value, d1, d2, sigma)
+    low, high = worst_case(phi, nominal, half, d1)
+    inputs = [f"input.{name}.{v.name}" for v in var]
+    frame = read_columns(parts, [*inputs, *phi.outputs, *(["profile_id"] if pid else [])])
+    sub = frame[(frame.sweep == sweep) & ((frame.profile_id == pid) if pid else True)]
+    x = sub[inputs].to_numpy(float)
+    for j, out in enumerate(phi.outputs):
+        y = sub[out].to_numpy(float)
+        n, mc_mean, mc_std, mc_min, mc_max = moments(y)
+        rss_rows.append({"sweep": sweep, "output": out, "profile_id": pid, "nominal": value[j],
+                         "rss_mean": mean[j], "rss_std": std[j], "worst_low": low[j], "worst_high": high[j],
+                         "mc_n": n, "mc_mean": mc_mean, "mc_std": mc_std, "mc_min": mc_min, "mc_max": mc_max,
+                         "mc_gusts": gusts, "rss_over_mc": std[j] / mc_std if mc_std else np.nan})
+        mc_shares, r2 = regression_shares(x, y)
+        share_rows += [{"sweep": sweep, "output": out, "profile_id": pid, "parameter": v.name,
+                        "rss_share": shares[i, j], "mc_share": mc_shares[i], "r2": r2} for i, v in enumerate(var)]

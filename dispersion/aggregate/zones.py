@@ -17,17 +17,32 @@ DB_PER_NEPER = 20.0 / np.log(10.0)
 DEG_PER_RAD = 180.0 / np.pi
 
 
-def log_loop_gain(condition, variates_, values, s):
-    """``ln GH(s)`` of every sample, (N,) complex (arg continuous near the nominal's)."""
-    p = variates_to_parameters(condition, variates_, values)
+def log_loop_gain(condition, variates_, values, s, fixed=None):
+    """``ln GH(s)`` of every sample at each point ``s`` (k,), (N, k) complex; ``fixed`` a sweep point."""
+    p = variates_to_parameters(condition, variates_, values, fixed=fixed)
     loop = open_loop(condition.structure, p)
     n = loop.A.shape[-1]
-    x = np.linalg.solve(s * np.eye(n) - loop.A, loop.B[..., None].astype(complex))[..., 0]
-    return np.log(np.einsum("ni,ni->n", loop.C, x) + loop.D)
+    b = loop.B[..., None].astype(complex)
+    gh = [np.einsum("ni,ni->n", loop.C, np.linalg.solve(sk * np.eye(n) - loop.A, b)[..., 0]) + loop.D
+          for sk in np.atleast_1d(s)]
+    return np.log(np.stack(gh, axis=1))
 
 
-def monte_carlo_zone(condition, variates_, values, zone, probability=THREE_SIGMA):
-    """The zone of ``zone`` (a StatisticalZone) rebuilt from samples ``values`` (N, m).
+def zone_coordinates(condition, variates_, values, s, fixed=None):
+    """Each sample's (gain dB, phase deg) of ``ln GH(s) - ln GH_nominal(s)`` at each root ``s`` (k,):
+    the zones' plane, two (N, k) arrays.
+
+    The phase is wrapped to (-180, 180] about the nominal's, which holds while the tolerances
+    move arg GH by less than half a turn.
+    """
+    nominal = np.array([[v.nominal for v in variates_]])
+    w = (log_loop_gain(condition, variates_, values, s, fixed)
+         - log_loop_gain(condition, variates_, nominal, s, fixed))
+    return w.real * DB_PER_NEPER, np.angle(np.exp(1j * w.imag)) * DEG_PER_RAD
+
+
+def compare_zones(u, v, zone, probability=THREE_SIGMA):
+    """The Monte Carlo zone of the samples (u dB, v deg) beside the analytic ``zone`` (a StatisticalZone).
 
     Returns
     -------
@@ -36,16 +51,17 @@ def monte_carlo_zone(condition, variates_, values, zone, probability=THREE_SIGMA
         s_bar, their correlation, the principal-axis angle, the ellipses' semi-axes, the Monte
         Carlo mean offset and the coverage of both ellipses on the samples.
     """
-    nominal = np.array([[v.nominal for v in variates_]])
-    w = log_loop_gain(condition, variates_, values, zone.root) - log_loop_gain(condition, variates_, nominal, zone.root)
-    u, v = w.real * DB_PER_NEPER, np.angle(np.exp(1j * w.imag)) * DEG_PER_RAD
+    ok = np.isfinite(u) & np.isfinite(v)
+    u, v = u[ok], v[ok]
     mc = ellipse(u, v, probability)
     cov = np.array([[zone.sigma_u2 * DB_PER_NEPER**2, zone.mu_uv * DB_PER_NEPER * DEG_PER_RAD],
                     [zone.mu_uv * DB_PER_NEPER * DEG_PER_RAD, zone.sigma_v2 * DEG_PER_RAD**2]])
     k2 = mc["scale"] ** 2
-    d = np.stack([u, v], axis=1)
-    inside = np.einsum("ni,ij,nj->n", d, np.linalg.inv(cov), d) <= k2
     evals, evecs = np.linalg.eigh(cov)
+    d = np.stack([u, v], axis=1)
+    # a degenerate zone (no variate moves the phase, say) has no inside
+    inside = (np.einsum("ni,ij,nj->n", d, np.linalg.inv(cov), d) <= k2 if evals[0] > 0
+              else np.full(u.size, np.nan))
     mc_cov = np.cov(np.stack([u, v]))
     return {
         "mode": zone.mode, "root_real": zone.root.real, "root_imag": zone.root.imag, "n": int(u.size),
@@ -60,3 +76,10 @@ def monte_carlo_zone(condition, variates_, values, zone, probability=THREE_SIGMA
         "mc_mean_db": mc["centre_x"], "mc_mean_deg": mc["centre_y"],
         "analytic_coverage": float(inside.mean()), "mc_coverage": mc["coverage"],
     }
+
+
+def monte_carlo_zone(condition, variates_, values, zone, probability=THREE_SIGMA, fixed=None):
+    """The zone of ``zone`` rebuilt from samples ``values`` (N, m): :func:`compare_zones` of
+    :func:`zone_coordinates`."""
+    u, v = zone_coordinates(condition, variates_, values, [zone.root], fixed)
+    return compare_zones(u[:, 0], v[:, 0], zone, probability)

@@ -149,17 +149,24 @@ def stability_columns(name, res):
 def loads_columns(job, d):
     """Columns ``loads.*`` of the chunk's fly-through (and its profiles'), and their units."""
     sc = job.scenario
-    a = sc.ascent
-    c = sc.condition(a.condition)
     profile_ids = np.asarray(job.profiles, dtype=object)[d.profile_index]
     station = np.asarray([s for s, _ in job.partitions], dtype=object)[d.profile_index]
     month = np.asarray([m for _, m in job.partitions], np.int8)[d.profile_index]
     z, u, v = job.store.grid_arrays(profile_ids, partitions=set(zip(station, month.astype(int))))
-    winds = in_plane_winds(z, u, v, a.azimuth_deg)
+    winds = in_plane_winds(z, u, v, sc.ascent.azimuth_deg)
     if d.gust:
         g = d.gust
         winds = add_gusts(winds, g["altitude"], g["amplitude"], g["half_wavelength"], g["yaw"], g["sign"])
-    factors = dispersion_factors(d.params[a.condition], condition_reference(c), relative_paths(sc.tolerances))
+    cols, units = flythrough_columns(sc, d.params[sc.ascent.condition], winds)
+    return {"profile_id": profile_ids, "profile_station": station, "profile_month": month, **cols}, units
+
+
+def flythrough_columns(scenario, params, winds):
+    """Columns ``loads.*`` of the ascent's fly-through of vehicles ``params`` (each (N,), SI) through
+    ``winds`` (N profiles), and their units."""
+    a = scenario.ascent
+    c = scenario.condition(a.condition)
+    factors = dispersion_factors(params, condition_reference(c), relative_paths(scenario.tolerances))
     r = fly_through(a, c, winds, factors)
     planes = lambda key, x: {f"{key}_pitch": x[:, 0], f"{key}_yaw": x[:, 1]}
     out = {"max_q_alpha": r.max_q_alpha, "max_q_alpha_time": r.max_q_alpha_time,
@@ -177,9 +184,7 @@ def loads_columns(job, d):
         out[f"passed.{k}"] = flags
     out["passed"] = r.all_passed
     unit = lambda k: LOADS_UNITS.get(k.split(".")[0].removesuffix("_pitch").removesuffix("_yaw"), "1")
-    cols = {f"loads.{k}": v for k, v in out.items()}
-    cols = {"profile_id": profile_ids, "profile_station": station, "profile_month": month, **cols}
-    return cols, {f"loads.{k}": unit(k) for k in out}
+    return {f"loads.{k}": v for k, v in out.items()}, {f"loads.{k}": unit(k) for k in out}
 
 
 def run_with_timeout(task, job, chunk):

@@ -191,7 +191,7 @@ def draw(variates_, u, correlations=()):
     return out
 
 
-def variates_to_parameters(condition, variates_, values, dtype=float):
+def variates_to_parameters(condition, variates_, values, dtype=float, fixed=None):
     """Batch of model parameters from variate values.
 
     Parameters
@@ -200,6 +200,9 @@ def variates_to_parameters(condition, variates_, values, dtype=float):
     variates_ : sequence of Variate
     values : ndarray, (N, m)
         May be complex (complex-step derivatives).
+    fixed : dict of str to float, optional
+        A sweep point: these parameters of the condition take these SI values, after the
+        variates are set (paths the condition lacks are ignored).
 
     Returns
     -------
@@ -215,4 +218,7 @@ def variates_to_parameters(condition, variates_, values, dtype=float):
     for i, v in enumerate(variates_):
         if v.partner is not None:
             p[v.path] = values[:, i] / p[v.partner]
+    for path, value in (fixed or {}).items():
+        if path in p:
+            p[path] = np.full(n, value, dtype)
     return p

@@ -172,11 +172,7 @@ def draw_chunk(plan, chunk, conditions):
     for name, var in plan.conditions.items():
         cols = [plan.columns.index(v.name) for v in var]
         values = draw(var, u_vehicle[:, cols], plan.correlations)
-        p = variates_to_parameters(conditions[name], var, values)
-        for path, value in plan.sweeps[sweep].items():
-            if path in p:
-                p[path] = np.full(n, value)
-        params[name] = p
+        params[name] = variates_to_parameters(conditions[name], var, values, fixed=plan.sweeps[sweep])
         inputs.update({f"{name}.{v.name}": values[:, i] for i, v in enumerate(var)})
     inputs.update({f"sweep.{path}": np.full(n, value) for path, value in plan.sweeps[sweep].items()})
     gust = None

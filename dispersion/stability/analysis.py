@@ -163,14 +163,14 @@ def _concatenate(parts):
         cat([p.response for p in parts]) if keep else None)
 
 
-def _perturbed_loops(condition, variates_):
+def _perturbed_loops(condition, variates_, fixed=None):
     """Loop matrices at the nominal (row 0) and with each variate complex-stepped (rows 1..m)."""
     m = len(variates_)
     x0 = np.array([v.nominal for v in variates_])
     step = 1e-30 * np.maximum(np.abs(x0), 1e-30)
     values = np.tile(x0.astype(complex), (m + 1, 1))
     values[1 + np.arange(m), np.arange(m)] += 1j * step
-    p = variates_to_parameters(condition, variates_, values, complex)
+    p = variates_to_parameters(condition, variates_, values, complex, fixed)
     return open_loop(condition.structure, p), step
 
 
@@ -192,7 +192,7 @@ def ineffective_variates(condition, variates_):
     return [v.name for v, ok in zip(variates_, moved) if not ok]
 
 
-def loop_sensitivities(condition, variates_, s):
+def loop_sensitivities(condition, variates_, s, fixed=None):
     """d ln GH(s) / d x_i for each variate x_i at the nominal, exactly.
 
     The loop matrices are differentiated by complex step (exact to rounding,
@@ -205,6 +205,8 @@ def loop_sensitivities(condition, variates_, s):
     variates_ : sequence of Variate
     s : complex
         Point of the s-plane, e.g. a nominal closed-loop root (eq 89).
+    fixed : dict, optional
+        A sweep point (see :func:`~dispersion.sampling.distributions.variates_to_parameters`).
 
     Returns
     -------
@@ -213,7 +215,7 @@ def loop_sensitivities(condition, variates_, s):
     dlngh : ndarray, complex, (m,)
         g_i + j h_i of eq 89.
     """
-    loop, step = _perturbed_loops(condition, variates_)
+    loop, step = _perturbed_loops(condition, variates_, fixed)
     A0, B0, C0, D0 = loop.A[0].real, loop.B[0].real, loop.C[0].real, loop.D[0].real
     dA = loop.A[1:].imag / step[:, None, None]
     dB = loop.B[1:].imag / step[:, None]
@@ -227,7 +229,7 @@ def loop_sensitivities(condition, variates_, s):
     return gh, dgh / gh
 
 
-def statistical_zone(condition, variates_, mode, correlations=(), root=None):
+def statistical_zone(condition, variates_, mode, correlations=(), root=None, fixed=None):
     """The statistical zone of exclusion of one mode (eqs 87-97, 103).
 
     Parameters
@@ -240,6 +242,8 @@ def statistical_zone(condition, variates_, mode, correlations=(), root=None):
     correlations : sequence of Correlation
     root : complex, optional
         s_bar; default the nominal least damped root of ``mode``.
+    fixed : dict, optional
+        A sweep point (see :func:`~dispersion.sampling.distributions.variates_to_parameters`).
 
     Returns
     -------
@@ -247,9 +251,9 @@ def statistical_zone(condition, variates_, mode, correlations=(), root=None):
     """
     if root is None:
         nominal = stability_analysis(condition.structure, variates_to_parameters(
-            condition, variates_, np.array([[v.nominal for v in variates_]])))
+            condition, variates_, np.array([[v.nominal for v in variates_]]), fixed=fixed))
         root = complex(nominal.roots.mode(mode)[0])
-    _, d = loop_sensitivities(condition, variates_, root)
+    _, d = loop_sensitivities(condition, variates_, root, fixed)
     cov = covariance(variates_, correlations)
     return zone_from_sensitivities(mode, root, [v.name for v in variates_], d.real, d.imag,
                                    np.sqrt(np.diag(cov)), cov)

@@ -36,7 +36,7 @@ def campaign(tmp_path):
     for c in range(8):
         write_part(tmp_path, c, table.slice(c * 500, 500), {"chunk": c, "rows": 500, "definition_hash": "h",
                                                             "units": {"loads.max_q_alpha": "Pa*rad"}})
-    write_manifest(tmp_path, {"campaign_id": "t", "definition_hash": "h", "definition": {"conditions": [], "sweeps": [{}]},
+    write_manifest(tmp_path, {"campaign_id": "t", "definition_hash": "h", "definition": {"conditions": [], "sweeps": [{}], "flythrough": False},
                               "limits": {"loads.max_q_alpha": {"max": 1.3e4}}})
     return tmp_path, cols
 

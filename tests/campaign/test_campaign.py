@@ -5,16 +5,21 @@ import time
 from pathlib import Path
 
 import cloudpickle
+import numpy as np
 import pyarrow.dataset as ds
 import pyarrow.parquet as pq
 import pytest
 from distributed import LocalCluster
 
-from dispersion.aggregate import levels
+from dispersion.aggregate import aggregate_campaign
+from dispersion.aggregate.zones import DB_PER_NEPER, monte_carlo_zone
 from dispersion.campaign import CampaignError, prepare_campaign, run_campaign
 from dispersion.campaign.chunk import chunk_table, run_chunk
 from dispersion.campaign.results import part_path
 from dispersion.cli.main import main
+from dispersion.sampling import variates
+from dispersion.scenario import read_scenario
+from dispersion.stability import statistical_zone
 
 ROOT = Path(__file__).resolve().parents[2]
 RIGID = ROOT / "scenarios" / "seed_rigid_maxq.toml"
@@ -62,12 +67,27 @@ def test_embedded_cluster_gives_the_in_process_numbers(tmp_path):
     assert meta["units"]["maxq.gain_margin_low_db"] == "dB" and meta["units"]["input.maxq.autopilot.K_A*autopilot.K_R"] == "(-)*(s)"
     assert not list((res.results_path / "samples").glob(".*"))      # no temporary file left
     # section 4.3.3.1 on the campaign: RSS (eq 200) of the rigid-body damping against the samples' spread
-    rss, contributors = levels(res.results_path)
+    tables = aggregate_campaign(res.results_path)
+    rss, contributors = tables["rss"], tables["contributors"]
     row = rss.set_index("output").loc["maxq.rigid_body.damping"]
+    assert tables["summary"].set_index("output").loc["maxq.rigid_body.damping", "nominal"] == row.nominal
     assert row.nominal == pytest.approx(ref["maxq.rigid_body.damping"].median(), rel=0.05)
     assert 0.8 < row.rss_over_mc < 1.25 and row.worst_low < row.mc_min and row.worst_high > row.mc_max
     shares = contributors[contributors.output == "maxq.rigid_body.damping"]
     assert shares.rss_share.sum() == pytest.approx(1.0) and shares.mc_share.sum() <= 1.0 + 1e-9
+    # the rigid-body zone of exclusion from the campaign's samples, beside eq 97's
+    zone = tables["ellipses"].set_index("x").loc["maxq.rigid_body.gain_db"]
+    sc = read_scenario(RIGID)
+    c = sc.condition("maxq")
+    var = variates(sc.tolerances, c, sc.units)
+    analytic = statistical_zone(c, var, "rigid_body", sc.correlations)
+    direct = monte_carlo_zone(c, var, ref[[f"input.maxq.{v.name}" for v in var]].to_numpy(), analytic)
+    assert zone.kind == "zone" and zone.n == 3000
+    assert zone.analytic_sigma_x == pytest.approx(np.sqrt(analytic.sigma_u2) * DB_PER_NEPER, rel=1e-12)
+    assert (zone.semi_major, zone.semi_minor) == pytest.approx((direct["mc_semi_major"], direct["mc_semi_minor"]), rel=1e-12)
+    # 3,000 samples: a standard deviation to 1.3 % (1/sqrt(2N)); 5 % is nearly 4 of those
+    assert zone.semi_major == pytest.approx(zone.analytic_semi_major, rel=0.05)
+    assert zone.semi_minor == pytest.approx(zone.analytic_semi_minor, rel=0.05)
 
 
 def test_resume_computes_only_missing_or_invalid_chunks(tmp_path, cluster):

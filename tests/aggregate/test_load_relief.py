@@ -1,0 +1,53 @@
+"""Availability with and without accelerometer load relief (eqs 109-111), from one campaign.
+
+The campaign sweeps the load-relief gain K_y over 0 (none) and a small positive value, so both
+sweep points fly the same vehicles through the same profiles (common random numbers).
+"""
+from pathlib import Path
+
+import pytest
+
+from dispersion.aggregate import availability, summary
+from dispersion.campaign import run_campaign
+
+ROOT = Path(__file__).resolve().parents[2]
+RELIEF = '''[condition.autopilot.load_relief]
+kind = "accelerometer"
+K_y = 0.0
+l_a = 60.0
+[condition.autopilot.filter]'''
+SWEEP = '''[tolerances."autopilot.load_relief.K_y"]
+distribution = "sweep"
+values = [0.0, 0.0015]
+[campaign]'''
+
+
+@pytest.fixture(scope="module")
+def campaign(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("relief")
+    text = (ROOT / "scenarios" / "atlas_centaur_ascent.toml").read_text()
+    text = text.replace("[condition.autopilot.filter]", RELIEF, 1).replace("[campaign]", SWEEP)
+    text = text.replace('store = "../wind_profiles/embedded"', f'store = "{ROOT / "wind_profiles" / "embedded"}"')
+    scenario = tmp / "atlas_load_relief.toml"
+    scenario.write_text(text.replace("samples = 1024", "samples = 128"))
+    res = run_campaign(scenario, results=tmp / "results", workers=1, progress=False)
+    assert res.status == "complete" and res.samples == 256
+    return res.results_path
+
+
+def test_availability_with_and_without_load_relief(campaign):
+    """Feeding lateral acceleration back turns the vehicle into the wind and so lowers the
+    angle of attack it flies at (eq 110): q-alpha falls at every percentile that matters, and
+    the availability limited by q-alpha rises. Measured on these 128 draws (94 profiles):
+    73.4 % of the profiles available without, 85.1 % with; q-alpha failures 31 against 17."""
+    a = availability(campaign)
+    whole = a[a.station == "*"].set_index("sweep")
+    # points are labelled in SI: 0.0015 rad/(ft/s^2) is 0.0015 / 0.3048 rad/(m/s^2)
+    assert list(whole.point) == ["autopilot.load_relief.K_y=0", f"autopilot.load_relief.K_y={0.0015 / 0.3048:.6g}"]
+    assert whole.profiles[0] == whole.profiles[1] and whole.samples[0] == whole.samples[1] == 128
+    assert whole.availability[1] > whole.availability[0]
+    assert whole.limiting_failures[1] < whole.limiting_failures[0]
+    s = summary(campaign).set_index(["output", "sweep"])
+    qa = s.loc["loads.max_q_alpha"]
+    assert qa.loc[1, "mean"] < qa.loc[0, "mean"] and qa.loc[1, "p50"] < qa.loc[0, "p50"]
+    assert s.loc[("maxq.stable", 1), "mean"] == 1.0            # the relieved vehicle stays stable

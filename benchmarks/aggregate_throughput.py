@@ -5,8 +5,9 @@
 
 The campaign is any campaign directory; ``--make N`` first runs a stability-only campaign of N
 samples (the ascent scenario's two max-q conditions, on the embedded cluster). Measured: the
-wall time of :func:`dispersion.aggregate.summary` and :func:`~dispersion.aggregate.ellipses`
-(and :func:`~dispersion.aggregate.availability` when the campaign flew winds), samples per
+wall time of :func:`dispersion.aggregate.summary`, :func:`~dispersion.aggregate.ellipses`,
+the zones of exclusion, :func:`~dispersion.aggregate.levels` (and
+:func:`~dispersion.aggregate.availability` when the campaign flew winds), samples per
 second, and this process's peak resident memory (VmHWM) against the size of the samples on disk
 and in memory.
 """
@@ -25,7 +26,8 @@ sys.path.insert(0, str(ROOT))
 
 import pyarrow.parquet as pq  # noqa: E402
 
-from dispersion.aggregate import availability, ellipses, summary  # noqa: E402
+from dispersion.aggregate import availability, ellipses, levels, summary  # noqa: E402
+from dispersion.aggregate.tables import zones  # noqa: E402
 
 
 def peak_rss_mb():
@@ -66,6 +68,12 @@ def main():
     t = time.perf_counter()
     ellipses(path)
     out["ellipses_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    zones(path)
+    out["zones_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    levels(path)
+    out["levels_s"] = time.perf_counter() - t
     if "profile_id" in pq.read_schema(parts[0]).names:
         t = time.perf_counter()
         availability(path)

@@ -5,6 +5,9 @@ bounded by ``memory_mb`` (one group of columns of the whole campaign) and not
 by the number of columns, and the numbers never depend on how the chunks were
 scheduled. Tables are written next to the samples, atomically, and are
 byte-identical when the same campaign is aggregated again.
+
+The kernels (stability, fly-through) are imported by the functions that run them, so
+that reading tables (``dispersion show``) does not wait seconds for their imports.
 """
 import json
 from pathlib import Path
@@ -12,20 +15,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pyarrow as pa
+import pyarrow.dataset as ds
 import pyarrow.parquet as pq
 
 from dispersion.aggregate.statistics import (
     PERCENTILES, THREE_SIGMA, binomial_interval, ellipse, moments, percentiles, samples_for_percentile,
 )
 from dispersion.aggregate.techniques import regression_shares, rss, sensitivities, worst_case
-from dispersion.aggregate.zones import compare_zones, zone_coordinates
-from dispersion.campaign.chunk import flythrough_columns, stability_columns
 from dispersion.campaign.results import CampaignError, read_manifest, write_parquet
-from dispersion.loads.flythrough import Winds, in_plane_winds
-from dispersion.sampling.distributions import variates, variates_to_parameters
-from dispersion.scenario import read_scenario
-from dispersion.stability.analysis import stability_analysis, statistical_zone
-from dispersion.winds.store import WindStore
 
 #: columns that identify a sample rather than describe it
 IDENTITY = {"sample_id", "chunk", "sweep", "profile_id", "profile_station", "profile_month"}
@@ -62,18 +59,18 @@ def _units(part):
     return json.loads(pq.read_schema(part).metadata[b"dispersion"]).get("units", {})
 
 
-def read_columns(parts, columns):
-    """``columns`` of every part, concatenated in chunk order, with the sweep index.
+def samples_dataset(parts):
+    """The parts as one ``pyarrow.dataset``, fragments in chunk order, on their unified schema:
+    a column a part lacks (a mode no sample of that chunk had, in campaigns written before
+    every chunk carried every mode) reads as missing values."""
+    schema = pa.unify_schemas([pq.read_schema(p) for p in parts])
+    return ds.dataset([str(p) for p in parts], schema=schema, format="parquet")
 
-    A column a part lacks (a mode no sample of that chunk had, in campaigns written before
-    every chunk carried every mode) reads as missing values.
-    """
-    frames = []
-    for p in parts:
-        have = set(pq.read_schema(p).names)
-        frame = pq.read_table(p, columns=["sweep", *[c for c in columns if c in have]]).to_pandas()
-        frames.append(frame.reindex(columns=["sweep", *columns]))
-    return pd.concat(frames, ignore_index=True)
+
+def read_columns(parts, columns):
+    """``columns`` of every part, with the sweep index, a pandas DataFrame in chunk order
+    (the fragments are read in the order given, whatever the threads)."""
+    return samples_dataset(parts).to_table(columns=["sweep", *columns]).to_pandas()
 
 
 def summary(path, memory_mb=128, nominal=None):
@@ -170,8 +167,7 @@ def availability(path, probability=THREE_SIGMA):
     if "profile_id" not in schema.names:
         raise CampaignError(f"{path}: the campaign flew no winds; availability needs a fly-through campaign")
     criteria = criteria_columns(schema.names)
-    frame = pa.concat_tables([pq.read_table(p, columns=["sweep", "profile_id", "profile_station", "profile_month",
-                                                         "passed", *criteria]) for p in parts]).to_pandas()
+    frame = read_columns(parts, ["profile_id", "profile_station", "profile_month", "passed", *criteria])
     rows = []
     groups = [(["sweep", "profile_station", "profile_month"], None), (["sweep", "profile_station"], 0),
               (["sweep"], 0)]
@@ -255,12 +251,18 @@ def ellipses(path, pairs=None, probability=THREE_SIGMA, memory_mb=128):
     return pd.DataFrame(rows)
 
 
-def zones(path, probability=THREE_SIGMA):
+#: samples of a sweep point the zones of exclusion are built from (the first, in chunk order):
+#: their standard deviations to 0.2 % (1/sqrt(2N)), at a fraction of the cost of millions
+ZONE_SAMPLES = 100_000
+
+
+def zones(path, probability=THREE_SIGMA, max_samples=ZONE_SAMPLES):
     """Each analysed mode's zone of exclusion from the samples, beside eq 97's (section 4.3.3.3).
 
     For every condition, sweep point and mode with a complex nominal closed-loop root ``s_bar``, the
     samples' exact ``ln GH(s_bar) - ln GH_nominal(s_bar)`` in (gain dB, phase deg) and their
-    99.73 % ellipse, beside the analytic ellipse of eq 89's linearisation (:mod:`~dispersion.aggregate.zones`).
+    99.73 % ellipse, beside the analytic ellipse of eq 89's linearisation (:mod:`~dispersion.aggregate.zones`),
+    from the first ``max_samples`` samples of the sweep point in chunk order.
 
     Returns
     -------
@@ -272,6 +274,10 @@ def zones(path, probability=THREE_SIGMA):
         ``analytic_angle_deg`` and ``analytic_coverage`` (the fraction of the samples inside
         eq 97's ellipse).
     """
+
+    from dispersion.aggregate.zones import compare_zones, zone_coordinates
+    from dispersion.sampling.distributions import variates, variates_to_parameters
+    from dispersion.stability.analysis import stability_analysis, statistical_zone
 
     manifest, parts = campaign_parts(path)
     sc = campaign_scenario(manifest)
@@ -291,12 +297,15 @@ def zones(path, probability=THREE_SIGMA):
             if not modes or not var:
                 continue
             roots = list(modes.values())
-            uv = []
-            for p in parts:                     # one part at a time: memory bounded by a chunk
-                t = pq.read_table(p, columns=["sweep", *inputs]).to_pandas()
-                values = t.loc[t.sweep == sweep, inputs].to_numpy(float)
+            uv, taken = [], 0
+            for fragment in samples_dataset(parts).get_fragments():      # a part at a time: bounded memory
+                if taken >= max_samples:
+                    break
+                t = fragment.to_table(columns=inputs, filter=ds.field("sweep") == sweep).to_pandas()
+                values = t.to_numpy(float)[:max_samples - taken]
                 if len(values):
                     uv.append(zone_coordinates(cond, var, values, roots, point))
+                    taken += len(values)
             if not uv:
                 continue
             u, v = np.concatenate([a for a, _ in uv]), np.concatenate([b for _, b in uv])
@@ -317,6 +326,8 @@ def zones(path, probability=THREE_SIGMA):
 
 def campaign_scenario(manifest):
     """The campaign's scenario, read again from its file and refused if it changed since."""
+    from dispersion.scenario import read_scenario
+
 
     sc = read_scenario(manifest["scenario_file"])
     if sc.content_hash != manifest["scenario_hash"]:
@@ -325,26 +336,59 @@ def campaign_scenario(manifest):
     return sc
 
 
-def aggregate_campaign(path, probability=THREE_SIGMA):
-    """Write a campaign's tables next to its samples; return them as pandas DataFrames by name."""
+#: the steps of :func:`aggregate_campaign`, for progress
+AGGREGATION_STEPS = ("levels", "summary", "ellipses", "zones", "availability", "writing")
+
+
+def aggregate_campaign(path, probability=THREE_SIGMA, progress=None):
+    """Write a campaign's tables next to its samples; return them as pandas DataFrames by name.
+
+    ``progress``, if given, is called with the name of each step (:data:`AGGREGATION_STEPS`) as it starts.
+    """
+    step = progress or (lambda name: None)
     manifest, parts = campaign_parts(path)
     definition = manifest["definition"]
     tables, nominal = {}, {}
+    step("levels")
     if definition["conditions"] or definition["flythrough"]:
         tables["rss"], tables["contributors"] = levels(path)
         stab = tables["rss"][tables["rss"].profile_id == ""]
         nominal = dict(zip(zip(stab.sweep, stab.output), stab.nominal))
+    step("summary")
     tables["summary"] = summary(path, nominal=nominal)
+    step("ellipses")
     tables["ellipses"] = ellipses(path, probability=probability)
+    step("zones")
     if definition["conditions"]:
         tables["ellipses"] = pd.concat([tables["ellipses"], zones(path, probability)], ignore_index=True)
+    step("availability")
     if "profile_id" in pq.read_schema(parts[0]).names:
         tables["availability"] = availability(path, probability)
-    meta = {"campaign_id": manifest["campaign_id"], "definition_hash": manifest["definition_hash"],
-            "probability": probability}
+    step("writing")
+    meta = table_meta(manifest, probability)
     for name, frame in tables.items():
         write_table(frame, path, f"{name}.parquet", meta)
     return tables
+
+
+def table_meta(manifest, probability):
+    """What produced a table: the campaign and its definition, scenario hash, seed, package
+    version, wind-store snapshot, and the probability of its ellipses and availability."""
+    keys = ("campaign_id", "definition_hash", "scenario_hash", "seed", "package_version", "wind_store_snapshot")
+    return {**{k: manifest.get(k) for k in keys}, "probability": probability}
+
+
+def campaign_tables(path, probability=THREE_SIGMA):
+    """The campaign's tables by name, read from their Parquet files, aggregating first when
+    any is missing or was written for other samples (another definition) or probability."""
+    manifest, _ = campaign_parts(path)
+    files = {p.stem: p for p in Path(path).glob("*.parquet")}
+    fresh = {"summary", "ellipses"} <= set(files) and all(
+        json.loads(pq.read_schema(p).metadata[b"dispersion"]) == table_meta(manifest, probability)
+        for p in files.values())
+    if not fresh:
+        return aggregate_campaign(path, probability)
+    return {name: pq.read_table(p).to_pandas() for name, p in sorted(files.items())}
 
 
 #: the reference winds of the fly-through's levels: these percentiles of the profiles' mean q-alpha
@@ -376,6 +420,9 @@ def levels(path, reference=REFERENCE_PERCENTILES, profiles=None):
         ``mc_share``, the squared standardised regression coefficient on the samples (with the
         fit's ``r2``).
     """
+
+    from dispersion.loads.flythrough import in_plane_winds
+    from dispersion.sampling.distributions import variates
 
     manifest, parts = campaign_parts(path)
     sc = campaign_scenario(manifest)
@@ -414,6 +461,8 @@ def reference_winds(parts, sweep, percentiles_):
 
 
 def _campaign_store(manifest):
+    from dispersion.winds.store import WindStore
+
     root = manifest.get("wind_store")
     if not root or not (Path(root) / "imports").is_dir():
         raise CampaignError(f"the campaign's wind store {root} is gone; the reference fly-throughs need its profiles")
@@ -423,6 +472,8 @@ def _campaign_store(manifest):
 def _outputs(columns, condition, var, point):
     """phi(x) for the techniques: variate values (m, n) -> the float outputs of ``columns`` (m, k),
     in the order of the first call (``phi.outputs``)."""
+    from dispersion.sampling.distributions import variates_to_parameters
+
 
     def phi(x):
         cols = columns(variates_to_parameters(condition, var, x, fixed=point))
@@ -435,35 +486,44 @@ def _outputs(columns, condition, var, point):
 
 
 def _stability_outputs(sc, name, p):
+    from dispersion.campaign.chunk import stability_columns
+    from dispersion.stability.analysis import stability_analysis
+
     return stability_columns(name, stability_analysis(sc.condition(name).structure, p))[0]
 
 
 def _flythrough_outputs(sc, p, winds):
+    from dispersion.campaign.chunk import flythrough_columns
+    from dispersion.loads.flythrough import Winds
+
     m = next(iter(p.values())).shape[0]
     many = Winds(winds.altitude_m, np.repeat(winds.along, m, axis=0), np.repeat(winds.cross, m, axis=0))
     cols, _ = flythrough_columns(sc, p, many)
     return {k: v for k, v in cols.items() if "_time" not in k and "_altitude" not in k}
 
 
-def _level_rows(phi, var, name, sweep, pid, parts, gusts, rss_rows, share_rows):
-    """The three levels of phi's outputs beside the campaign's samples (through profile ``pid``, if any)."""
-
+def _level_rows(phi, var, name, sweep, pid, parts, gusts, rss_rows, share_rows, memory_mb=128):
+    """The three levels of phi's outputs beside the campaign's samples (through profile ``pid``, if
+    any), the samples' outputs read a group at a time within ``memory_mb``."""
     nominal, sigma = np.array([v.nominal for v in var]), np.array([v.sigma for v in var])
     half = np.array([v.half_width for v in var])
     value, d1, d2 = sensitivities(phi, nominal, sigma)
     mean, std, shares = rss(value, d1, d2, sigma)
     low, high = worst_case(phi, nominal, half, d1)
-    inputs = [f"input.{name}.{v.name}" for v in var]
-    frame = read_columns(parts, [*inputs, *phi.outputs, *(["profile_id"] if pid else [])])
-    sub = frame[(frame.sweep == sweep) & ((frame.profile_id == pid) if pid else True)]
-    x = sub[inputs].to_numpy(float)
-    for j, out in enumerate(phi.outputs):
-        y = sub[out].to_numpy(float)
-        n, mc_mean, mc_std, mc_min, mc_max = moments(y)
-        rss_rows.append({"sweep": sweep, "output": out, "profile_id": pid, "nominal": value[j],
-                         "rss_mean": mean[j], "rss_std": std[j], "worst_low": low[j], "worst_high": high[j],
-                         "mc_n": n, "mc_mean": mc_mean, "mc_std": mc_std, "mc_min": mc_min, "mc_max": mc_max,
-                         "mc_gusts": gusts, "rss_over_mc": std[j] / mc_std if mc_std else np.nan})
-        mc_shares, r2 = regression_shares(x, y)
-        share_rows += [{"sweep": sweep, "output": out, "profile_id": pid, "parameter": v.name,
-                        "rss_share": shares[i, j], "mc_share": mc_shares[i], "r2": r2} for i, v in enumerate(var)]
+    where = (ds.field("sweep") == sweep) & ((ds.field("profile_id") == pid) if pid else True)
+    dataset = samples_dataset(parts)
+    x = dataset.to_table(columns=[f"input.{name}.{v.name}" for v in var], filter=where).to_pandas().to_numpy(float)
+    per_group = max(1, int(memory_mb * 2**20 // (8 * max(len(x), 1))))
+    for g in range(0, len(phi.outputs), per_group):
+        frame = dataset.to_table(columns=phi.outputs[g:g + per_group], filter=where).to_pandas()
+        for j, out in enumerate(phi.outputs[g:g + per_group], start=g):
+            y = frame[out].to_numpy(float)
+            n, mc_mean, mc_std, mc_min, mc_max = moments(y)
+            rss_rows.append({"sweep": sweep, "output": out, "profile_id": pid, "nominal": value[j],
+                             "rss_mean": mean[j], "rss_std": std[j], "worst_low": low[j], "worst_high": high[j],
+                             "mc_n": n, "mc_mean": mc_mean, "mc_std": mc_std, "mc_min": mc_min, "mc_max": mc_max,
+                             "mc_gusts": gusts, "rss_over_mc": std[j] / mc_std if mc_std else np.nan})
+            mc_shares, r2 = regression_shares(x, y)
+            share_rows += [{"sweep": sweep, "output": out, "profile_id": pid, "parameter": v.name,
+                            "rss_share": shares[i, j], "mc_share": mc_shares[i], "r2": r2}
+                           for i, v in enumerate(var)]

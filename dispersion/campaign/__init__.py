@@ -7,6 +7,13 @@ Data flow: :mod:`~dispersion.campaign.runner` prepares a campaign (its
 :mod:`~dispersion.campaign.results`.
 """
 from dispersion.campaign.results import CampaignError
-from dispersion.campaign.runner import CampaignResult, prepare_campaign, run_campaign
 
 __all__ = ["CampaignError", "CampaignResult", "prepare_campaign", "run_campaign"]
+
+
+def __getattr__(name):
+    # the runner pulls in the kernels (seconds of imports); reading results should not
+    if name in ("CampaignResult", "prepare_campaign", "run_campaign"):
+        from dispersion.campaign import runner
+        return getattr(runner, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -60,3 +60,32 @@ class Progress:
     def close(self):
         if self.bar is not None:
             self.bar.stop()
+
+
+class Steps:
+    """Named steps of a longer piece of work (aggregation, a report): a bar on a terminal,
+    one line per step otherwise, nothing when ``quiet``. Call it with each step's name."""
+
+    def __init__(self, what, total, stream=None, quiet=False):
+        self.stream = stream or sys.stderr
+        self.quiet, self.what, self.total, self.count = quiet, what, total, 0
+        self.bar = None
+        if not quiet and getattr(self.stream, "isatty", lambda: False)():
+            from rich.console import Console
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress as Bar, TextColumn
+            self.bar = Bar(TextColumn(what), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[step]}"),
+                           console=Console(file=self.stream), transient=True)
+            self.task = self.bar.add_task(what, total=total, step="")
+            self.bar.start()
+
+    def __call__(self, step):
+        if self.bar is not None:
+            self.bar.update(self.task, completed=self.count, step=step)
+        elif not self.quiet:
+            print(f"{self.what}: {step} ({self.count + 1}/{self.total})", file=self.stream, flush=True)
+        self.count += 1
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.update(self.task, completed=self.total)
+            self.bar.stop()

@@ -16,6 +16,7 @@ import dataclasses
 import datetime
 import hashlib
 import json
+import os
 import platform
 import time
 from dataclasses import dataclass
@@ -184,15 +185,12 @@ def run_campaign(scenario_path, samples=None, seed=None, design=None, chunk_size
         raise CampaignError("--workers sizes the embedded cluster; a running cluster at --scheduler has its own")
     job, manifest = prepare_campaign(scenario_path, samples, seed, design, chunk_size, results, name, store, **overrides)
     directory, plan = Path(job.directory), job.plan
-    old = read_manifest(directory)
-    if old is not None and old.get("definition_hash") != job.definition_hash:
-        raise CampaignError(f"{directory} holds another campaign ({_difference(old.get('definition', {}), manifest['definition'])}); "
-                            "give another --name or --results")
+    old = previous_manifest(job, manifest)
     rows = [plan.chunk_range(c)[2] for c in range(plan.chunks)]
     status = ["done" if part_is_valid(directory, c, job.definition_hash, rows[c]) else "pending"
               for c in range(plan.chunks)]
     manifest.update(created=(old or {}).get("created", _now()), started=_now(), ended=None, status="running",
-                    chunk_status=status, errors={}, host=platform.node())
+                    chunk_status=status, errors={}, host=platform.node(), pid=os.getpid())
     write_manifest(directory, manifest)
     todo = collections.deque(c for c in range(plan.chunks) if status[c] == "pending")
     show = progress if isinstance(progress, Progress) else Progress(
@@ -221,6 +219,24 @@ def run_campaign(scenario_path, samples=None, seed=None, design=None, chunk_size
     write_manifest(directory, manifest)
     return CampaignResult(job.campaign_id, directory, manifest["total_samples"], final,
                           {int(k): v for k, v in errors.items()}, computed, time.monotonic() - t0, busy)
+
+
+def previous_manifest(job, manifest):
+    """The manifest already in the campaign's directory, or None; refuses another campaign's."""
+    old = read_manifest(job.directory)
+    if old is not None and old.get("definition_hash") != job.definition_hash:
+        raise CampaignError(f"{job.directory} holds another campaign "
+                            f"({_difference(old.get('definition', {}), manifest['definition'])}); "
+                            "give another --name or --results")
+    return old
+
+
+def queue_campaign(job, manifest, pid):
+    """Record a campaign handed to a background process ``pid`` (``dispersion submit --detach``)."""
+    old = previous_manifest(job, manifest)
+    manifest = {**(old or manifest), "status": "queued", "pid": pid, "host": platform.node(),
+                "created": (old or {}).get("created", _now())}
+    write_manifest(job.directory, manifest)
 
 
 def _run_chunks(client, job, chunk_task, todo, status, errors, manifest, show):

@@ -11,7 +11,7 @@ from dispersion.errors import DispersionError
 
 
 def build_parser():
-    from dispersion.cli import analyze, fly, submit, winds
+    from dispersion.cli import analyze, campaigns, fly, submit, winds
 
     parser = argparse.ArgumentParser(
         prog="dispersion",
@@ -22,6 +22,7 @@ def build_parser():
     analyze.register(sub)
     fly.register(sub)
     submit.register(sub)
+    campaigns.register(sub)
     winds.register(sub)
     return parser
 

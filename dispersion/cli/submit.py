@@ -1,6 +1,8 @@
-"""``dispersion submit SCENARIO``: run (or resume) a Monte Carlo campaign on a dask cluster."""
+"""``dispersion submit SCENARIO``: run (or resume) a Monte Carlo campaign on a dask cluster, then
+aggregate it; ``--detach`` hands it to a background process and returns its id at once."""
 import json
 import os
+import subprocess
 import sys
 
 
@@ -23,23 +25,77 @@ def register(sub):
                    help="results directory (default: $DISPERSION_RESULTS, else results)")
     p.add_argument("--name", help="campaign id (default: scenario name and a hash of the campaign)")
     p.add_argument("--store", metavar="DIR", help="wind-profile store (default: campaign.winds.store)")
+    p.add_argument("--no-aggregate", action="store_true", help="do not write the summary tables at the end")
+    p.add_argument("--detach", action="store_true",
+                   help="return at once with the campaign id; the campaign goes on in a background process "
+                        "that survives the terminal (its output in RESULTS/<id>/submit.log)")
     p.add_argument("--quiet", action="store_true", help="no progress output")
     p.add_argument("--json", action="store_true",
-                   help='print {"campaign_id", "results_path", "samples", "status"}')
+                   help='print {"campaign_id", "results_path", "samples", "status", "tables"}')
     p.set_defaults(run=run)
 
 
-def run(args):
-    from dispersion.campaign import run_campaign
+#: options handed on to the background process of --detach
+PASSED = ("samples", "seed", "design", "chunk_size", "workers", "scheduler", "results", "name", "store")
 
+
+def run(args):
+    from dispersion.aggregate.tables import AGGREGATION_STEPS, aggregate_campaign
+    from dispersion.campaign import run_campaign
+    from dispersion.campaign.progress import Steps
+
+    if args.detach:
+        return detach(args)
     res = run_campaign(args.scenario, samples=args.samples, seed=args.seed, design=args.design,
                        chunk_size=args.chunk_size, workers=args.workers, scheduler=args.scheduler,
                        results=args.results, name=args.name, store=args.store, progress=not args.quiet)
+    doc = res.to_dict()
+    if res.status == "complete" and not args.no_aggregate:
+        steps = Steps("aggregating", len(AGGREGATION_STEPS), quiet=args.quiet)
+        try:
+            doc["tables"] = sorted(aggregate_campaign(res.results_path, progress=steps))
+        finally:
+            steps.close()
     if args.json:
-        json.dump(res.to_dict(), sys.stdout)
+        json.dump(doc, sys.stdout)
         sys.stdout.write("\n")
     else:
-        print(f"campaign {res.campaign_id}: {res.status}, {res.samples} samples in {res.results_path}")
+        print(f"campaign {res.campaign_id}: {res.status}, {res.samples} samples in {res.results_path}"
+              + (f"; tables {', '.join(doc['tables'])}" if doc.get("tables") else ""))
         for chunk, error in sorted(res.failed.items()):
             print(f"  chunk {chunk} failed: {error}")
     return 0 if res.status == "complete" else 1
+
+
+def detach(args):
+    """Check the campaign here (bad input fails now, status 2), then run it in a new session."""
+    from dispersion.campaign import prepare_campaign
+    from dispersion.campaign.runner import queue_campaign
+
+    job, manifest = prepare_campaign(args.scenario, samples=args.samples, seed=args.seed, design=args.design,
+                                     chunk_size=args.chunk_size, results=args.results, name=args.name,
+                                     store=args.store)
+    directory = os.path.abspath(job.directory)
+    os.makedirs(directory, exist_ok=True)
+    cmd = [sys.executable, "-m", "dispersion", "submit", os.path.abspath(args.scenario), "--quiet",
+           "--name", job.campaign_id]
+    for key in PASSED:
+        value = getattr(args, key)
+        if value is not None and key != "name":
+            value = os.path.abspath(value) if key in ("results", "store") else value
+            cmd += [f"--{key.replace('_', '-')}", str(value)]
+    if args.no_aggregate:
+        cmd.append("--no-aggregate")
+    with open(os.path.join(directory, "submit.log"), "ab") as log:
+        child = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
+                                 start_new_session=True)
+    queue_campaign(job, manifest, child.pid)
+    doc = {"campaign_id": job.campaign_id, "results_path": directory, "samples": manifest["total_samples"],
+           "status": "queued", "pid": child.pid}
+    if args.json:
+        json.dump(doc, sys.stdout)
+        sys.stdout.write("\n")
+    else:
+        print(f"campaign {job.campaign_id}: queued in process {child.pid}; "
+              f"'dispersion status {job.campaign_id}' follows it")
+    return 0

@@ -176,7 +176,7 @@ def test_cli_submit_json_and_bad_input(tmp_path, capsys, cluster):
     code = main(["submit", str(RIGID), "--samples", "500", "--results", str(tmp_path), "--scheduler", cluster,
                  "--quiet", "--json"])
     out = json.loads(capsys.readouterr().out)
-    assert code == 0 and set(out) == {"campaign_id", "results_path", "samples", "status"}
+    assert code == 0 and set(out) == {"campaign_id", "results_path", "samples", "status", "tables"}
     assert out["status"] == "complete" and out["samples"] == 500 and Path(out["results_path"]).is_dir()
     assert main(["submit", str(RIGID), "--results", str(tmp_path), "--name", "../up", "--quiet"]) == 2
     err = capsys.readouterr().err

@@ -1,0 +1,207 @@
+"""Reading campaigns: ``dispersion list``, ``status``, ``show``, ``compare`` and ``validate``.
+
+Everything is read from the results directory (manifests and Parquet tables); a campaign
+that has samples but no tables is aggregated on first ``show``.
+"""
+import os
+import sys
+
+from dispersion.cli.output import FORMATS, cell, console, write_frame, write_json
+
+#: each table's columns in a terminal, most important first: those that do not fit its width
+#: are left out, and named under the table (csv and json give them all)
+TABLE_COLUMNS = {
+    "summary": ["output", "unit", "nominal", "mean", "p0.135", "p99.865", "limit", "p_fail", "std", "n"],
+    "rss": ["output", "nominal", "rss_std", "mc_std", "rss_over_mc", "worst_low", "worst_high", "profile_id",
+            "rss_mean", "mc_mean"],
+    "contributors": ["output", "parameter", "rss_share", "mc_share", "profile_id"],
+    "ellipses": ["pair", "kind", "semi_major", "semi_minor", "angle_deg", "coverage", "analytic_semi_major",
+                 "analytic_coverage", "centre_x", "centre_y"],
+    "availability": ["station", "month", "profiles", "availability", "availability_low", "availability_high",
+                     "joint_success", "limiting_criterion", "point"],
+    "failures": ["chunk", "error"],
+}
+
+
+def _results(p):
+    p.add_argument("--results", metavar="DIR", default=os.environ.get("DISPERSION_RESULTS", "results"),
+                   help="results directory (default: $DISPERSION_RESULTS, else results)")
+
+
+def register(sub):
+    p = sub.add_parser("list", help="every campaign in the results directory",
+                       description="One line per campaign: id, scenario, samples, design, status, start, duration.")
+    _results(p)
+    p.add_argument("--json", action="store_true", help="print a JSON list")
+    p.set_defaults(run=run_list)
+
+    p = sub.add_parser("status", help="progress of running campaigns, state of finished ones",
+                       description="Chunks done of each running campaign, or the state of campaign ID.")
+    p.add_argument("id", nargs="?", help="campaign id (or a unique prefix); default: every unfinished campaign")
+    _results(p)
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(run=run_status)
+
+    p = sub.add_parser("show", help="a campaign's summary tables",
+                       description="Print one of the tables the aggregation writes next to the samples "
+                                   "(aggregating first if they are missing).")
+    p.add_argument("id", help="campaign id (or a unique prefix)")
+    p.add_argument("--table", choices=list(TABLE_COLUMNS), default="summary")
+    p.add_argument("--format", choices=FORMATS, default="table",
+                   help="table: fitted to the terminal; csv, json: every column, full precision; markdown")
+    p.add_argument("--sweep", type=int, metavar="K", help="only sweep point K")
+    _results(p)
+    p.set_defaults(run=run_show)
+
+    p = sub.add_parser("compare", help="what changed between two campaigns",
+                       description="Criteria failure probabilities, margins and availability of campaign A "
+                                   "beside B, with the changes that are statistically significant.")
+    p.add_argument("a", help="campaign id A (the reference, e.g. last night)")
+    p.add_argument("b", help="campaign id B")
+    p.add_argument("--all", action="store_true", help="every row, not only the significant changes")
+    p.add_argument("--format", choices=FORMATS, default="table")
+    _results(p)
+    p.set_defaults(run=run_compare)
+
+    p = sub.add_parser("validate", help="check a scenario without running it",
+                       description="Read the scenario, check every key, unit and value, plan its campaign "
+                                   "(samples, chunks, wind window) and analyse its nominal stability.")
+    p.add_argument("scenario", help="scenario TOML file")
+    p.add_argument("--store", metavar="DIR", help="wind-profile store (default: campaign.winds.store)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(run=run_validate)
+
+
+def run_list(args):
+    import pandas as pd
+    from dispersion.campaign.catalog import campaign_manifests, campaign_row
+
+    frame = pd.DataFrame([campaign_row(d, m) for d, m in campaign_manifests(args.results)],
+                         columns=["campaign_id", "scenario", "scenario_file", "samples", "design", "status", "chunks",
+                                  "chunks_done", "failed", "started", "duration_s", "aggregated"])
+    if args.json:
+        write_frame(frame, "json")
+    elif frame.empty:
+        print(f"no campaigns in {os.path.abspath(args.results)}")
+    else:
+        frame["started"] = frame.started.str.slice(0, 16).str.replace("T", " ")   # UTC, to the minute
+        write_frame(frame, "table", ["campaign_id", "status", "samples", "design", "started", "duration_s",
+                                     "scenario", "scenario_file"])
+    return 0
+
+
+def run_status(args):
+    from dispersion.campaign.catalog import campaign_manifests, campaign_row, find_campaign
+    from dispersion.campaign.results import read_manifest
+
+    if args.id:
+        d = find_campaign(args.results, args.id)
+        rows = [(d, read_manifest(d))]
+    else:
+        rows = [(d, m) for d, m in campaign_manifests(args.results) if campaign_row(d, m)["status"] != "complete"]
+    docs = [{**campaign_row(d, m), "errors": m.get("errors", {}), "error": m.get("error"),
+             "results_path": str(d)} for d, m in rows]
+    if args.json:
+        write_json(docs if not args.id else docs[0])
+        return 0
+    if not docs:
+        print("no running or unfinished campaigns")
+    for doc in docs:
+        done, total = doc["chunks_done"], doc["chunks"] or 0
+        print(f"{doc['campaign_id']}: {doc['status']}, {done}/{total} chunks"
+              + (f", {doc['failed']} failed" if doc["failed"] else "")
+              + f", {doc['samples']} samples, {cell(doc['duration_s'])} s"
+              + (", aggregated" if doc["aggregated"] else ""))
+        for chunk, error in sorted(doc["errors"].items(), key=lambda kv: int(kv[0])):
+            print(f"  chunk {chunk}: {error}")
+        if doc["error"] and doc["status"] != "complete":
+            print(f"  {doc['error']}")
+    failed = args.id and docs[0]["status"] in ("failed", "error")
+    return 1 if failed else 0
+
+
+def run_show(args):
+    import pandas as pd
+    from dispersion.aggregate.tables import campaign_tables
+    from dispersion.campaign.catalog import find_campaign
+    from dispersion.campaign.results import read_manifest
+
+    d = find_campaign(args.results, args.id)
+    manifest = read_manifest(d)
+    if args.table == "failures":
+        frame = pd.DataFrame([{"chunk": int(c), "error": e} for c, e in manifest.get("errors", {}).items()],
+                             columns=["chunk", "error"])
+    else:
+        tables = campaign_tables(d)
+        if args.table not in tables:
+            why = ("it flew no winds" if args.table == "availability" else "it analysed no condition")
+            print(f"dispersion: campaign {manifest['campaign_id']} has no {args.table} table ({why})", file=sys.stderr)
+            return 2
+        frame = tables[args.table]
+    if args.table == "ellipses":
+        frame = frame.assign(pair=[pair_name(x, y) for x, y in zip(frame.x, frame.y)])
+    if args.table == "failures" and frame.empty and args.format == "table":
+        print(f"{manifest['campaign_id']}: no failed chunks")
+        return 0
+    if args.sweep is not None and "sweep" in frame:
+        frame = frame[frame.sweep == args.sweep]
+    columns = TABLE_COLUMNS[args.table]
+    if "sweep" in frame and frame.sweep.nunique() > 1:
+        columns = ["sweep", *columns]
+    title = (f"{manifest['campaign_id']}: {args.table} ({manifest.get('total_samples')} samples, "
+             f"seed {manifest.get('seed')}, scenario {manifest.get('scenario_hash', '')[:12]})")
+    write_frame(frame, args.format, columns, title)
+    return 0
+
+
+def pair_name(x, y):
+    """``x / y`` with y's part in common with x left out: ``maxq.rigid_body.gain_db / phase_deg``."""
+    xs, ys = x.split("."), y.split(".")
+    common = 0
+    while common < min(len(xs), len(ys)) - 1 and xs[common] == ys[common]:
+        common += 1
+    return f"{x} / {'.'.join(ys[common:])}"
+
+
+def run_compare(args):
+    from dispersion.aggregate.compare import compare_tables
+    from dispersion.aggregate.tables import campaign_tables
+    from dispersion.campaign.catalog import find_campaign
+
+    da, db = find_campaign(args.results, args.a), find_campaign(args.results, args.b)
+    rows = compare_tables(campaign_tables(da), campaign_tables(db))
+    shown = rows if args.all or args.format in ("csv", "json") else rows[rows.significant]
+    if args.format == "table" and shown.empty:
+        print(f"{da.name} -> {db.name}: no significant change in {len(rows)} figures compared")
+        return 0
+    write_frame(shown, args.format, ["item", "a", "b", "change", "significant", "section", "sweep"],
+                f"{da.name} -> {db.name}: {int(rows.significant.sum())} significant changes of {len(rows)}")
+    return 0
+
+
+def run_validate(args):
+    from dispersion.campaign import prepare_campaign
+    from dispersion.stability.nominal import analyze_scenario
+
+    job, manifest = prepare_campaign(args.scenario, store=args.store)
+    sc, plan = job.scenario, job.plan
+    doc = analyze_scenario(sc)
+    out = {"scenario": sc.name, "file": str(sc.path), "content_hash": sc.content_hash,
+           "conditions": {c["name"]: "stable" if c["stable"] else "UNSTABLE" for c in doc["conditions"]},
+           "tolerances": len(sc.tolerances), "sweep_points": len(plan.sweeps),
+           "campaign": {"samples": plan.samples, "total_samples": manifest["total_samples"], "chunks": plan.chunks,
+                        "design": manifest["definition"]["design"], "seed": manifest["seed"],
+                        "flythrough": bool(plan.profiles), "profiles": plan.profiles,
+                        "conditions": manifest["definition"]["conditions"], "campaign_id": manifest["campaign_id"]}}
+    if args.json:
+        write_json(out)
+        return 0
+    c = out["campaign"]
+    con = console()
+    con.print(f"{out['file']}: valid. Scenario {out['scenario']} (sha256 {out['content_hash'][:12]}), "
+              f"{out['tolerances']} tolerances, {out['sweep_points']} sweep point(s).")
+    con.print("Nominal: " + ", ".join(f"{k} {v}" for k, v in out["conditions"].items()) + ".")
+    con.print(f"Campaign {c['campaign_id']}: {c['total_samples']} samples ({c['design']}, seed {c['seed']}) in "
+              f"{c['chunks']} chunks; stability at {', '.join(c['conditions']) or 'no condition'}"
+              + (f"; fly-through of {c['profiles']} wind profiles." if c["flythrough"] else "."))
+    return 0

@@ -1,0 +1,104 @@
+"""Tables on standard output: a terminal table, CSV, JSON or Markdown.
+
+The terminal table is rich's, fitted to the terminal (100 columns when not on one), with
+numbers to four significant figures; colour only on a terminal and never with ``NO_COLOR``
+(rich honours both). CSV and JSON carry every column at full precision, for machines.
+"""
+import json
+import math
+import sys
+
+import numpy as np
+
+FORMATS = ("table", "csv", "json", "markdown")
+
+#: the terminal table's first column folds onto more lines past this width
+NAME_WIDTH = 34
+
+
+def console(stream=None):
+    """A rich console on ``stream`` (standard output): its terminal's width, else 100 columns."""
+    from rich.console import Console
+    stream = stream or sys.stdout
+    tty = getattr(stream, "isatty", lambda: False)()
+    return Console(file=stream, width=None if tty else 100, highlight=False, soft_wrap=False)
+
+
+def cell(x):
+    """A value as a short string: 4 significant figures, '-' for missing."""
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "-"
+    if isinstance(x, (bool, np.bool_)):
+        return "yes" if x else "no"
+    if isinstance(x, (int, np.integer)):
+        return f"{x:d}"
+    if isinstance(x, (float, np.floating)):
+        return f"{x:.4g}".replace("e+0", "e").replace("e-0", "e-").replace("e+", "e")   # 1.516e5
+    return str(x)
+
+
+def _jsonable(x):
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, (np.floating, float)):
+        return None if not np.isfinite(x) else float(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    return x
+
+
+def records(frame):
+    """The rows of ``frame`` as JSON-ready dicts (NaN and infinities as null)."""
+    return [{k: _jsonable(v) for k, v in row.items()} for row in frame.to_dict(orient="records")]
+
+
+def write_frame(frame, fmt="table", columns=None, title=None, stream=None):
+    """Write ``frame`` in ``fmt``; ``columns`` picks and orders the terminal table's columns."""
+    stream = stream or sys.stdout
+    if fmt == "csv":
+        frame.to_csv(stream, index=False)
+    elif fmt == "json":
+        json.dump(records(frame), stream, indent=1)
+        stream.write("\n")
+    elif fmt == "markdown":
+        shown = frame[[c for c in (columns or frame.columns) if c in frame.columns]]
+        if title:
+            stream.write(f"**{title}**\n\n")
+        stream.write("| " + " | ".join(map(str, shown.columns)) + " |\n")
+        stream.write("|" + "|".join("---" for _ in shown.columns) + "|\n")
+        for row in shown.itertuples(index=False):
+            stream.write("| " + " | ".join(cell(v).replace("|", "\\|") for v in row) + " |\n")
+    elif fmt == "table":
+        _print_table(frame[[c for c in (columns or frame.columns) if c in frame.columns]], title, console(stream))
+    else:
+        raise ValueError(f"unknown format {fmt!r}")
+
+
+def _print_table(shown, title, con):
+    """Columns in order while they fit the console; the first (the row's name) folds past
+    :data:`NAME_WIDTH` characters; a caption says what was left out."""
+    from rich.table import Table
+    cells = {c: [cell(v) for v in shown[c]] for c in shown.columns}
+    widths = [max([len(str(c))] + [len(v) for v in cells[c]]) for c in shown.columns]
+    if widths:
+        widths[0] = min(widths[0], NAME_WIDTH)
+    keep = len(widths)
+    while keep > 1 and sum(widths[:keep]) + 2 * (keep - 1) > con.width:
+        keep -= 1
+    left = [str(c) for c in shown.columns[keep:]]
+    caption = f"not shown: {', '.join(left)} (--format csv or json has every column)" if left else None
+    t = Table(caption=caption, box=None, pad_edge=False, caption_justify="left", collapse_padding=True)
+    for i, name in enumerate(shown.columns[:keep]):
+        t.add_column(str(name), overflow="fold", no_wrap=i > 0, width=widths[i],
+                     justify="left" if i == 0 or shown[name].dtype == object else "right")
+    for j in range(len(shown)):
+        t.add_row(*(cells[c][j] for c in shown.columns[:keep]))
+    if title:
+        con.print(title, style="bold")
+    con.print(t)
+
+
+def write_json(doc, stream=None):
+    stream = stream or sys.stdout
+    json.dump(doc, stream, indent=1, default=_jsonable)
+    stream.write("\n")

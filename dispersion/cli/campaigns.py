@@ -1,4 +1,4 @@
-"""Reading campaigns: ``dispersion list``, ``status``, ``show``, ``compare`` and ``validate``.
+"""Reading campaigns: ``dispersion list``, ``status``, ``show``, ``report``, ``compare`` and ``validate``.
 
 Everything is read from the results directory (manifests and Parquet tables); a campaign
 that has samples but no tables is aggregated on first ``show``.
@@ -62,6 +62,16 @@ def register(sub):
     p.add_argument("--format", choices=FORMATS, default="table")
     _results(p)
     p.set_defaults(run=run_compare)
+
+    p = sub.add_parser("report", help="HTML report with plots of a campaign",
+                       description="Write one HTML page and its PNG figures: histograms of the criteria, "
+                                   "scatter plots with their 99.73 % ellipses, root clouds, Nyquist diagrams with "
+                                   "the zone of exclusion, availability by month, RSS against Monte Carlo.")
+    p.add_argument("id", help="campaign id (or a unique prefix)")
+    p.add_argument("--out", metavar="DIR", help="output directory (default: RESULTS/<id>/report)")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+    _results(p)
+    p.set_defaults(run=run_report)
 
     p = sub.add_parser("validate", help="check a scenario without running it",
                        description="Read the scenario, check every key, unit and value, plan its campaign "
@@ -176,6 +186,21 @@ def run_compare(args):
         return 0
     write_frame(shown, args.format, ["item", "a", "b", "change", "significant", "section", "sweep"],
                 f"{da.name} -> {db.name}: {int(rows.significant.sum())} significant changes of {len(rows)}")
+    return 0
+
+
+def run_report(args):
+    from dispersion.campaign.catalog import find_campaign
+    from dispersion.campaign.progress import Steps
+    from dispersion.report.campaign import REPORT_STEPS, write_report
+
+    d = find_campaign(args.results, args.id)
+    steps = Steps("report", len(REPORT_STEPS), quiet=args.quiet)
+    try:
+        page = write_report(d, args.out, progress=steps)
+    finally:
+        steps.close()
+    print(page.resolve())
     return 0
 
 

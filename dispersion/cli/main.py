@@ -43,3 +43,8 @@ def main(argv=None):
     except BrokenPipeError:                      # output piped into head and closed
         sys.stderr.close()
         return 0
+    except Exception as e:                       # a bug: still one line, the traceback on request
+        if args.debug:
+            raise
+        print(f"dispersion: internal error: {type(e).__name__}: {e} (--debug shows where)", file=sys.stderr)
+        return 1

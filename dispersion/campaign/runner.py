@@ -77,11 +77,12 @@ class CampaignResult:
 
 
 def prepare_campaign(scenario_path, samples=None, seed=None, design=None, chunk_size=None, results="results",
-                     name=None, store=None, timeout_s=None, retries=None):
+                     name=None, store=None, timeout_s=None, retries=None, winds=None):
     """The job of a campaign and its manifest (nothing is run or written).
 
     Parameters override the scenario's ``[campaign]`` table; ``store`` overrides
-    ``campaign.winds.store``.
+    ``campaign.winds.store`` and ``winds`` (a :class:`~dispersion.scenario.campaign.WindWindow`)
+    the whole ``[campaign.winds]`` table.
 
     Returns
     -------
@@ -89,7 +90,7 @@ def prepare_campaign(scenario_path, samples=None, seed=None, design=None, chunk_
     """
     sc = read_scenario(scenario_path)
     over = {k: v for k, v in dict(samples=samples, seed=seed, design=design, timeout_s=timeout_s,
-                                  retries=retries).items() if v is not None}
+                                  retries=retries, winds=winds).items() if v is not None}
     camp = dataclasses.replace(sc.campaign, **over)
     if camp.samples < 1:
         raise CampaignError(f"--samples must be at least 1, got {camp.samples}")
@@ -172,7 +173,7 @@ def run_campaign(scenario_path, samples=None, seed=None, design=None, chunk_size
     chunk_task : callable
         ``chunk_task(job, chunk)``, the task run per chunk (:func:`~dispersion.campaign.chunk.run_chunk`).
     **overrides
-        ``timeout_s``, ``retries``.
+        ``timeout_s``, ``retries``, ``winds`` (see :func:`prepare_campaign`).
 
     Returns
     -------

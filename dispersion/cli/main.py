@@ -11,7 +11,7 @@ from dispersion.errors import DispersionError
 
 
 def build_parser():
-    from dispersion.cli import analyze, campaigns, fly, submit, winds
+    from dispersion.cli import analyze, campaigns, fly, go_nogo, submit, winds
 
     parser = argparse.ArgumentParser(
         prog="dispersion",
@@ -23,6 +23,7 @@ def build_parser():
     fly.register(sub)
     submit.register(sub)
     campaigns.register(sub)
+    go_nogo.register(sub)
     winds.register(sub)
     return parser
 

@@ -9,6 +9,7 @@ byte-identical when the same campaign is aggregated again.
 The kernels (stability, fly-through) are imported by the functions that run them, so
 that reading tables (``dispersion show``) does not wait seconds for their imports.
 """
+import functools
 import json
 from pathlib import Path
 
@@ -63,8 +64,14 @@ def samples_dataset(parts):
     """The parts as one ``pyarrow.dataset``, fragments in chunk order, on their unified schema:
     a column a part lacks (a mode no sample of that chunk had, in campaigns written before
     every chunk carried every mode) reads as missing values."""
-    schema = pa.unify_schemas([pq.read_schema(p) for p in parts])
-    return ds.dataset([str(p) for p in parts], schema=schema, format="parquet")
+    return _dataset(tuple((str(p), Path(p).stat().st_mtime_ns) for p in parts))
+
+
+@functools.lru_cache(maxsize=8)
+def _dataset(files):
+    # keyed by path and modification time: a part rewritten since is read again
+    schema = pa.unify_schemas([pq.read_schema(p) for p, _ in files])
+    return ds.dataset([p for p, _ in files], schema=schema, format="parquet")
 
 
 def read_columns(parts, columns):

@@ -84,6 +84,11 @@ def regression_shares(x, y):
     """Each input's share of the variance of ``y`` from the samples: squared standardised
     regression coefficients (for independent inputs they sum to the R^2 of the linear fit).
 
+    The fit solves the standardised normal equations ``R beta = r`` (R the inputs' sample
+    correlation matrix, r their correlations with y): one pass over the samples, where a
+    least-squares solve on the whole (N, n) array costs a decomposition of it. An input that
+    does not vary has no share (0).
+
     Parameters
     ----------
     x : ndarray, (N, n)
@@ -95,11 +100,20 @@ def regression_shares(x, y):
     r2 : float
     """
     ok = np.isfinite(y) & np.all(np.isfinite(x), axis=1)
-    x, y = x[ok], y[ok]
-    if y.size <= x.shape[1] + 1 or y.std() == 0:
-        return np.full(x.shape[1], np.nan), np.nan
-    zx = (x - x.mean(axis=0)) / x.std(axis=0)
-    zy = (y - y.mean()) / y.std()
-    beta, *_ = np.linalg.lstsq(zx, zy, rcond=None)
-    r2 = 1.0 - np.mean((zy - zx @ beta) ** 2)
-    return beta * beta, float(r2)
+    if not ok.all():
+        x, y = x[ok], y[ok]
+    n, m = x.shape
+    if n <= m + 1:
+        return np.full(m, np.nan), np.nan
+    dx, dy = x - x.mean(axis=0), y - y.mean()
+    sx, sy = np.sqrt(np.einsum("ij,ij->j", dx, dx) / n), np.sqrt(dy @ dy / n)
+    if sy == 0:
+        return np.full(m, np.nan), np.nan
+    live = sx > 0
+    dx, sx = dx[:, live], sx[live]
+    R = (dx.T @ dx) / n / np.outer(sx, sx)
+    r = (dx.T @ dy) / n / (sx * sy)
+    beta = np.linalg.lstsq(R, r, rcond=None)[0]
+    shares = np.zeros(m)
+    shares[live] = beta * beta
+    return shares, float(beta @ r)

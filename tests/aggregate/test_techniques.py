@@ -46,3 +46,19 @@ def test_eq198_mean_shift_of_a_quadratic():
     value, d1, d2 = sensitivities(phi, [3.0], [0.5])
     mean, std, _ = rss(value, d1, d2, [0.5])
     assert mean[0] == pytest.approx(9.25, rel=1e-9) and std[0] == pytest.approx(3.0, rel=1e-9)
+
+
+def test_regression_shares_against_least_squares():
+    """The normal-equation shares equal an independent least-squares fit on the standardised
+    samples (numpy's SVD solver) to rounding, with noise (R^2 < 1), correlated inputs and one
+    input that never varies (share 0)."""
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=(5000, 4)) @ np.array([[1, 0.3, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 0.0]])
+    x[:, 3] = 2.0
+    y = 3 * x[:, 0] - x[:, 1] + 0.5 * x[:, 2] + rng.normal(size=5000)
+    shares, r2 = regression_shares(x, y)
+    z = (x[:, :3] - x[:, :3].mean(0)) / x[:, :3].std(0)
+    zy = (y - y.mean()) / y.std()
+    beta = np.linalg.lstsq(z, zy, rcond=None)[0]
+    assert shares[:3] == pytest.approx(beta**2, rel=1e-10) and shares[3] == 0
+    assert r2 == pytest.approx(1 - np.mean((zy - z @ beta) ** 2), rel=1e-10)

@@ -1,19 +1,21 @@
 """Designs of experiments: the uniforms every draw of a campaign comes from, and their seeds.
 
-A campaign's seed and a chunk's index fix that chunk's draws
-(``SeedSequence(seed, spawn_key=(chunk,))``), so the numbers are the same
-bit for bit however many workers run the chunks, in whatever order, and on a
-resume. Campaign-wide draws have streams of their own: the Sobol scrambling
-(the seed alone), the vehicles of an exhaustive wind design (key ``VEHICLES``)
-and the permutation of a draw of profiles without replacement (``PROFILES``).
+Sample ``i`` of a stream takes its uniforms from block ``i // BLOCK`` of the stream, whose
+generator is ``SeedSequence(seed, spawn_key=key + (block,))``: the numbers depend on the
+seed and the sample's index alone, so they are the same bit for bit however the campaign
+is cut into chunks, however many workers run them, in whatever order, and on a resume.
+The streams: ``SAMPLES`` (each sample's vehicle, gust and profile draws), ``VEHICLES``
+(the vehicles of an exhaustive wind design), ``GUSTS`` + (profile key,) (the gusts of an
+exhaustive design, per profile) and ``PROFILES`` (the permutation of a draw of profiles
+without replacement).
 
 * ``mc``: independent uniforms;
-* ``lhs``: a Latin hypercube of each chunk (``scipy.stats.qmc.LatinHypercube``):
-  stratified within the chunk, and a Latin hypercube of the campaign when it is
-  one chunk;
-* ``sobol``: one scrambled Sobol sequence for the campaign
-  (``scipy.stats.qmc.Sobol``), each chunk its slice of it; its balance holds
-  for power-of-two sizes and starts, which the default chunk sizes are.
+* ``lhs``: a Latin hypercube of each block of ``min(BLOCK, samples)`` samples
+  (``scipy.stats.qmc.LatinHypercube``): the whole campaign's when it has ``BLOCK`` samples
+  or fewer;
+* ``sobol``: one scrambled Sobol sequence per stream (``scipy.stats.qmc.Sobol``), each
+  chunk its slice of it; its balance holds for power-of-two sizes and starts, which the
+  default chunk sizes are.
 """
 import warnings
 
@@ -26,8 +28,11 @@ DESIGNS = ("mc", "lhs", "sobol")
 EDGE = 2.0 ** -53
 
 
-#: spawn keys of the campaign-wide streams; a chunk's key is ``(chunk,)``, one element long, so never one of these
-VEHICLES, PROFILES = (0, 1), (0, 2)
+#: spawn keys of the streams (module notes); blocks append their index, profiles their key
+SAMPLES, VEHICLES, PROFILES, GUSTS = (1,), (0, 1), (0, 2), (0, 3)
+
+#: samples per block of a stream
+BLOCK = 1024
 
 
 def rng(seed, key=()):
@@ -35,7 +40,7 @@ def rng(seed, key=()):
     return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=tuple(key)))
 
 
-def design_uniforms(design, seed, key, start, n, dims):
+def design_uniforms(design, seed, key, start, n, dims, total=None):
     """Uniforms of samples ``start .. start + n - 1`` of stream ``key``.
 
     Parameters
@@ -44,26 +49,28 @@ def design_uniforms(design, seed, key, start, n, dims):
     seed : int
         The campaign seed.
     key : tuple of int
-        ``(chunk,)`` for a chunk's samples, or a campaign-wide stream.
+        The stream (module notes).
     start, n : int
-        The first sample (its index in the stream's Sobol sequence) and how many.
+        The first sample (its index in the stream) and how many.
     dims : int
         Number of independent inputs.
+    total : int, optional
+        Samples in the stream: an LHS block is ``min(BLOCK, total)`` samples.
 
     Returns
     -------
     ndarray, (n, dims)
         In [EDGE, 1 - EDGE].
     """
-    if dims == 0:
-        return np.empty((n, 0))
-    if design == "mc":
-        u = rng(seed, key).random((n, dims))
-    elif design == "lhs":
-        u = qmc.LatinHypercube(dims, rng=rng(seed, key)).random(n)
+    if dims == 0 or n == 0:
+        return np.empty((n, dims))
+    if design in ("mc", "lhs"):
+        size = BLOCK if design == "mc" else min(BLOCK, total or BLOCK)
+        first, last = start // size, (start + n - 1) // size
+        u = np.concatenate([_block(design, rng(seed, (*key, b)), size, dims) for b in range(first, last + 1)])
+        u = u[start - first * size:start - first * size + n]
     elif design == "sobol":
-        # one sequence per stream: a chunk's key only picks its slice
-        engine = qmc.Sobol(dims, scramble=True, rng=rng(seed, () if len(key) == 1 else key))
+        engine = qmc.Sobol(dims, scramble=True, rng=rng(seed, key))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)     # balance warning for sizes that are not powers of 2
             if start:
@@ -72,3 +79,7 @@ def design_uniforms(design, seed, key, start, n, dims):
     else:
         raise ValueError(f"unknown design {design!r}; expected one of {', '.join(DESIGNS)}")
     return np.clip(u, EDGE, 1.0 - EDGE)
+
+
+def _block(design, generator, size, dims):
+    return generator.random((size, dims)) if design == "mc" else qmc.LatinHypercube(dims, rng=generator).random(size)

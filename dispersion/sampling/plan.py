@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dispersion.errors import ModelError
-from dispersion.sampling.design import PROFILES, VEHICLES, design_uniforms, rng
+from dispersion.sampling.design import PROFILES, SAMPLES, VEHICLES, design_uniforms, rng
 from dispersion.sampling.distributions import Variate, _sigma, draw, variates, variates_to_parameters
 
 #: gust inputs drawn from uniforms, in design-column order
@@ -156,15 +156,15 @@ class ChunkDraws:
 def draw_chunk(plan, chunk, conditions):
     """The draws of chunk ``chunk`` (module notes); ``conditions`` maps names to Condition."""
     sweep, start, n = plan.chunk_range(chunk)
-    local = chunk % plan.chunks_per_sweep
     sample_id = np.arange(start, start + n)
     exhaustive = plan.profile_draw == "exhaustive" and plan.profiles
     n_gust = len(GUST_COLUMNS) if plan.gust else 0
     n_profile = 1 if plan.profiles and plan.profile_draw == "replacement" else 0
     n_vehicle = 0 if exhaustive else len(plan.columns)
-    u = design_uniforms(plan.design, plan.seed, (local,), start, n, n_vehicle + n_gust + n_profile)
+    u = design_uniforms(plan.design, plan.seed, SAMPLES, start, n, n_vehicle + n_gust + n_profile, plan.samples)
     if exhaustive:        # the same per_profile vehicles fly through every profile
-        vehicles = design_uniforms(plan.design, plan.seed, VEHICLES, 0, plan.per_profile, len(plan.columns))
+        vehicles = design_uniforms(plan.design, plan.seed, VEHICLES, 0, plan.per_profile, len(plan.columns),
+                                   plan.per_profile)
         u_vehicle = vehicles[sample_id % plan.per_profile]
     else:
         u_vehicle = u[:, :n_vehicle]

@@ -90,6 +90,14 @@ def test_embedded_cluster_gives_the_in_process_numbers(tmp_path):
     assert zone.semi_minor == pytest.approx(zone.analytic_semi_minor, rel=0.05)
 
 
+@pytest.mark.parametrize("scenario, samples, chunks", [(RIGID, 1500, (1500, 250, 1024)), (ATLAS, 36, (36, 7))])
+def test_the_chunking_does_not_change_the_numbers(scenario, samples, chunks):
+    """Draws come from fixed blocks of the sample index, and the kernels compute each sample
+    alone: every column but ``chunk`` is the same bit for bit whatever the chunk size."""
+    frames = [reference(scenario, samples=samples, chunk_size=c, seed=3).drop(columns="chunk") for c in chunks]
+    assert all(f.equals(frames[0]) for f in frames[1:])
+
+
 def test_resume_computes_only_missing_or_invalid_chunks(tmp_path, cluster):
     kw = dict(samples=4000, chunk_size=1000, seed=3, results=tmp_path, name="resume")
     first = run_campaign(RIGID, scheduler=cluster, progress=False, **kw)

@@ -29,27 +29,40 @@ def plan_of(campaign=None, samples=5000, chunk=1000, profiles=0, **kw):
     return sc, sample_plan(sc, sc.campaign, samples, chunk, profiles)
 
 
-def test_mc_draws_depend_on_seed_and_chunk_only():
-    """SeedSequence(seed, spawn_key=(chunk,)) is the chunk's stream, whatever else runs."""
-    u = design_uniforms("mc", 7, (3,), 3000, 1000, 4)
-    expected = np.random.default_rng(np.random.SeedSequence(7, spawn_key=(3,))).random((1000, 4))
-    assert np.array_equal(u, expected)
-    assert not np.array_equal(u, design_uniforms("mc", 7, (2,), 2000, 1000, 4))
+def test_mc_draws_depend_on_seed_and_sample_index_only():
+    """Sample i's uniforms are row i % 1024 of SeedSequence(seed, spawn_key=key + (i // 1024,)),
+    whatever the chunks around it."""
+    u = design_uniforms("mc", 7, (1,), 3000, 1000, 4)
+    blocks = [np.random.default_rng(np.random.SeedSequence(7, spawn_key=(1, b))).random((1024, 4)) for b in (2, 3)]
+    assert np.array_equal(u, np.concatenate(blocks)[3000 - 2048:4000 - 2048])
+    assert not np.array_equal(u, design_uniforms("mc", 7, (1,), 2000, 1000, 4))
+
+
+@pytest.mark.parametrize("design", ["mc", "lhs", "sobol"])
+def test_any_chunking_gives_the_same_draws(design):
+    whole = design_uniforms(design, 11, (1,), 0, 5000, 5, 5000)
+    for size in (1, 7, 256, 1000, 1024, 3000):
+        parts = np.concatenate([design_uniforms(design, 11, (1,), s, min(size, 5000 - s), 5, 5000)
+                                for s in range(0, 5000, size)])
+        assert np.array_equal(whole, parts), size
 
 
 def test_sobol_chunks_are_slices_of_one_sequence():
-    whole = design_uniforms("sobol", 11, (0,), 0, 1024, 5)
-    parts = np.concatenate([design_uniforms("sobol", 11, (c,), 256 * c, 256, 5) for c in range(4)])
+    whole = design_uniforms("sobol", 11, (1,), 0, 1024, 5)
+    parts = np.concatenate([design_uniforms("sobol", 11, (1,), 256 * c, 256, 5) for c in range(4)])
     assert np.array_equal(whole, parts)
     # scrambled Sobol' points beat plain random points on discrepancy (scipy's own measure)
     random = np.random.default_rng(0).random((1024, 5))
     assert qmc.discrepancy(whole) < 0.2 * qmc.discrepancy(random)
 
 
-def test_lhs_has_one_point_per_stratum_in_each_chunk():
-    u = design_uniforms("lhs", 5, (2,), 0, 200, 3)
+def test_lhs_has_one_point_per_stratum_in_each_block():
+    u = design_uniforms("lhs", 5, (1,), 0, 200, 3, 200)          # a campaign of 200: one hypercube
     for j in range(3):
         assert np.array_equal(np.sort(np.floor(u[:, j] * 200)), np.arange(200))
+    u = design_uniforms("lhs", 5, (1,), 0, 3000, 3, 3000)        # blocks of 1024
+    for j in range(3):
+        assert np.array_equal(np.sort(np.floor(u[1024:2048, j] * 1024)), np.arange(1024))
 
 
 def test_same_vehicle_at_every_condition_and_declared_laws():

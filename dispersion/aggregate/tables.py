@@ -509,6 +509,14 @@ def _flythrough_outputs(sc, p, winds):
     return {k: v for k, v in cols.items() if "_time" not in k and "_altitude" not in k}
 
 
+def _float_columns(table):
+    """A pyarrow table's columns as one (rows, columns) float array, missing values NaN."""
+    out = np.empty((table.num_rows, table.num_columns))
+    for j, col in enumerate(table.columns):
+        out[:, j] = col.to_numpy(zero_copy_only=False).astype(float)
+    return out
+
+
 def _level_rows(phi, var, name, sweep, pid, parts, gusts, rss_rows, share_rows, memory_mb=128):
     """The three levels of phi's outputs beside the campaign's samples (through profile ``pid``, if
     any), the samples' outputs read a group at a time within ``memory_mb``."""
@@ -519,12 +527,12 @@ def _level_rows(phi, var, name, sweep, pid, parts, gusts, rss_rows, share_rows, 
     low, high = worst_case(phi, nominal, half, d1)
     where = (ds.field("sweep") == sweep) & ((ds.field("profile_id") == pid) if pid else True)
     dataset = samples_dataset(parts)
-    x = dataset.to_table(columns=[f"input.{name}.{v.name}" for v in var], filter=where).to_pandas().to_numpy(float)
+    x = _float_columns(dataset.to_table(columns=[f"input.{name}.{v.name}" for v in var], filter=where))
     per_group = max(1, int(memory_mb * 2**20 // (8 * max(len(x), 1))))
     for g in range(0, len(phi.outputs), per_group):
-        frame = dataset.to_table(columns=phi.outputs[g:g + per_group], filter=where).to_pandas()
+        group = _float_columns(dataset.to_table(columns=phi.outputs[g:g + per_group], filter=where))
         for j, out in enumerate(phi.outputs[g:g + per_group], start=g):
-            y = frame[out].to_numpy(float)
+            y = group[:, j - g]
             n, mc_mean, mc_std, mc_min, mc_max = moments(y)
             rss_rows.append({"sweep": sweep, "output": out, "profile_id": pid, "nominal": value[j],
                              "rss_mean": mean[j], "rss_std": std[j], "worst_low": low[j], "worst_high": high[j],

@@ -16,20 +16,23 @@ Columns (SI units and radians; the part's metadata has each column's unit):
 * ``passed``: stable at every analysed condition and every loads criterion met.
 """
 import ctypes
+import json
 import os
 import signal
 import threading
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
+import pyarrow.parquet as pq
 
-from dispersion.campaign.results import failure_path, part_is_valid, write_part
+from dispersion.campaign.results import META_KEY, failure_path, part_is_valid, write_parquet, write_part
 from dispersion.errors import DispersionError
 from dispersion.loads import add_gusts, condition_reference, dispersion_factors, fly_through, in_plane_winds
 from dispersion.loads.trajectory import relative_paths
-from dispersion.sampling.plan import draw_chunk
+from dispersion.sampling.plan import draw_samples
 from dispersion.scenario.load import parameter_dimension
 from dispersion.stability.analysis import stability_analysis
 from dispersion.units import UnitSystem
@@ -50,6 +53,7 @@ class CampaignJob:
 
     ``profiles`` are the wind window's ids in the plan's order and ``partitions`` their
     ``(station, month)``, so that a chunk reads only the store files of its own profiles.
+    ``cache``: the directory of the profile cache of an exhaustive wind draw (:func:`cached_table`).
     """
 
     campaign_id: str
@@ -62,6 +66,7 @@ class CampaignJob:
     partitions: tuple
     timeout_s: float
     provenance: dict
+    cache: object = None
 
 
 def tune_allocator():
@@ -95,11 +100,21 @@ def run_chunk(job, chunk):
 
 def chunk_table(job, chunk):
     """The chunk's samples as a pyarrow Table, and the unit of each column."""
+    plan = job.plan
+    sweep, start, n = plan.chunk_range(chunk)
+    ids = np.arange(start, start + n)
+    if job.cache is not None:
+        table, units = cached_table(job, sweep, ids)
+    else:
+        table, units = samples_table(job, draw_samples(plan, sweep, ids, job.scenario.conditions))
+    return table.add_column(1, "chunk", pa.array(np.full(n, chunk, np.int32))), units
+
+
+def samples_table(job, d):
+    """The columns of the drawn samples ``d`` (module notes, all but ``chunk``) and their units."""
     sc, plan = job.scenario, job.plan
-    d = draw_chunk(plan, chunk, sc.conditions)
     n = d.sample_id.size
-    cols = {"sample_id": d.sample_id.astype(np.int64), "chunk": np.full(n, chunk, np.int32),
-            "sweep": np.full(n, d.sweep, np.int32)}
+    cols = {"sample_id": d.sample_id.astype(np.int64), "sweep": np.full(n, d.sweep, np.int32)}
     units = {}
     passed = np.ones(n, bool)
     for key, value in d.inputs.items():
@@ -117,6 +132,53 @@ def chunk_table(job, chunk):
         passed &= out["loads.passed"]
     cols["passed"] = passed
     return pa.table(cols), units
+
+
+def cached_table(job, sweep, ids):
+    """Samples ``ids`` of an exhaustive wind draw, each profile's vehicles computed once.
+
+    A (profile, vehicle) sample depends on the campaign's vehicles and gusts and on the
+    profile alone (:func:`~dispersion.sampling.plan.draw_samples`), so the rows of a profile
+    are kept under ``job.cache`` (keyed by everything else that shapes them) and a later
+    campaign with more profiles in its window computes only the new ones. The cached rows
+    carry the vehicle index as ``sample_id``; the campaign's own is set here.
+    """
+    plan = job.plan
+    per = plan.per_profile
+    prof = ids // per
+    tables, units = {}, None
+    for p in np.unique(prof):
+        got = read_cached_profile(job, sweep, int(p))
+        if got is not None:
+            tables[int(p)], units = got
+    missing = [int(p) for p in np.unique(prof) if int(p) not in tables]
+    if missing:
+        every = np.concatenate([p * per + np.arange(per) for p in missing])
+        fresh, units = samples_table(job, draw_samples(plan, sweep, every, job.scenario.conditions))
+        fresh = fresh.set_column(0, "sample_id", pa.array(np.tile(np.arange(per, dtype=np.int64), len(missing))))
+        for j, p in enumerate(missing):
+            tables[p] = fresh.slice(j * per, per)
+            write_parquet(cache_path(job, sweep, p), tables[p], {"cache": job.cache, "units": units})
+    pieces = [tables[int(p)].slice(int(ids[prof == p][0] - p * per), int((prof == p).sum())) for p in np.unique(prof)]
+    table = pa.concat_tables(pieces)
+    return table.set_column(0, "sample_id", pa.array(ids.astype(np.int64))), units
+
+
+def cache_path(job, sweep, p):
+    return Path(job.cache) / f"sweep-{sweep}" / f"{job.profiles[p]}.parquet"
+
+
+def read_cached_profile(job, sweep, p):
+    """The cached rows of profile ``p`` and their units, or None (absent, or not of this cache)."""
+    path = cache_path(job, sweep, p)
+    try:
+        meta = json.loads(pq.read_schema(path).metadata[META_KEY])
+        if meta.get("cache") != job.cache:
+            return None
+        table = pq.read_table(path)
+    except (OSError, KeyError, ValueError, pa.ArrowException):
+        return None
+    return (table, meta["units"]) if table.num_rows == job.plan.per_profile else None
 
 
 def input_unit(key):

@@ -118,7 +118,8 @@ def prepare_campaign(scenario_path, samples=None, seed=None, design=None, chunk_
                  CHUNK_FLYTHROUGH if camp.flythrough else CHUNK_STABILITY)
     if chunk < 1:
         raise CampaignError(f"--chunk-size must be at least 1, got {chunk}")
-    plan = sample_plan(sc, camp, camp.samples, chunk, 0 if window is None else len(window))
+    plan = sample_plan(sc, camp, camp.samples, chunk, 0 if window is None else len(window),
+                       () if window is None else tuple(window.profile_id))
     plan = dataclasses.replace(plan, chunk_size=min(chunk, plan.samples))
     definition = {
         "scenario_hash": sc.content_hash, "scenario": sc.name, "seed": camp.seed, "samples": plan.samples,
@@ -139,11 +140,12 @@ def prepare_campaign(scenario_path, samples=None, seed=None, design=None, chunk_
     job = CampaignJob(campaign_id, str(directory), definition_hash, sc, plan, wind_store,
                       () if window is None else tuple(window.profile_id),
                       () if window is None else tuple(zip(window.station, window.month.astype(int))),
-                      float(camp.timeout_s), provenance)
+                      float(camp.timeout_s), provenance, profile_cache(results, definition, wind_store))
     manifest = {"campaign_id": campaign_id, **provenance, "definition_hash": definition_hash,
                 "limits": _limits(sc, camp),
                 "definition": definition, "wind_store": None if wind_store is None else str(wind_store.root),
                 "samples_per_sweep": plan.samples, "total_samples": plan.samples * len(plan.sweeps),
+                "profile_cache": job.cache,
                 "chunks": plan.chunks, "retries": camp.retries, "timeout_s": camp.timeout_s}
     return job, manifest
 
@@ -220,6 +222,19 @@ def run_campaign(scenario_path, samples=None, seed=None, design=None, chunk_size
     write_manifest(directory, manifest)
     return CampaignResult(job.campaign_id, directory, manifest["total_samples"], final,
                           {int(k): v for k, v in errors.items()}, computed, time.monotonic() - t0, busy)
+
+
+def profile_cache(results, definition, wind_store):
+    """The cache of an exhaustive wind draw's per-profile rows (:func:`~dispersion.campaign.chunk.cached_table`),
+    keyed by everything that shapes a (profile, vehicle) sample but the window; None otherwise."""
+    winds = definition["winds"]
+    if not winds or winds["draw"] != "exhaustive":
+        return None
+    keep = {k: definition[k] for k in ("scenario_hash", "seed", "design", "sweeps", "conditions", "package_version",
+                                       "gust")}
+    keep.update(per_profile=winds["per_profile"], store=str(wind_store.root))
+    key = hashlib.sha256(json.dumps(keep, sort_keys=True, default=list).encode()).hexdigest()[:16]
+    return str(Path(results).resolve() / ".profile-cache" / key)
 
 
 def previous_manifest(job, manifest):

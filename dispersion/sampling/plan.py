@@ -8,13 +8,14 @@ point of their grid is a sub-campaign of N samples, and every sub-campaign
 reuses the same draws (common random numbers), so that the difference between
 two sweep points is the swept parameter's effect alone.
 """
+import hashlib
 import itertools
 from dataclasses import dataclass
 
 import numpy as np
 
 from dispersion.errors import ModelError
-from dispersion.sampling.design import PROFILES, SAMPLES, VEHICLES, design_uniforms, rng
+from dispersion.sampling.design import GUSTS, PROFILES, SAMPLES, VEHICLES, design_uniforms, rng
 from dispersion.sampling.distributions import Variate, _sigma, draw, variates, variates_to_parameters
 
 #: gust inputs drawn from uniforms, in design-column order
@@ -44,6 +45,10 @@ class SamplePlan:
         ``replacement``, ``without_replacement`` or ``exhaustive``.
     per_profile : int
         Exhaustive draw: vehicles per profile (N = profiles x per_profile).
+    profile_keys : tuple of int
+        A key per profile of the window, from its id (:func:`profile_key`): an exhaustive
+        draw's gusts come from a stream of the profile's own, so that a (profile, vehicle)
+        sample is the same whatever other profiles the window holds.
     """
 
     design: str
@@ -58,6 +63,7 @@ class SamplePlan:
     profiles: int
     profile_draw: str
     per_profile: int
+    profile_keys: tuple = ()
 
     @property
     def chunks_per_sweep(self):
@@ -74,7 +80,12 @@ class SamplePlan:
         return sweep, start, min(self.chunk_size, self.samples - start)
 
 
-def sample_plan(scenario, campaign, samples, chunk_size, profiles):
+def profile_key(profile_id):
+    """A stream key of a profile: 60 bits of the hash of its id."""
+    return int(hashlib.sha256(str(profile_id).encode()).hexdigest()[:15], 16)
+
+
+def sample_plan(scenario, campaign, samples, chunk_size, profiles, profile_ids=()):
     """The :class:`SamplePlan` of a scenario's campaign.
 
     Parameters
@@ -85,6 +96,8 @@ def sample_plan(scenario, campaign, samples, chunk_size, profiles):
     samples, chunk_size : int
     profiles : int
         Size of the wind window (0 without a fly-through).
+    profile_ids : sequence of str
+        The window's profile ids, in its order (for :attr:`SamplePlan.profile_keys`).
 
     Raises
     ------
@@ -116,7 +129,8 @@ def sample_plan(scenario, campaign, samples, chunk_size, profiles):
         gust = {k: _variate(f"gust.{k}", d) for k, d in campaign.gust.items() if k in GUST_COLUMNS[:3]}
         gust.update(plane=campaign.gust["plane"], sign=campaign.gust["sign"])
     return SamplePlan(campaign.design, campaign.seed, samples, chunk_size, columns, conds, scenario.correlations,
-                      sweeps, gust, profiles if campaign.flythrough else 0, draw_kind, per)
+                      sweeps, gust, profiles if campaign.flythrough else 0, draw_kind, per,
+                      tuple(profile_key(p) for p in profile_ids) if campaign.flythrough else ())
 
 
 def _variate(name, d):
@@ -156,18 +170,35 @@ class ChunkDraws:
 def draw_chunk(plan, chunk, conditions):
     """The draws of chunk ``chunk`` (module notes); ``conditions`` maps names to Condition."""
     sweep, start, n = plan.chunk_range(chunk)
-    sample_id = np.arange(start, start + n)
+    return draw_samples(plan, sweep, np.arange(start, start + n), conditions)
+
+
+def draw_samples(plan, sweep, sample_id, conditions):
+    """The draws of samples ``sample_id`` of sweep point ``sweep``: any ids of an exhaustive
+    wind draw, else a contiguous range."""
+    n = sample_id.size
     exhaustive = plan.profile_draw == "exhaustive" and plan.profiles
     n_gust = len(GUST_COLUMNS) if plan.gust else 0
     n_profile = 1 if plan.profiles and plan.profile_draw == "replacement" else 0
-    n_vehicle = 0 if exhaustive else len(plan.columns)
-    u = design_uniforms(plan.design, plan.seed, SAMPLES, start, n, n_vehicle + n_gust + n_profile, plan.samples)
-    if exhaustive:        # the same per_profile vehicles fly through every profile
+    if exhaustive:        # the same per_profile vehicles fly through every profile, each with its own gusts
         vehicles = design_uniforms(plan.design, plan.seed, VEHICLES, 0, plan.per_profile, len(plan.columns),
                                    plan.per_profile)
-        u_vehicle = vehicles[sample_id % plan.per_profile]
+        prof, k = np.divmod(sample_id, plan.per_profile)
+        u_vehicle = vehicles[k]
+        g = np.empty((n, n_gust))
+        if n_gust:
+            for p in np.unique(prof):                 # profiles of the batch, not samples
+                rows = prof == p
+                key = plan.profile_keys[p] if plan.profile_keys else int(p)
+                g[rows] = design_uniforms(plan.design, plan.seed, (*GUSTS, key), 0, plan.per_profile, n_gust,
+                                          plan.per_profile)[k[rows]]
     else:
-        u_vehicle = u[:, :n_vehicle]
+        start = int(sample_id[0]) if n else 0
+        if n and not np.array_equal(sample_id, np.arange(start, start + n)):
+            raise ValueError("samples of a non-exhaustive draw are drawn as a contiguous range")
+        u = design_uniforms(plan.design, plan.seed, SAMPLES, start, n, len(plan.columns) + n_gust + n_profile,
+                            plan.samples)
+        u_vehicle, g = u[:, :len(plan.columns)], u[:, len(plan.columns):len(plan.columns) + n_gust]
     params, inputs = {}, {}
     for name, var in plan.conditions.items():
         cols = [plan.columns.index(v.name) for v in var]
@@ -177,7 +208,6 @@ def draw_chunk(plan, chunk, conditions):
     inputs.update({f"sweep.{path}": np.full(n, value) for path, value in plan.sweeps[sweep].items()})
     gust = None
     if plan.gust:
-        g = u[:, n_vehicle:n_vehicle + n_gust]
         gust = {k: plan.gust[k].ppf(g[:, i]) for i, k in enumerate(GUST_COLUMNS[:3])}
         gust["yaw"] = {"yaw": np.ones(n, bool), "pitch": np.zeros(n, bool)}.get(plan.gust["plane"], g[:, 3] < 0.5)
         gust["sign"] = {"positive": np.ones(n), "negative": -np.ones(n)}.get(

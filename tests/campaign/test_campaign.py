@@ -198,3 +198,37 @@ def test_cli_submit_json_and_bad_input(tmp_path, capsys, cluster):
         assert main(["submit", str(RIGID), "--results", str(tmp_path / "z"), flag, "0", "--quiet"]) == 2
         assert message in capsys.readouterr().err
     assert not (tmp_path / "z").exists()                  # refused before anything was written
+
+
+def test_exhaustive_profiles_are_computed_once(tmp_path):
+    """An exhaustive draw's (profile, vehicle) samples do not depend on the rest of the window:
+    a campaign over months 3 and 4 reuses the cached rows of a campaign over month 3 and
+    computes only month 4's profiles, and gives the numbers a computation without the cache
+    gives, bit for bit."""
+    import dataclasses
+    import pandas as pd
+    from dispersion.scenario.campaign import WindWindow
+
+    store = str(EMBEDDED)
+    kw = dict(samples=None, seed=9, results=tmp_path, chunk_size=10)
+    march, _ = prepare_campaign(ATLAS, winds=WindWindow(store, None, (3,), "exhaustive", 3), **kw)
+    both, _ = prepare_campaign(ATLAS, winds=WindWindow(store, None, (3, 4), "exhaustive", 3), **kw)
+    assert march.cache == both.cache and march.plan.samples == 48 and both.plan.samples == 96
+    for c in range(march.plan.chunks):
+        chunk_table(march, c)
+    cached = sorted(p.stem for p in Path(march.cache).rglob("*.parquet"))
+    assert cached == sorted(march.profiles)
+    stamps = {p: p.stat().st_mtime_ns for p in Path(march.cache).rglob("*.parquet")}
+    got = pd.concat([chunk_table(both, c)[0].to_pandas() for c in range(both.plan.chunks)], ignore_index=True)
+    assert all(p.stat().st_mtime_ns == t for p, t in stamps.items())          # March's rows reused, not redone
+    assert len(list(Path(both.cache).rglob("*.parquet"))) == 32
+    fresh = dataclasses.replace(both, cache=None)
+    ref = pd.concat([chunk_table(fresh, c)[0].to_pandas() for c in range(fresh.plan.chunks)], ignore_index=True)
+    assert got.equals(ref)
+    again = pd.concat([chunk_table(both, c)[0].to_pandas() for c in range(both.plan.chunks)], ignore_index=True)
+    assert again.equals(ref)
+    # a March profile's rows are the same in both campaigns (its position in the window moved)
+    m = pd.concat([chunk_table(march, c)[0].to_pandas() for c in range(march.plan.chunks)], ignore_index=True)
+    key = ["profile_id", "input.gust.amplitude", "loads.max_q_alpha"]
+    assert m[key].sort_values(key).reset_index(drop=True).equals(
+        got[got.profile_month == 3][key].sort_values(key).reset_index(drop=True))

@@ -11,7 +11,7 @@ from dispersion.errors import DispersionError
 
 
 def build_parser():
-    from dispersion.cli import analyze, campaigns, fly, go_nogo, submit, winds
+    from dispersion.cli import analyze, campaigns, fly, go_nogo, nightly, submit, winds
 
     parser = argparse.ArgumentParser(
         prog="dispersion",
@@ -24,6 +24,7 @@ def build_parser():
     submit.register(sub)
     campaigns.register(sub)
     go_nogo.register(sub)
+    nightly.register(sub)
     winds.register(sub)
     return parser
 

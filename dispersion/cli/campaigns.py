@@ -6,7 +6,9 @@ that has samples but no tables is aggregated on first ``show``.
 import os
 import sys
 
-from dispersion.cli.output import FORMATS, cell, console, write_frame, write_json
+from rich.text import Text
+
+from dispersion.cli.output import FORMATS, STYLES, cell, console, write_frame, write_json
 
 #: each table's columns in a terminal, most important first: those that do not fit its width
 #: are left out, and named under the table (csv and json give them all)
@@ -116,16 +118,19 @@ def run_status(args):
         return 0
     if not docs:
         print("no running or unfinished campaigns")
+    con = console()
     for doc in docs:
         done, total = doc["chunks_done"], doc["chunks"] or 0
-        print(f"{doc['campaign_id']}: {doc['status']}, {done}/{total} chunks"
-              + (f", {doc['failed']} failed" if doc["failed"] else "")
-              + f", {doc['samples']} samples, {cell(doc['duration_s'])} s"
-              + (", aggregated" if doc["aggregated"] else ""))
+        line = Text(f"{doc['campaign_id']}: ")
+        line.append(doc["status"], style=STYLES.get(doc["status"], ""))
+        line.append(f", {done}/{total} chunks" + (f", {doc['failed']} failed" if doc["failed"] else "")
+                    + f", {doc['samples']} samples, {cell(doc['duration_s'])} s"
+                    + (", aggregated" if doc["aggregated"] else ""))
+        con.print(line)
         for chunk, error in sorted(doc["errors"].items(), key=lambda kv: int(kv[0])):
-            print(f"  chunk {chunk}: {error}")
+            con.print(Text(f"  chunk {chunk}: {error}"))
         if doc["error"] and doc["status"] != "complete":
-            print(f"  {doc['error']}")
+            con.print(Text(f"  {doc['error']}"))
     failed = args.id and docs[0]["status"] in ("failed", "error")
     return 1 if failed else 0
 
@@ -223,10 +228,13 @@ def run_validate(args):
         return 0
     c = out["campaign"]
     con = console()
-    con.print(f"{out['file']}: valid. Scenario {out['scenario']} (sha256 {out['content_hash'][:12]}), "
-              f"{out['tolerances']} tolerances, {out['sweep_points']} sweep point(s).")
-    con.print("Nominal: " + ", ".join(f"{k} {v}" for k, v in out["conditions"].items()) + ".")
-    con.print(f"Campaign {c['campaign_id']}: {c['total_samples']} samples ({c['design']}, seed {c['seed']}) in "
-              f"{c['chunks']} chunks; stability at {', '.join(c['conditions']) or 'no condition'}"
-              + (f"; fly-through of {c['profiles']} wind profiles." if c["flythrough"] else "."))
+    line = Text(f"{out['file']}: ")
+    line.append("valid", style="green")
+    line.append(f". Scenario {out['scenario']} (sha256 {out['content_hash'][:12]}), {out['tolerances']} "
+                f"tolerances, {out['sweep_points']} sweep point(s).")
+    con.print(line)
+    con.print(Text("Nominal: " + ", ".join(f"{k} {v}" for k, v in out["conditions"].items()) + "."))
+    winds = f"; fly-through of {c['profiles']} wind profiles." if c["flythrough"] else "."
+    con.print(Text(f"Campaign {c['campaign_id']}: {c['total_samples']} samples ({c['design']}, seed {c['seed']}) "
+                   f"in {c['chunks']} chunks; stability at {', '.join(c['conditions']) or 'no condition'}{winds}"))
     return 0

@@ -15,6 +15,10 @@ FORMATS = ("table", "csv", "json", "markdown")
 #: the terminal table's first column folds onto more lines past this width
 NAME_WIDTH = 34
 
+#: colours of campaign states and decisions (on a terminal, without NO_COLOR)
+STYLES = {"complete": "green", "GO": "bold green", "running": "yellow", "queued": "yellow", "failed": "red",
+          "error": "red", "stopped": "red", "interrupted": "red", "NO-GO": "bold red"}
+
 
 def console(stream=None):
     """A rich console on ``stream`` (standard output): its terminal's width, else 100 columns."""
@@ -78,6 +82,7 @@ def _print_table(shown, title, con):
     """Columns in order while they fit the console; the first (the row's name) folds past
     :data:`NAME_WIDTH` characters; a caption says what was left out."""
     from rich.table import Table
+    from rich.text import Text
     cells = {c: [cell(v) for v in shown[c]] for c in shown.columns}
     widths = [max([len(str(c))] + [len(v) for v in cells[c]]) for c in shown.columns]
     if widths:
@@ -91,10 +96,10 @@ def _print_table(shown, title, con):
     for i, name in enumerate(shown.columns[:keep]):
         t.add_column(str(name), overflow="fold", no_wrap=i > 0, width=widths[i],
                      justify="left" if i == 0 or shown[name].dtype == object else "right")
-    for j in range(len(shown)):
-        t.add_row(*(cells[c][j] for c in shown.columns[:keep]))
+    for j in range(len(shown)):                   # Text: a cell's brackets are not markup
+        t.add_row(*(Text(cells[c][j], style=STYLES.get(cells[c][j], "")) for c in shown.columns[:keep]))
     if title:
-        con.print(title, style="bold")
+        con.print(Text(title, style="bold"))
     con.print(t)
 
 

@@ -4,6 +4,11 @@
 #   WORKERS=4 docker compose up -d --build
 #   docker compose run --rm submit dispersion submit scenarios/atlas_centaur_ascent.toml --samples 100000
 #
+# The nightly job, as a service running every day at NIGHTLY_AT (UTC) on this cluster, with the
+# shipped scenarios/nightly.toml (new soundings go in ./inbox on the host):
+#
+#   docker compose --profile nightly up -d
+#
 # The scheduler (8786) and its dashboard (8787) are published on the host's loopback only; to reach them
 # from other machines, change the 127.0.0.1 below, knowing that dask's protocol has no authentication.
 # Workers and the submitting client see the same /results and the same /opt/dispersion (scenarios,
@@ -18,6 +23,9 @@ x-node: &node
   image: dispersion:dask-2026.11.0
   volumes:
     - results:/results
+    # the nightly job's results and store, where scenarios/nightly.toml puts them, on every node
+    - results:/opt/dispersion/results
+    - winds:/opt/dispersion/wind_store
   restart: unless-stopped
 
 services:
@@ -47,5 +55,21 @@ services:
     working_dir: /opt/dispersion
     command: ["dispersion", "--help"]
 
+  nightly:
+    <<: *node
+    profiles: ["nightly"]
+    depends_on: [scheduler, worker]
+    entrypoint: []
+    environment:
+      DISPERSION_SCHEDULER: tcp://scheduler:8786
+    working_dir: /opt/dispersion
+    volumes:
+      - results:/results
+      - results:/opt/dispersion/results
+      - winds:/opt/dispersion/wind_store
+      - ./inbox:/opt/dispersion/inbox
+    command: ["dispersion", "nightly", "scenarios/nightly.toml", "--at", "${NIGHTLY_AT:-02:00}", "--quiet"]
+
 volumes:
   results:
+  winds:

@@ -102,7 +102,7 @@ def read_config(path):
     if unknown:
         raise fail(unknown[0], f"unknown key (expected one of {', '.join(sorted(TOP_KEYS))})")
     here = path.resolve().parent
-    where = lambda v, key: here / _string(v, key, fail)
+    where = lambda v, key: (here / _string(v, key, fail)).resolve()
     inboxes = raw.get("inboxes", [])
     if not isinstance(inboxes, list):
         raise fail("inboxes", "must be a list of folders")

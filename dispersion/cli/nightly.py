@@ -1,6 +1,9 @@
 """``dispersion nightly CONFIG``: the nightly dispersion job (see :mod:`dispersion.campaign.nightly`)."""
+import datetime
 import json
+import os
 import sys
+import time
 
 
 def register(sub):
@@ -13,16 +16,17 @@ def register(sub):
     p.add_argument("config", help="nightly configuration (TOML)")
     p.add_argument("--date", help="the night's date, YYYY-MM-DD (default: today, UTC)")
     p.add_argument("--workers", type=int, metavar="W", help="worker processes of the embedded cluster")
-    p.add_argument("--scheduler", metavar="ADDR", help="a running dask cluster instead of the embedded one")
+    p.add_argument("--scheduler", metavar="ADDR", default=os.environ.get("DISPERSION_SCHEDULER"),
+                   help="a running dask cluster instead of the embedded one (default: $DISPERSION_SCHEDULER)")
+    p.add_argument("--at", metavar="HH:MM",
+                   help="run as a service: every day at this UTC time, never returning (docker-compose.yml)")
     p.add_argument("--quiet", action="store_true", help="no progress output")
     p.add_argument("--json", action="store_true", help="print the night's summary as JSON")
     p.set_defaults(run=run)
 
 
 def run(args):
-    import datetime
-
-    from dispersion.campaign.nightly import NightlyLocked, read_config, run_nightly, summary_text
+    from dispersion.campaign.nightly import read_config
     from dispersion.errors import DispersionError
 
     config = read_config(args.config)
@@ -31,6 +35,34 @@ def run(args):
             datetime.date.fromisoformat(args.date)
         except ValueError:
             raise DispersionError(f"--date {args.date!r}: expected YYYY-MM-DD") from None
+    if args.at is None:
+        return run_once(config, args)
+    try:
+        at = datetime.time.fromisoformat(args.at)
+    except ValueError:
+        raise DispersionError(f"--at {args.at!r}: expected HH:MM (UTC)") from None
+    while True:                                   # a service: one run a day, alerts on standard output
+        wait = seconds_until(at, datetime.datetime.now(datetime.timezone.utc))
+        print(f"dispersion nightly: next run in {wait / 3600:.1f} h", file=sys.stderr, flush=True)
+        time.sleep(wait)
+        try:
+            run_once(config, args)
+        except DispersionError as e:
+            print(f"dispersion nightly: error: {e}", file=sys.stderr, flush=True)
+        sys.stdout.flush()
+
+
+def seconds_until(at, now):
+    """Seconds from ``now`` to the next ``at`` (UTC time of day)."""
+    target = now.replace(hour=at.hour, minute=at.minute, second=0, microsecond=0)
+    if target <= now:
+        target += datetime.timedelta(days=1)
+    return (target - now).total_seconds()
+
+
+def run_once(config, args):
+    from dispersion.campaign.nightly import NightlyLocked, run_nightly, summary_text
+
     try:
         night = run_nightly(config, args.date, args.workers, args.scheduler, quiet=args.quiet)
     except NightlyLocked as e:

@@ -14,7 +14,7 @@ ROOT = Path(__file__).resolve().parents[2]
 def test_compose_file():
     doc = yaml.safe_load((ROOT / "docker-compose.yml").read_text())
     services = doc["services"]
-    assert {"scheduler", "worker", "submit"} <= set(services)
+    assert {"scheduler", "worker", "submit", "nightly"} <= set(services)
     pinned = re.search(r"ARG DASK_VERSION=(\S+)", (ROOT / "Dockerfile").read_text()).group(1)
     for name, s in services.items():
         assert s["build"]["args"]["DASK_VERSION"] == pinned, name            # the same dask on every node
@@ -26,4 +26,10 @@ def test_compose_file():
     ports = services["scheduler"]["ports"]
     assert len(ports) == 2 and all(p.startswith("127.0.0.1:") for p in ports)
     assert not any("ports" in s for n, s in services.items() if n != "scheduler")
-    assert "results" in doc["volumes"]
+    assert "results" in doc["volumes"] and "winds" in doc["volumes"]
+    # the nightly job sees its results and store where every worker does, and runs daily on the cluster
+    nightly = services["nightly"]
+    shared = set(services["worker"]["volumes"])
+    assert {"results:/opt/dispersion/results", "winds:/opt/dispersion/wind_store"} <= shared & set(nightly["volumes"])
+    assert nightly["command"][:3] == ["dispersion", "nightly", "scenarios/nightly.toml"] and "--at" in nightly["command"]
+    assert nightly["environment"]["DISPERSION_SCHEDULER"] == "tcp://scheduler:8786"

@@ -101,3 +101,20 @@ def test_alerts_lock_and_bad_configuration(tmp_path):
                       .replace("max_failure_probability = 0.5", "max_fail = 2"))
     r = nightly(config)
     assert r.returncode == 2 and "thresholds.max_fail: unknown threshold" in r.stderr
+
+
+def test_service_schedule():
+    import datetime
+    from dispersion.cli.nightly import seconds_until
+    utc = datetime.timezone.utc
+    at = datetime.time(2, 0)
+    assert seconds_until(at, datetime.datetime(2026, 12, 14, 1, 30, tzinfo=utc)) == 1800
+    assert seconds_until(at, datetime.datetime(2026, 12, 14, 2, 0, tzinfo=utc)) == 86400
+    assert seconds_until(at, datetime.datetime(2026, 12, 14, 23, 0, 30, tzinfo=utc)) == 3 * 3600 - 30
+
+
+def test_the_shipped_configuration_reads():
+    from dispersion.campaign.nightly import read_config
+    c = read_config(ROOT / "scenarios" / "nightly.toml")
+    assert c.results == ROOT / "results" and c.campaigns[0].scenario == ROOT / "scenarios" / "atlas_centaur_ascent.toml"
+    assert c.thresholds["max_availability_drop"] == 0.05

@@ -19,8 +19,8 @@ TABLE_COLUMNS = {
     "contributors": ["output", "parameter", "rss_share", "mc_share", "profile_id"],
     "ellipses": ["pair", "kind", "semi_major", "semi_minor", "angle_deg", "coverage", "analytic_semi_major",
                  "analytic_coverage", "centre_x", "centre_y"],
-    "availability": ["station", "month", "profiles", "availability", "availability_low", "availability_high",
-                     "joint_success", "limiting_criterion", "point"],
+    "availability": ["station", "month", "profiles", "availability", "limiting_criterion", "availability_low",
+                     "availability_high", "joint_success", "point"],
     "failures": ["chunk", "error"],
 }
 

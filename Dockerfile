@@ -11,6 +11,7 @@ COPY pyproject.toml README.md ./
 COPY dispersion ./dispersion
 COPY scenarios ./scenarios
 COPY wind_profiles ./wind_profiles
+COPY nightly.toml ./
 RUN pip install . "dask==${DASK_VERSION}" "distributed==${DASK_VERSION}" \
     && useradd --create-home --uid 1000 dispersion && mkdir -p /results && chown dispersion /results
 USER dispersion

@@ -5,7 +5,7 @@
 #   docker compose run --rm submit dispersion submit scenarios/atlas_centaur_ascent.toml --samples 100000
 #
 # The nightly job, as a service running every day at NIGHTLY_AT (UTC) on this cluster, with the
-# shipped scenarios/nightly.toml (new soundings go in ./inbox on the host):
+# shipped nightly.toml (new soundings go in ./inbox on the host):
 #
 #   docker compose --profile nightly up -d
 #
@@ -23,7 +23,7 @@ x-node: &node
   image: dispersion:dask-2026.11.0
   volumes:
     - results:/results
-    # the nightly job's results and store, where scenarios/nightly.toml puts them, on every node
+    # the nightly job's results and store, where nightly.toml puts them, on every node
     - results:/opt/dispersion/results
     - winds:/opt/dispersion/wind_store
   restart: unless-stopped
@@ -68,7 +68,7 @@ services:
       - results:/opt/dispersion/results
       - winds:/opt/dispersion/wind_store
       - ./inbox:/opt/dispersion/inbox
-    command: ["dispersion", "nightly", "scenarios/nightly.toml", "--at", "${NIGHTLY_AT:-02:00}", "--quiet"]
+    command: ["dispersion", "nightly", "nightly.toml", "--at", "${NIGHTLY_AT:-02:00}", "--quiet"]
 
 volumes:
   results:

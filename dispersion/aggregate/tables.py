@@ -25,6 +25,12 @@ from dispersion.aggregate.statistics import (
 from dispersion.aggregate.techniques import regression_shares, rss, sensitivities, worst_case
 from dispersion.campaign.results import CampaignError, read_manifest, write_parquet
 
+#: the tables of a campaign
+TABLES = ("summary", "rss", "contributors", "ellipses", "availability")
+
+#: how a value fails its limit, by the limit's kind (the campaign manifest's ``limits``)
+FAILS = {"max": np.greater, "below": np.greater_equal, "min": np.less}
+
 #: columns that identify a sample rather than describe it
 IDENTITY = {"sample_id", "chunk", "sweep", "profile_id", "profile_station", "profile_month"}
 
@@ -89,7 +95,8 @@ def summary(path, memory_mb=128, nominal=None):
         One row per (sweep, output): the sweep ``point`` (:func:`sweep_points`), ``n`` finite
         samples, ``mean``, ``std``, ``min``,
         ``p0.135`` ... ``p99.865``, ``max``; where the campaign has a limit for the output,
-        ``limit`` and ``limit_kind`` (``max``: exceeding fails, ``min``: falling below fails),
+        ``limit`` and ``limit_kind`` (``max``: exceeding fails, ``below``: reaching it fails, as an
+        engine held at its stop does, ``min``: falling below fails),
         the ``failures`` count (-1 without a limit) and their probability ``p_fail`` with its 95 % Wilson interval
         ``p_fail_low``, ``p_fail_high``; and ``n_required``, the samples the 99.865 % point
         needs at 95 % confidence (order statistics), with ``sufficient``; and ``nominal``
@@ -127,7 +134,7 @@ def _row(sweep, col, x, unit, limit, n_required):
     if limit:
         kind, value = next(iter(limit.items()))
         finite = np.isfinite(x)
-        fail = int(np.sum((x[finite] > value) if kind == "max" else (x[finite] < value)))
+        fail = int(np.sum(FAILS[kind](x[finite], value)))
         low, high = binomial_interval(fail, n)
         row.update(limit=float(value), limit_kind=kind, failures=fail, p_fail=fail / n if n else np.nan,
                    p_fail_low=float(low), p_fail_high=float(high))
@@ -205,6 +212,14 @@ def _availability_row(sweep, station, month, sub, criteria, probability):
             "limiting_criterion": worst, "limiting_failures": fails.get(worst, 0)}
 
 
+def root_points(frequency, damping):
+    """The upper-half-plane roots s = -zeta w + j w sqrt(1 - zeta^2) of the samples whose root is
+    oscillatory (|zeta| < 1): real and imaginary parts."""
+    w, z = np.asarray(frequency, float), np.asarray(damping, float)
+    keep = np.abs(z) < 1
+    return -z[keep] * w[keep], w[keep] * np.sqrt(1 - z[keep] ** 2)
+
+
 def ellipses(path, pairs=None, probability=THREE_SIGMA, memory_mb=128):
     """99.73 % ellipses of pairs of outputs, per sweep point (``ellipses.parquet``'s rows).
 
@@ -242,14 +257,10 @@ def ellipses(path, pairs=None, probability=THREE_SIGMA, memory_mb=128):
             frames = read_columns(parts, group)
         frame = frames[["sweep", *cols]]
         for sweep, sub in frame.groupby("sweep", sort=True):
-            if y is None:                      # a mode's root: s = -zeta w +- j w sqrt(1 - zeta^2), upper half
-                w, z = sub[cols[0]].to_numpy(), sub[cols[1]].to_numpy()
-                with np.errstate(invalid="ignore"):
-                    a, b = -z * w, w * np.sqrt(1 - z * z)
-                if not np.any(np.isfinite(b) & (z < 1)):
+            if y is None:
+                a, b = root_points(sub[cols[0]].to_numpy(), sub[cols[1]].to_numpy())
+                if not a.size:
                     continue                   # a real root: no cloud in the upper half-plane
-                keep = z < 1
-                a, b = a[keep], b[keep]
                 row = {"sweep": int(sweep), "kind": "roots", "x": f"{mode(x)}.real", "y": f"{mode(x)}.imag"}
             else:
                 a, b = sub[x].to_numpy(), sub[y].to_numpy()
@@ -372,30 +383,47 @@ def aggregate_campaign(path, probability=THREE_SIGMA, progress=None):
     if "profile_id" in pq.read_schema(parts[0]).names:
         tables["availability"] = availability(path, probability)
     step("writing")
-    meta = table_meta(manifest, probability)
+    meta = table_meta(manifest, parts, probability)
     for name, frame in tables.items():
         write_table(frame, path, f"{name}.parquet", meta)
+    for name in set(TABLES) - set(tables):           # a table an earlier aggregation left, now not made
+        (Path(path) / f"{name}.parquet").unlink(missing_ok=True)
     return tables
 
 
-def table_meta(manifest, probability):
+def table_meta(manifest, parts, probability):
     """What produced a table: the campaign and its definition, scenario hash, seed, package
-    version, wind-store snapshot, and the probability of its ellipses and availability."""
+    version, wind-store snapshot, the samples read (parts and rows), and the probability of its
+    ellipses and availability."""
     keys = ("campaign_id", "definition_hash", "scenario_hash", "seed", "package_version", "wind_store_snapshot")
-    return {**{k: manifest.get(k) for k in keys}, "probability": probability}
+    rows = sum(pq.read_metadata(p).num_rows for p in parts)
+    return {**{k: manifest.get(k) for k in keys}, "parts": len(parts), "samples": rows, "probability": probability}
 
 
-def campaign_tables(path, probability=THREE_SIGMA):
-    """The campaign's tables by name, read from their Parquet files, aggregating first when
-    any is missing or was written for other samples (another definition) or probability."""
-    manifest, _ = campaign_parts(path)
+def expected_tables(manifest):
+    """The tables :func:`aggregate_campaign` writes for this campaign."""
+    d = manifest["definition"]
+    names = {"summary", "ellipses"}
+    if d["conditions"] or d["flythrough"]:
+        names |= {"rss", "contributors"}
+    if d["flythrough"]:
+        names.add("availability")
+    return names
+
+
+def campaign_tables(path, probability=None):
+    """The campaign's tables by name, read from their Parquet files; aggregated first (at
+    ``probability``, by default the one they had, else 0.9973) when one is missing or was
+    written from other samples, or at another ``probability`` when one is given."""
+    manifest, parts = campaign_parts(path)
     files = {p.stem: p for p in Path(path).glob("*.parquet")}
-    fresh = {"summary", "ellipses"} <= set(files) and all(
-        json.loads(pq.read_schema(p).metadata[b"dispersion"]) == table_meta(manifest, probability)
-        for p in files.values())
-    if not fresh:
-        return aggregate_campaign(path, probability)
-    return {name: pq.read_table(p).to_pandas() for name, p in sorted(files.items())}
+    metas = [json.loads(pq.read_schema(p).metadata[b"dispersion"]) for p in files.values()]
+    stored = metas[0].get("probability") if metas else None
+    want = probability if probability is not None else (stored if stored is not None else THREE_SIGMA)
+    current = table_meta(manifest, parts, want)
+    if expected_tables(manifest) <= set(files) and all(m == current for m in metas):
+        return {name: pq.read_table(p).to_pandas() for name, p in sorted(files.items())}
+    return aggregate_campaign(path, want)
 
 
 #: the reference winds of the fly-through's levels: these percentiles of the profiles' mean q-alpha
@@ -443,7 +471,7 @@ def levels(path, reference=REFERENCE_PERCENTILES, profiles=None):
         var = variates(sampled, sc.condition(name), sc.units)
         for sweep, point in enumerate(definition["sweeps"]):
             phi = _outputs(lambda p: _stability_outputs(sc, name, p), sc.condition(name), var, point)
-            _level_rows(phi, var, name, sweep, "", parts, False, rss_rows, share_rows)
+            _level_rows(phi, var, sc.correlations, name, sweep, "", parts, False, rss_rows, share_rows)
     if flown:
         a = sc.ascent
         var = variates(sampled, sc.condition(a.condition), sc.units)
@@ -453,7 +481,8 @@ def levels(path, reference=REFERENCE_PERCENTILES, profiles=None):
                 z, u, v = store.grid_arrays([pid])
                 winds = in_plane_winds(z, u, v, a.azimuth_deg)
                 phi = _outputs(lambda p: _flythrough_outputs(sc, p, winds), sc.condition(a.condition), var, point)
-                _level_rows(phi, var, a.condition, sweep, pid, parts, gusts, rss_rows, share_rows)
+                _level_rows(phi, var, sc.correlations, a.condition, sweep, pid, parts, gusts, rss_rows,
+                            share_rows)
     return pd.DataFrame(rss_rows), pd.DataFrame(share_rows)
 
 
@@ -463,6 +492,8 @@ def reference_winds(parts, sweep, percentiles_):
     frame = read_columns(parts, ["profile_id", "loads.max_q_alpha"])
     mean = frame[frame.sweep == sweep].groupby("profile_id", sort=True)["loads.max_q_alpha"].mean()
     ranked = mean.sort_values(kind="stable")
+    if ranked.empty:                        # the sweep point has no samples yet
+        return []
     picks = [ranked.index[int(np.floor(p / 100 * (len(ranked) - 1)))] for p in percentiles_]
     return list(dict.fromkeys(picks))
 
@@ -517,13 +548,15 @@ def _float_columns(table):
     return out
 
 
-def _level_rows(phi, var, name, sweep, pid, parts, gusts, rss_rows, share_rows, memory_mb=128):
+def _level_rows(phi, var, correlations, name, sweep, pid, parts, gusts, rss_rows, share_rows, memory_mb=128):
     """The three levels of phi's outputs beside the campaign's samples (through profile ``pid``, if
     any), the samples' outputs read a group at a time within ``memory_mb``."""
+    from dispersion.sampling.distributions import covariance
+
     nominal, sigma = np.array([v.nominal for v in var]), np.array([v.sigma for v in var])
     half = np.array([v.half_width for v in var])
     value, d1, d2 = sensitivities(phi, nominal, sigma)
-    mean, std, shares = rss(value, d1, d2, sigma)
+    mean, std, shares = rss(value, d1, d2, sigma, covariance(var, correlations) if correlations else None)
     low, high = worst_case(phi, nominal, half, d1)
     where = (ds.field("sweep") == sweep) & ((ds.field("profile_id") == pid) if pid else True)
     dataset = samples_dataset(parts)

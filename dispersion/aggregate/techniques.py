@@ -45,8 +45,12 @@ def sensitivities(phi, nominal, sigma, step=STEP_SIGMAS):
     return f0, (fp - fm) / (2 * h[:, None]), (fp - 2 * f0 + fm) / (h * h)[:, None]
 
 
-def rss(value, d1, d2, sigma):
+def rss(value, d1, d2, sigma, cov=None):
     """Eq 200's standard deviation, eq 198's mean and each variate's share of the variance.
+
+    With correlated variates (``cov``, their covariance) the first-order variance is
+    ``d1^T cov d1``, of which eq 200 is the independent case; the shares are then each
+    variate's own term and need not add to one.
 
     Returns
     -------
@@ -56,7 +60,7 @@ def rss(value, d1, d2, sigma):
     """
     s2 = np.asarray(sigma, float)[:, None] ** 2
     terms = d1 * d1 * s2
-    var = terms.sum(axis=0)
+    var = terms.sum(axis=0) if cov is None else np.einsum("ik,ij,jk->k", d1, np.asarray(cov, float), d1)
     with np.errstate(invalid="ignore", divide="ignore"):
         shares = terms / var
     return value + 0.5 * (d2 * s2).sum(axis=0), np.sqrt(var), shares

@@ -12,9 +12,6 @@ from pathlib import Path
 
 from dispersion.campaign.results import CampaignError, campaign_dir, read_manifest
 
-#: the tables the aggregation writes next to the samples
-TABLES = ("summary", "rss", "contributors", "ellipses", "availability")
-
 
 def campaign_manifests(results):
     """Every campaign under ``results`` as (directory, manifest), oldest first."""

@@ -50,10 +50,13 @@ from dispersion.aggregate.compare import compare_tables
 from dispersion.aggregate.statistics import THREE_SIGMA
 from dispersion.aggregate.tables import AGGREGATION_STEPS, aggregate_campaign, campaign_tables, criteria_columns
 from dispersion.campaign.progress import Steps
-from dispersion.campaign.results import CampaignError, atomic_write_bytes, check_name, read_manifest, write_parquet
+from dispersion.campaign.results import (
+    CampaignError, atomic_write_bytes, check_name, plain, read_manifest, utc_now, write_parquet,
+)
 from dispersion.campaign.runner import prepare_campaign, run_campaign
+from dispersion.errors import DispersionError
 from dispersion.scenario.campaign import WindWindow
-from dispersion.winds.store import WindStore, import_files
+from dispersion.winds.store import WindStore, import_files, profile_files
 
 THRESHOLDS = {"min_availability": None, "max_availability_drop": None, "max_failure_probability": None}
 TOP_KEYS = {"results", "store", "inboxes", "probability", "campaign", "thresholds"}
@@ -129,12 +132,13 @@ def read_config(path):
         if not isinstance(per, int) or isinstance(per, bool) or per < 1:
             raise fail(f"{key}.per_profile", "must be a positive integer")
         months = c.get("months")
-        if months is not None and (not isinstance(months, list) or not all(
-                isinstance(m, int) and 1 <= m <= 12 for m in months)):
-            raise fail(f"{key}.months", "must be a list of months 1-12")
+        if months is not None and (not isinstance(months, list) or not months or not all(
+                isinstance(m, int) and not isinstance(m, bool) and 1 <= m <= 12 for m in months)):
+            raise fail(f"{key}.months", "must be a non-empty list of months 1-12")
         stations = c.get("stations")
-        if stations is not None and (not isinstance(stations, list) or not all(isinstance(s, str) for s in stations)):
-            raise fail(f"{key}.stations", "must be a list of station ids")
+        if stations is not None and (not isinstance(stations, list) or not stations
+                                     or not all(isinstance(s, str) for s in stations)):
+            raise fail(f"{key}.stations", "must be a non-empty list of station ids")
         scenario = where(c["scenario"], f"{key}.scenario")
         if not scenario.is_file():
             raise fail(f"{key}.scenario", f"no file {scenario}")
@@ -143,6 +147,8 @@ def read_config(path):
     if len({c.name for c in out}) < len(out):
         raise fail("campaign", "two campaigns have the same name")
     thresholds = raw.get("thresholds", {})
+    if not isinstance(thresholds, dict):
+        raise fail("thresholds", "must be a table")
     for k, v in thresholds.items():
         if k not in THRESHOLDS:
             raise fail(f"thresholds.{k}", f"unknown threshold (expected one of {', '.join(THRESHOLDS)})")
@@ -180,7 +186,7 @@ class NightlyLock:
             os.close(fd)
             raise NightlyLocked(f"another nightly run holds {self.path} ({holder}); not starting") from None
         os.ftruncate(fd, 0)
-        os.write(fd, f"pid {os.getpid()}, started {_now()}".encode())
+        os.write(fd, f"pid {os.getpid()}, started {utc_now()}".encode())
         self.fd = fd
         return self
 
@@ -191,21 +197,25 @@ class NightlyLock:
 def import_inboxes(config, quiet=True):
     """Import the inbox files that are new or changed since the last run; a report dict."""
     ledger_path = config.directory / "inbox.json"
-    ledger = json.loads(ledger_path.read_text()) if ledger_path.exists() else {}
-    files = []
+    try:
+        ledger = json.loads(ledger_path.read_text()) if ledger_path.exists() else {}
+    except ValueError:
+        raise CampaignError(f"{ledger_path}: not the inbox ledger (bad JSON); remove it to import every file "
+                            "again (the store keeps each profile once)") from None
     for box in config.inboxes:
         if not box.is_dir():
             raise CampaignError(f"{config.path}: inboxes: no folder {box}")
-        files += sorted(p for p in box.rglob("*") if p.is_file() and not p.name.startswith("."))
+    files = profile_files(config.inboxes)
     stamp = lambda p: [p.stat().st_size, p.stat().st_mtime_ns]
     new = [p for p in files if ledger.get(str(p)) != stamp(p)]
     store = WindStore(config.store)
     report = {"files_seen": len(files), "files_new": len(new), "profiles_new": 0, "unreadable": []}
     if new:
-        steps = Steps("importing", 1, quiet=quiet)
-        steps(f"{len(new)} files")
-        got = import_files(new, store)
-        steps.close()
+        steps = Steps("importing", len(new) + 1, quiet=quiet)
+        try:
+            got = import_files(new, store, progress=steps)
+        finally:
+            steps.close()
         report["profiles_new"] = sum(1 for p in got["profiles"] if p["new"] and p["accepted"])
         report["rejected"] = sum(1 for p in got["profiles"] if p["new"] and not p["accepted"])
         report["unreadable"] = [f"{f['path']}: {f['error']}" for f in got["files"] if "error" in f]
@@ -220,12 +230,12 @@ def run_nightly(config, date=None, workers=None, scheduler=None, quiet=True):
     date = date or datetime.datetime.now(datetime.timezone.utc).date().isoformat()
     with NightlyLock(config.directory):
         inbox = import_inboxes(config, quiet)
-        night = {"date": date, "started": _now(), "inbox": inbox, "campaigns": [], "alerts": []}
+        night = {"date": date, "started": utc_now(), "inbox": inbox, "campaigns": [], "alerts": []}
         history = read_history(config)
         for c in config.campaigns:
-            night["campaigns"].append(_night_of(config, c, date, inbox["snapshot"], history, night["alerts"],
-                                                workers, scheduler, quiet))
-        night["ended"] = _now()
+            night["campaigns"].append(_night_of(config, c, date, history, night["alerts"], workers, scheduler,
+                                                quiet))
+        night["ended"] = utc_now()
         rows = [r["history"] for r in night["campaigns"] if r.get("history")]
         if rows:
             append_history(config, rows)
@@ -233,43 +243,43 @@ def run_nightly(config, date=None, workers=None, scheduler=None, quiet=True):
     return night
 
 
-def _night_of(config, c, date, snapshot, history, alerts, workers, scheduler, quiet):
+def _night_of(config, c, date, history, alerts, workers, scheduler, quiet):
+    """One campaign's night; any error of the campaign is an alert, and the other campaigns run."""
     window = WindWindow(str(config.store), c.stations, c.months, "exhaustive", c.per_profile)
-    campaign_id = f"nightly-{c.name}-{date}-{snapshot[:8]}"
-    out = {"name": c.name, "campaign_id": campaign_id}
+    out = {"name": c.name, "campaign_id": None}
     try:
-        job, _ = prepare_campaign(c.scenario, results=config.results, name=campaign_id, winds=window)
+        job, _ = prepare_campaign(c.scenario, results=config.results, winds=window)
         if not job.plan.profiles:
             raise CampaignError(f"{c.scenario} flies no winds ([ascent] with campaign.flythrough)")
+        # the id names the night and the definition (store snapshot included): a same-night rerun
+        # of the same campaign resumes it, a changed scenario starts another
+        campaign_id = f"nightly-{c.name}-{date}-{job.definition_hash[:8]}"
+        out["campaign_id"] = campaign_id
         cached = _cached_profiles(job)
         res = run_campaign(c.scenario, results=config.results, name=campaign_id, winds=window, workers=workers,
                            scheduler=scheduler, progress=not quiet)
-    except CampaignError as e:
-        alerts.append(f"{c.name}: the campaign could not run: {e}")
-        out["status"] = "error"
-        return out
-    out.update(status=res.status, samples=res.samples, profiles=job.plan.profiles,
-               new_profiles=job.plan.profiles - cached, seconds=round(res.seconds, 1))
-    if res.status != "complete":
-        alerts.append(f"{c.name}: campaign {campaign_id} {res.status}: {len(res.failed)} chunks failed")
-        return out
-    steps = Steps("aggregating", len(AGGREGATION_STEPS), quiet=quiet)
-    tables = aggregate_campaign(res.results_path, config.probability, progress=steps)
-    steps.close()
-    row = history_row(date, c, res, job, tables, cached)
-    out["history"] = row
-    previous = history[history.name == c.name] if len(history) else history
-    previous = previous[previous.campaign_id != campaign_id] if len(previous) else previous
-    if len(previous):
-        last = previous.iloc[-1]
-        out["previous"] = last.campaign_id
-        old = config.results / last.campaign_id
-        if read_manifest(old) is not None:
-            change = compare_tables(campaign_tables(old, config.probability), tables)
+        out.update(status=res.status, samples=res.samples, profiles=job.plan.profiles,
+                   new_profiles=job.plan.profiles - cached, seconds=round(res.seconds, 1))
+        if res.status != "complete":
+            alerts.append(f"{c.name}: campaign {campaign_id} {res.status}: {len(res.failed)} chunks failed")
+            return out
+        steps = Steps("aggregating", len(AGGREGATION_STEPS), quiet=quiet)
+        try:
+            tables = aggregate_campaign(res.results_path, config.probability, progress=steps)
+        finally:
+            steps.close()
+        row = history_row(date, c, res, job, tables, cached)
+        out["history"] = row
+        previous = history[(history.name == c.name) & (history.campaign_id != campaign_id)] if len(history) else history
+        last = previous.sort_values("date", kind="stable").iloc[-1] if len(previous) else None
+        if last is not None and read_manifest(config.results / last.campaign_id) is not None:
+            out["previous"] = last.campaign_id
+            change = compare_tables(campaign_tables(config.results / last.campaign_id), tables)
             out["changes"] = change[change.significant].to_dict(orient="records")
         alerts.extend(_threshold_alerts(config.thresholds, c.name, tables, row, last))
-    else:
-        alerts.extend(_threshold_alerts(config.thresholds, c.name, tables, row, None))
+    except DispersionError as e:
+        alerts.append(f"{c.name}: the campaign could not run: {e}")
+        out["status"] = "error"
     return out
 
 
@@ -355,7 +365,7 @@ def append_history(config, rows):
 def write_summary(config, night):
     """``nightly/<date>/summary.md`` and ``summary.json``, atomically."""
     d = config.directory / night["date"]
-    atomic_write_bytes(d / "summary.json", json.dumps(night, indent=1, default=_json).encode())
+    atomic_write_bytes(d / "summary.json", json.dumps(plain(night), indent=1, default=str).encode())
     atomic_write_bytes(d / "summary.md", summary_text(night).encode())
 
 
@@ -385,17 +395,3 @@ def summary_text(night):
         lines.append("")
     lines += ["## Alerts", ""] + ([f"- {a}" for a in night["alerts"]] or ["none"]) + [""]
     return "\n".join(lines)
-
-
-def _json(x):
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, (np.floating,)):
-        return None if not np.isfinite(x) else float(x)
-    if isinstance(x, np.bool_):
-        return bool(x)
-    return str(x)
-
-
-def _now():
-    return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")

@@ -13,6 +13,7 @@ temporary files. A part carries its campaign's definition hash, its chunk
 index and its row count in its schema metadata: a part is valid when those
 match, and a valid part is never computed again.
 """
+import datetime
 import io
 import json
 import os
@@ -20,6 +21,7 @@ import re
 import uuid
 from pathlib import Path
 
+import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
@@ -122,3 +124,24 @@ def part_is_valid(directory, chunk, definition_hash, rows):
     meta = part_meta(part_path(directory, chunk))
     return (meta is not None and meta.get("definition_hash") == definition_hash and meta.get("chunk") == chunk
             and meta.get("rows") == rows == meta["num_rows"])
+
+
+def plain(x):
+    """``x`` with numpy scalars made Python numbers and NaN or infinite floats None, recursively:
+    what JSON can hold."""
+    if isinstance(x, dict):
+        return {str(k): plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [plain(v) for v in x]
+    if isinstance(x, np.bool_):
+        return bool(x)
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, (float, np.floating)):
+        return float(x) if np.isfinite(x) else None
+    return x
+
+
+def utc_now():
+    """The time now, UTC, ISO 8601 to the second (manifests and summaries)."""
+    return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")

@@ -13,7 +13,6 @@ a lost worker's chunks are recomputed elsewhere by the scheduler.
 """
 import collections
 import dataclasses
-import datetime
 import hashlib
 import json
 import os
@@ -27,7 +26,7 @@ from dispersion.campaign.chunk import CampaignJob, run_chunk, run_with_timeout
 from dispersion.campaign.cluster import connect
 from dispersion.campaign.progress import Progress
 from dispersion.campaign.results import (
-    CampaignError, campaign_dir, check_name, failure_path, part_is_valid, read_manifest, write_manifest,
+    CampaignError, campaign_dir, check_name, failure_path, part_is_valid, read_manifest, utc_now, write_manifest,
 )
 from dispersion.loads.flythrough import TRAJECTORY
 from dispersion.sampling.design import DESIGNS
@@ -182,17 +181,14 @@ def run_campaign(scenario_path, samples=None, seed=None, design=None, chunk_size
     CampaignResult
     """
     t0 = time.monotonic()
-    if workers is not None and workers < 1:
-        raise CampaignError(f"--workers must be at least 1, got {workers}")
-    if workers is not None and scheduler is not None:
-        raise CampaignError("--workers sizes the embedded cluster; a running cluster at --scheduler has its own")
+    check_cluster(workers, scheduler)
     job, manifest = prepare_campaign(scenario_path, samples, seed, design, chunk_size, results, name, store, **overrides)
     directory, plan = Path(job.directory), job.plan
     old = previous_manifest(job, manifest)
     rows = [plan.chunk_range(c)[2] for c in range(plan.chunks)]
     status = ["done" if part_is_valid(directory, c, job.definition_hash, rows[c]) else "pending"
               for c in range(plan.chunks)]
-    manifest.update(created=(old or {}).get("created", _now()), started=_now(), ended=None, status="running",
+    manifest.update(created=(old or {}).get("created", utc_now()), started=utc_now(), ended=None, status="running",
                     chunk_status=status, errors={}, host=platform.node(), pid=os.getpid())
     write_manifest(directory, manifest)
     todo = collections.deque(c for c in range(plan.chunks) if status[c] == "pending")
@@ -211,14 +207,14 @@ def run_campaign(scenario_path, samples=None, seed=None, design=None, chunk_size
                           f"{len(client.nthreads())} workers; dashboard {client.dashboard_link}")
                 computed, busy = _run_chunks(client, job, chunk_task, todo, status, errors, manifest, show)
     except BaseException as e:                     # interrupted, or the cluster could not be reached
-        manifest.update(status="interrupted" if isinstance(e, KeyboardInterrupt) else "error", ended=_now(),
+        manifest.update(status="interrupted" if isinstance(e, KeyboardInterrupt) else "error", ended=utc_now(),
                         errors=errors, error=f"{type(e).__name__}: {e}")
         write_manifest(directory, manifest)
         raise
     finally:
         show.close()
     final = "complete" if all(s == "done" for s in status) else "failed"
-    manifest.update(status=final, ended=_now(), errors=errors)
+    manifest.update(status=final, ended=utc_now(), errors=errors)
     write_manifest(directory, manifest)
     return CampaignResult(job.campaign_id, directory, manifest["total_samples"], final,
                           {int(k): v for k, v in errors.items()}, computed, time.monotonic() - t0, busy)
@@ -247,12 +243,27 @@ def previous_manifest(job, manifest):
     return old
 
 
-def queue_campaign(job, manifest, pid):
-    """Record a campaign handed to a background process ``pid`` (``dispersion submit --detach``)."""
+def check_cluster(workers, scheduler):
+    """CampaignError unless ``workers`` and ``scheduler`` make sense together."""
+    if workers is not None and workers < 1:
+        raise CampaignError(f"--workers must be at least 1, got {workers}")
+    if workers is not None and scheduler is not None:
+        raise CampaignError("--workers sizes the embedded cluster; a running cluster at --scheduler has its own")
+
+
+def queue_campaign(job, manifest):
+    """Record a campaign about to be handed to a background process (``dispersion submit --detach``);
+    refuses another campaign's directory."""
     old = previous_manifest(job, manifest)
-    manifest = {**(old or manifest), "status": "queued", "pid": pid, "host": platform.node(),
-                "created": (old or {}).get("created", _now())}
-    write_manifest(job.directory, manifest)
+    write_manifest(job.directory, {**(old or manifest), "status": "queued", "pid": None, "host": platform.node(),
+                                   "created": (old or {}).get("created", utc_now())})
+
+
+def queued_in(job, pid):
+    """Name the background process of a queued campaign, unless it has already started and said so."""
+    m = read_manifest(job.directory)
+    if m is not None and m.get("status") == "queued":
+        write_manifest(job.directory, {**m, "pid": pid})
 
 
 def _run_chunks(client, job, chunk_task, todo, status, errors, manifest, show):
@@ -308,12 +319,14 @@ def _run_chunks(client, job, chunk_task, todo, status, errors, manifest, show):
 
 
 def _limits(sc, camp):
-    """The campaign's criteria as column -> {"max": v} or {"min": v}, SI (for the aggregation)."""
+    """The campaign's criteria as column -> {kind: v}, SI, kind as in
+    :data:`~dispersion.aggregate.tables.FAILS`; the engine fails at its stop, as the fly-through's
+    ``engine_deflection`` flag has it."""
     out = {f"{c}.complex_gain_margin": {"min": 1.0} for c in camp.conditions}
     if camp.flythrough:
         a = sc.ascent
-        out.update({"loads.max_engine_deflection_pitch": {"max": a.engine_limit},
-                    "loads.max_engine_deflection_yaw": {"max": a.engine_limit},
+        out.update({"loads.max_engine_deflection_pitch": {"below": a.engine_limit},
+                    "loads.max_engine_deflection_yaw": {"below": a.engine_limit},
                     "loads.max_bending_moment_ratio": {"max": 1.0}})
         out.update({f"loads.bending_moment_ratio.{s.name}": {"max": 1.0} for s in a.stations})
         if a.q_alpha_limit is not None:
@@ -324,7 +337,3 @@ def _limits(sc, camp):
 def _difference(old, new):
     keys = [k for k in sorted(set(old) | set(new)) if old.get(k) != new.get(k)]
     return ", ".join(f"{k}: {old.get(k)!r} there, {new.get(k)!r} here" for k in keys[:3]) or "different definition"
-
-
-def _now():
-    return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")

@@ -37,6 +37,8 @@ def run(args):
             raise DispersionError(f"--date {args.date!r}: expected YYYY-MM-DD") from None
     if args.at is None:
         return run_once(config, args)
+    if args.date is not None:
+        raise DispersionError("--date names one night; a service (--at) runs every night under its own date")
     try:
         at = datetime.time.fromisoformat(args.at)
     except ValueError:
@@ -62,6 +64,7 @@ def seconds_until(at, now):
 
 def run_once(config, args):
     from dispersion.campaign.nightly import NightlyLocked, run_nightly, summary_text
+    from dispersion.campaign.results import plain
 
     try:
         night = run_nightly(config, args.date, args.workers, args.scheduler, quiet=args.quiet)
@@ -69,7 +72,7 @@ def run_once(config, args):
         print(f"dispersion nightly: {e}", file=sys.stderr)
         return 0
     if args.json:
-        json.dump(night, sys.stdout, indent=1, default=str)
+        json.dump(plain(night), sys.stdout, indent=1, default=str)
         sys.stdout.write("\n")
     else:
         sys.stdout.write(summary_text(night))

@@ -10,6 +10,8 @@ import sys
 
 import numpy as np
 
+from dispersion.campaign.results import plain
+
 FORMATS = ("table", "csv", "json", "markdown")
 
 #: the terminal table's first column folds onto more lines past this width
@@ -41,19 +43,9 @@ def cell(x):
     return str(x)
 
 
-def _jsonable(x):
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, (np.floating, float)):
-        return None if not np.isfinite(x) else float(x)
-    if isinstance(x, np.bool_):
-        return bool(x)
-    return x
-
-
 def records(frame):
     """The rows of ``frame`` as JSON-ready dicts (NaN and infinities as null)."""
-    return [{k: _jsonable(v) for k, v in row.items()} for row in frame.to_dict(orient="records")]
+    return plain(frame.to_dict(orient="records"))
 
 
 def write_frame(frame, fmt="table", columns=None, title=None, stream=None):
@@ -105,5 +97,5 @@ def _print_table(shown, title, con):
 
 def write_json(doc, stream=None):
     stream = stream or sys.stdout
-    json.dump(doc, stream, indent=1, default=_jsonable)
+    json.dump(plain(doc), stream, indent=1, default=str)
     stream.write("\n")

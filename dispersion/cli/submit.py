@@ -70,8 +70,9 @@ def run(args):
 def detach(args):
     """Check the campaign here (bad input fails now, status 2), then run it in a new session."""
     from dispersion.campaign import prepare_campaign
-    from dispersion.campaign.runner import queue_campaign
+    from dispersion.campaign.runner import check_cluster, queue_campaign, queued_in
 
+    check_cluster(args.workers, args.scheduler)
     job, manifest = prepare_campaign(args.scenario, samples=args.samples, seed=args.seed, design=args.design,
                                      chunk_size=args.chunk_size, results=args.results, name=args.name,
                                      store=args.store)
@@ -86,10 +87,11 @@ def detach(args):
             cmd += [f"--{key.replace('_', '-')}", str(value)]
     if args.no_aggregate:
         cmd.append("--no-aggregate")
+    queue_campaign(job, manifest)
     with open(os.path.join(directory, "submit.log"), "ab") as log:
         child = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
                                  start_new_session=True)
-    queue_campaign(job, manifest, child.pid)
+    queued_in(job, child.pid)
     doc = {"campaign_id": job.campaign_id, "results_path": directory, "samples": manifest["total_samples"],
            "status": "queued", "pid": child.pid}
     if args.json:

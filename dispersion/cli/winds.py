@@ -17,6 +17,7 @@ def register(sub):
     imp.add_argument("--store", default=DEFAULT_STORE, help=f"store directory (default: {DEFAULT_STORE}, "
                                                             "or $DISPERSION_WIND_STORE)")
     imp.add_argument("--json", action="store_true", help="print the import report as JSON")
+    imp.add_argument("--quiet", action="store_true", help="no progress output")
     imp.add_argument("--min-top-km", type=float, default=18.0, help="reject profiles whose top is lower (default 18)")
     imp.add_argument("--max-gap-km", type=float, default=3.0,
                      help="reject gaps between wind levels in the 5-16 km band wider than this (default 3)")
@@ -53,13 +54,19 @@ def register(sub):
 
 def run_import(args):
     from dispersion.errors import DispersionError
+    from dispersion.campaign.progress import Steps
     from dispersion.winds.qc import QCConfig
-    from dispersion.winds.store import WindStore, import_files
+    from dispersion.winds.store import WindStore, import_files, profile_files
 
     if min(args.min_top_km, args.max_gap_km, args.grid_m) <= 0:
         raise DispersionError("--min-top-km, --max-gap-km and --grid-m must be positive")
     config = QCConfig(min_top_m=1000 * args.min_top_km, max_gap_m=1000 * args.max_gap_km, grid_m=args.grid_m)
-    report = import_files(args.paths, WindStore(args.store), config)
+    files = profile_files(args.paths)
+    steps = Steps("importing", len(files) + 1, quiet=args.quiet)
+    try:
+        report = import_files(files, WindStore(args.store), config, progress=steps)
+    finally:
+        steps.close()
     failed = [f for f in report["files"] if "error" in f]
     if args.json:
         json.dump(report, sys.stdout, indent=2)

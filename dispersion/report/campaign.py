@@ -10,13 +10,12 @@ RSS against Monte Carlo, zones of exclusion, availability) and the campaign's pr
 Figures show angles in degrees; the tables keep the samples' SI units.
 """
 import html
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from dispersion.campaign.results import atomic_write_bytes
 from dispersion.report.figures import pyplot, save_figure
 
 #: display units of the SI sample units (the factor multiplies the stored value)
@@ -204,12 +203,8 @@ def write_page(out, title, provenance, sections):
     page = (f"<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{html.escape(title)}</title>"
             f"<style>{css}</style></head><body><h1>{html.escape(title)}</h1>"
             f"<table>{prov}</table>\n{body}</body></html>\n")
-    fd, tmp = tempfile.mkstemp(suffix=".html", dir=out)
-    with os.fdopen(fd, "w", encoding="utf-8") as f:
-        f.write(page)
-    os.chmod(tmp, 0o644)
     path = Path(out) / "index.html"
-    os.replace(tmp, path)
+    atomic_write_bytes(path, page.encode("utf-8"))
     return path
 
 
@@ -238,7 +233,7 @@ def write_report(path, out=None, progress=None):
     Path
         The HTML page.
     """
-    from dispersion.aggregate.tables import campaign_parts, campaign_scenario, campaign_tables, read_columns
+    from dispersion.aggregate.tables import campaign_parts, campaign_scenario, campaign_tables, read_columns, root_points
     from dispersion.stability.zone import Ellipse
 
     step = progress or (lambda name: None)
@@ -292,23 +287,21 @@ def write_report(path, out=None, progress=None):
         fr = fr[fr.sweep == 0]
         clouds = []
         for m in modes:
-            w, z = fr[f"{m}.frequency"].to_numpy(float), fr[f"{m}.damping"].to_numpy(float)
-            keep = z < 1
-            with np.errstate(invalid="ignore"):
-                re, im = -z[keep] * w[keep], w[keep] * np.sqrt(1 - z[keep] ** 2)
+            re, im = root_points(fr[f"{m}.frequency"], fr[f"{m}.damping"])
             row = e0[(e0.kind == "roots") & (e0.x == f"{m}.real")]
             clouds.append((m.removeprefix(f"{name}."), re, im, row.iloc[0].to_dict() if len(row) else None))
         imgs.append(_img(plot_root_clouds(clouds, out / f"roots_{_safe(name)}.png",
                                           f"{name}: closed-loop roots (upper half-plane) and 99.73 % ellipses")))
     if imgs:
         z = e0[e0.kind == "zone"]
+        zone_html = "" if z.empty else (
+            "<p>Zones of exclusion from the samples' exact ln GH(s&#772;) beside eq 89's linearisation "
+            "(semi-axes in dB/deg; coverage: fraction of the samples inside each 99.73 % ellipse).</p>"
+            + _table_html(z[["x", "root_real", "root_imag", "semi_major", "analytic_semi_major", "semi_minor",
+                             "analytic_semi_minor", "angle_deg", "analytic_angle_deg", "coverage",
+                             "analytic_coverage", "n"]]))
         sections.append(("Closed-loop roots and zones of exclusion (eqs 87-97)",
-                         f"<div class=\"grid\">{''.join(imgs)}</div>"
-                         "<p>Zones of exclusion from the samples' exact ln GH(s&#772;) beside eq 89's linearisation "
-                         "(semi-axes in dB/deg; coverage: fraction of the samples inside each 99.73 % ellipse).</p>"
-                         + _table_html(z[["x", "root_real", "root_imag", "semi_major", "analytic_semi_major",
-                                          "semi_minor", "analytic_semi_minor", "angle_deg", "analytic_angle_deg",
-                                          "coverage", "analytic_coverage", "n"]])))
+                         f"<div class=\"grid\">{''.join(imgs)}</div>" + zone_html))
 
     step("nyquist")
     imgs = []
@@ -332,15 +325,15 @@ def write_report(path, out=None, progress=None):
                                           "limiting_criterion", "limiting_failures"]])))
 
     step("contributors")
-    if "rss" in tables:
+    if "rss" in tables and not tables["rss"].empty:
         r = tables["rss"]
         sections.append(("Worst case, RSS and Monte Carlo (section 4.3.3.1)",
                          _table_html(r[r.sweep == 0][["output", "profile_id", "nominal", "worst_low", "worst_high",
                                                       "rss_mean", "rss_std", "mc_mean", "mc_std", "rss_over_mc",
                                                       "mc_n"]])))
         c = tables["contributors"]
-        c0 = c[(c.sweep == 0)]
-        keys = [o for o in dict.fromkeys(c0.output) if o.endswith(("gain_margin_low_db", "phase_margin_deg",
+        c0 = c[(c.sweep == 0)] if not c.empty else c
+        keys = [] if c0.empty else [o for o in dict.fromkeys(c0.output) if o.endswith(("gain_margin_low_db", "phase_margin_deg",
                                                                     "loads.max_q_alpha",
                                                                     "loads.max_bending_moment_ratio"))]
         imgs = []
@@ -349,7 +342,8 @@ def write_report(path, out=None, progress=None):
             pid = sub.profile_id.iloc[0]
             imgs.append(_img(plot_contributors(sub[sub.profile_id == pid], o + (f" ({pid})" if pid else ""),
                                                out / f"contributors_{_safe(o)}.png")))
-        sections.append(("Contributors to the variance", f"<div class=\"grid\">{''.join(imgs)}</div>"))
+        if imgs:
+            sections.append(("Contributors to the variance", f"<div class=\"grid\">{''.join(imgs)}</div>"))
 
     step("page")
     provenance = {k: manifest.get(k) for k in ("campaign_id", "scenario_file", "scenario_hash", "seed",

@@ -52,11 +52,35 @@ def _safe(station):
     return clean
 
 
-def import_files(paths, store, config=QCConfig()):
+def extend_grid(altitude_m, u_ms, v_ms, bottom_m, top_m):
+    """The grid ``altitude_m`` (multiples of its step) extended by multiples of the step down to
+    ``bottom_m`` and up past ``top_m``, the winds' end values held there."""
+    z = np.asarray(altitude_m, float)
+    step = float(np.min(np.diff(z))) if z.size > 1 else 50.0
+    below = np.arange(np.ceil(bottom_m / step), np.ceil(z[0] / step)) * step
+    above = np.arange(np.floor(z[-1] / step) + 1, np.ceil(top_m / step) + 2) * step
+    below, above = below[below < z[0]], above[above > z[-1]]
+    pad = lambda w: np.concatenate([np.repeat(w[:, :1], below.size, 1), w, np.repeat(w[:, -1:], above.size, 1)], 1)
+    return np.concatenate([below, z, above]), pad(np.atleast_2d(u_ms)), pad(np.atleast_2d(v_ms))
+
+
+def profile_files(paths):
+    """The files of ``paths``, folders searched recursively (hidden files left out), in order."""
+    files = []
+    for path in map(Path, paths):
+        if path.is_dir():
+            files.extend(sorted(p for p in path.rglob("*") if p.is_file() and not p.name.startswith(".")))
+        else:
+            files.append(path)
+    return files
+
+
+def import_files(paths, store, config=QCConfig(), progress=None):
     """Read wind-profile files (directories recursively) and import their profiles in one step.
 
     A file that cannot be read is reported with its error and skipped; the
-    others are imported together, atomically.
+    others are imported together, atomically. ``progress``, if given, is called
+    with each file's name as it is read, then with ``"store"``.
 
     Returns
     -------
@@ -68,20 +92,17 @@ def import_files(paths, store, config=QCConfig()):
     from dispersion.errors import WindFormatError
     from dispersion.winds.formats import read_file
 
-    files = []
-    for path in map(Path, paths):
-        if path.is_dir():
-            files.extend(sorted(p for p in path.rglob("*") if p.is_file() and not p.name.startswith(".")))
-        else:
-            files.append(path)
+    step = progress or (lambda name: None)
     per_file, profiles = [], []
-    for f in files:
+    for f in profile_files(paths):
+        step(f.name)
         try:
             fmt, got = read_file(f)
             per_file.append({"path": str(f), "format": fmt, "profiles": len(got)})
             profiles.extend(got)
         except WindFormatError as e:
             per_file.append({"path": str(f), "error": str(e)})
+    step("store")
     report = store.import_profiles(profiles, config)
     return {"files": per_file, "profiles": report, "snapshot": store.snapshot()}
 
@@ -191,6 +212,13 @@ class WindStore:
         u = np.stack([np.interp(z, groups[i].altitude_m, groups[i].u_ms) for i in ids])
         v = np.stack([np.interp(z, groups[i].altitude_m, groups[i].v_ms) for i in ids])
         return z, u, v
+
+    def window_grid(self, profile_ids, bottom_m, top_m, partitions=None):
+        """:meth:`grid_arrays` on a grid that reaches from ``bottom_m`` to ``top_m`` whatever the
+        profiles' own extents, their end values held beyond them: what is superimposed on the
+        winds (a gust) then sees the same altitudes for a profile whichever others share its batch."""
+        z, u, v = self.grid_arrays(profile_ids, partitions)
+        return extend_grid(z, u, v, bottom_m, top_m)
 
     def window(self, stations=None, months=None):
         """Accepted profiles of the given stations and months (all when None), in a fixed order.

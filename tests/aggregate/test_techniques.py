@@ -62,3 +62,22 @@ def test_regression_shares_against_least_squares():
     beta = np.linalg.lstsq(z, zy, rcond=None)[0]
     assert shares[:3] == pytest.approx(beta**2, rel=1e-10) and shares[3] == 0
     assert r2 == pytest.approx(1 - np.mean((zy - z @ beta) ** 2), rel=1e-10)
+
+
+def test_rss_of_correlated_inputs():
+    """With correlated variates the first-order variance is d^T C d (eq 200 is its diagonal case):
+    a linear output of correlated Gaussians against its Monte Carlo spread from 200,000 draws
+    (sampling error of a standard deviation 0.16 %, held to 1 %)."""
+    rng = np.random.default_rng(5)
+    sigma = np.array([1.0, 2.0, 0.5])
+    corr = np.array([[1, 0.6, -0.3], [0.6, 1, 0.2], [-0.3, 0.2, 1]])
+    cov = corr * np.outer(sigma, sigma)
+    a = np.array([2.0, -1.0, 4.0])
+    phi = lambda x: (x @ a)[:, None]
+    value, d1, d2 = sensitivities(phi, np.zeros(3), sigma)
+    _, std, _ = rss(value, d1, d2, sigma, cov)
+    _, independent, _ = rss(value, d1, d2, sigma)
+    x = rng.multivariate_normal(np.zeros(3), cov, 200_000)
+    assert std[0] == pytest.approx(np.sqrt(a @ cov @ a), rel=1e-9)
+    assert std[0] == pytest.approx(phi(x)[:, 0].std(), rel=0.01)
+    assert abs(independent[0] - std[0]) > 0.05 * std[0]          # ignoring the correlation would be wrong

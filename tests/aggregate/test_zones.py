@@ -14,10 +14,10 @@ def test_table4_zone_analytic_against_monte_carlo(maxq):
     """Eq 89 linearises ln GH(s_bar); the Monte Carlo cloud of the exact ln GH(s_bar) over the
     Table 3 tolerances gives the same zone to within the linearisation error.
 
-    Measured with seed 4: sigma of the gain 0.4472 dB analytic against 0.4460 Monte Carlo, of
-    the phase 2.589 deg against 2.596, correlation -0.6257 against -0.6254, semi-axes 8.96 and
-    1.193 against 8.98 and 1.190, 99.68 % of the samples inside the analytic 99.73 % ellipse, and
-    a Monte Carlo mean offset of -0.005 dB, +0.06 deg: the second-order terms eq 89 drops. The
+    Measured with seed 4: sigma of the gain 0.4472 dB analytic against 0.4481 Monte Carlo, of
+    the phase 2.589 deg against 2.595, correlation -0.6257 against -0.6258, semi-axes 8.96 and
+    1.193 against 8.98 and 1.195, 99.70 % of the samples inside the analytic 99.73 % ellipse, and
+    a Monte Carlo mean offset of -0.006 dB, +0.064 deg: the second-order terms eq 89 drops. The
     sampling error of a standard deviation from 100,000 samples is 0.22 % (1/sqrt(2N)); ln GH is
     nearly linear over these bands (ln K_A at 5 % sigma; the lag ln(1 + tau_c s_bar) with
     |tau_c s_bar| = 0.08), so the tolerances below (2 % on the sigmas, 0.03 on the correlation,

@@ -232,3 +232,30 @@ def test_exhaustive_profiles_are_computed_once(tmp_path):
     key = ["profile_id", "input.gust.amplitude", "loads.max_q_alpha"]
     assert m[key].sort_values(key).reset_index(drop=True).equals(
         got[got.profile_month == 3][key].sort_values(key).reset_index(drop=True))
+
+
+UWYO = ROOT.parent / "shared" / "wind_data" / "uwyo_text"
+
+
+@pytest.mark.skipif(not UWYO.is_dir(), reason="../shared/wind_data not present")
+def test_a_gust_over_a_profile_top_does_not_depend_on_the_batch(tmp_path):
+    """A gust that straddles the top of the lower of two soundings: the sample flown in a
+    chunk of its own and in a chunk with the taller sounding sees the same winds (the winds
+    are put on a grid reaching the top of the flight, whatever the batch)."""
+    from dispersion.winds.store import WindStore, import_files
+    store = WindStore(tmp_path / "store")
+    import_files([UWYO / "94610.2010032200.txt", UWYO / "94866.2010030600.txt"], store)
+    tops = store.profiles().top_m
+    assert tops.max() - tops.min() > 1000                               # the two tops differ
+    base_ft = (tops.min() - 400) / 0.3048
+    text = ATLAS.read_text().replace('store = "../wind_profiles/embedded"', f'store = "{store.root}"')
+    text = text.replace('draw = "replacement"', 'draw = "exhaustive"\nper_profile = 2')
+    text = text.replace('altitude = {distribution = "uniform", range = [20000.0, 60000.0]}', f"altitude = {base_ft}")
+    text = text.replace('half_wavelength = {distribution = "uniform", range = [100.0, 1000.0]}', "half_wavelength = 1500.0")
+    scenario = tmp_path / "gust_over_top.toml"
+    scenario.write_text(text)
+    frames = [reference(scenario, chunk_size=c, seed=1, results=tmp_path / f"r{c}").drop(columns="chunk")
+              for c in (1, 4)]
+    for f in frames:                                     # no profile cache: each chunk computes its samples
+        assert len(f) == 4
+    assert frames[0].equals(frames[1])

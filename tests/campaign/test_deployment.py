@@ -31,5 +31,5 @@ def test_compose_file():
     nightly = services["nightly"]
     shared = set(services["worker"]["volumes"])
     assert {"results:/opt/dispersion/results", "winds:/opt/dispersion/wind_store"} <= shared & set(nightly["volumes"])
-    assert nightly["command"][:3] == ["dispersion", "nightly", "scenarios/nightly.toml"] and "--at" in nightly["command"]
+    assert nightly["command"][:3] == ["dispersion", "nightly", "nightly.toml"] and "--at" in nightly["command"]
     assert nightly["environment"]["DISPERSION_SCHEDULER"] == "tcp://scheduler:8786"

@@ -115,6 +115,6 @@ def test_service_schedule():
 
 def test_the_shipped_configuration_reads():
     from dispersion.campaign.nightly import read_config
-    c = read_config(ROOT / "scenarios" / "nightly.toml")
+    c = read_config(ROOT / "nightly.toml")
     assert c.results == ROOT / "results" and c.campaigns[0].scenario == ROOT / "scenarios" / "atlas_centaur_ascent.toml"
     assert c.thresholds["max_availability_drop"] == 0.05

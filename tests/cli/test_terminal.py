@@ -75,3 +75,14 @@ def test_quiet_on_a_terminal(tmp_path):
     code, out = in_terminal("submit", RIGID, "--samples", "200", "--workers", "1", "--results", str(tmp_path),
                             "--quiet")
     assert code == 0 and "━" not in out and "aggregating" not in out and "complete, 200 samples" in out
+
+
+UWYO = ROOT.parent / "shared" / "wind_data" / "uwyo_text"
+
+
+@pytest.mark.skipif(not UWYO.is_dir(), reason="../shared/wind_data not present")
+def test_import_progress_on_a_terminal(tmp_path):
+    code, out = in_terminal("winds", "import", str(UWYO), "--store", str(tmp_path / "store"))
+    assert code == 0 and "━" in out and "importing" in out and "profiles:" in out
+    code, out = in_terminal("winds", "import", str(UWYO), "--store", str(tmp_path / "store"), "--quiet")
+    assert code == 0 and "━" not in out and "profiles:" in out

@@ -45,7 +45,9 @@ def test_rss_reproduces_the_monte_carlo_spread(campaign, output):
     """The sample standard deviation of 256 draws has a relative standard error of
     1/sqrt(2 * 255) = 4.4 %; 15 % is 3.4 of those, and holds the curvature eq 200 neglects
     (eq 198's mean shift is checked against the sample mean to 3 standard errors of the mean
-    plus 1 % of sigma). A sensitivity wrong by a fifth moves the ratio out of the band."""
+    plus 1 % of sigma). A sensitivity wrong by a fifth moves the ratio out of the band.
+    Measured rss_std / mc_std: q-alpha 0.951, pitch engine deflection 1.039, interstage bending
+    0.956, pitch drift 0.989."""
     rss, _ = campaign
     row = rss.loc[output]
     assert row.profile_id and row.mc_n == VEHICLES and not row.mc_gusts
@@ -56,8 +58,8 @@ def test_rss_reproduces_the_monte_carlo_spread(campaign, output):
 
 def test_contributor_shares(campaign):
     """Eq 200's shares sum to one, and the samples' regression shares name the same leading
-    contributors with nearly the same shares (measured: K_A 0.799 against 0.853, K_I 0.196
-    against 0.199, R^2 0.986). The regression shares carry the samples' chance correlations
+    contributors with nearly the same shares (measured: K_A 0.799 against 0.803, K_I 0.196
+    against 0.166, R^2 0.986). The regression shares carry the samples' chance correlations
     between the inputs (about 1/sqrt(256) = 0.06), which move the leading share by some 0.05,
     so they are held to 0.1."""
     _, contributors = campaign

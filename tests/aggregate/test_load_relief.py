@@ -38,8 +38,8 @@ def campaign(tmp_path_factory):
 def test_availability_with_and_without_load_relief(campaign):
     """Feeding lateral acceleration back turns the vehicle into the wind and so lowers the
     angle of attack it flies at (eq 110): q-alpha falls at every percentile that matters, and
-    the availability limited by q-alpha rises. Measured on these 128 draws (94 profiles):
-    73.4 % of the profiles available without, 85.1 % with; q-alpha failures 31 against 17."""
+    the availability limited by q-alpha rises. Measured on these 128 draws (98 profiles):
+    76.5 % of the profiles available without, 88.8 % with; q-alpha failures 28 against 15."""
     a = availability(campaign)
     whole = a[a.station == "*"].set_index("sweep")
     # points are labelled in SI: 0.0015 rad/(ft/s^2) is 0.0015 / 0.3048 rad/(m/s^2)

@@ -68,6 +68,9 @@ def test_embedded_cluster_gives_the_in_process_numbers(tmp_path):
     assert not list((res.results_path / "samples").glob(".*"))      # no temporary file left
     # section 4.3.3.1 on the campaign: RSS (eq 200) of the rigid-body damping against the samples' spread
     tables = aggregate_campaign(res.results_path)
+    written = {p.name: p.read_bytes() for p in res.results_path.glob("*.parquet")}
+    aggregate_campaign(res.results_path)                 # again: the same bytes, levels and zones included
+    assert {p.name: p.read_bytes() for p in res.results_path.glob("*.parquet")} == written and len(written) == 4
     rss, contributors = tables["rss"], tables["contributors"]
     row = rss.set_index("output").loc["maxq.rigid_body.damping"]
     assert tables["summary"].set_index("output").loc["maxq.rigid_body.damping", "nominal"] == row.nominal

@@ -14,14 +14,18 @@ from dispersion.campaign.results import CampaignError, campaign_dir, read_manife
 
 
 def campaign_manifests(results):
-    """Every campaign under ``results`` as (directory, manifest), oldest first."""
+    """Every campaign under ``results`` as (directory, manifest), oldest first; a directory whose
+    manifest cannot be read is left out (``status ID`` on it says why)."""
     root = Path(results)
     if not root.is_dir():
         return []
     found = []
     for d in sorted(p for p in root.iterdir() if p.is_dir()):
-        m = read_manifest(d)
-        if m is not None and "campaign_id" in m:
+        try:
+            m = read_manifest(d)
+        except CampaignError:
+            continue
+        if isinstance(m, dict) and "campaign_id" in m:
             found.append((d, m))
     return sorted(found, key=lambda dm: (dm[1].get("created") or "", dm[1]["campaign_id"]))
 

@@ -6,7 +6,9 @@ its gusts, flies through it: the assessment is an ordinary campaign, kept with i
 provenance. The launch is GO when the fraction of dispersed vehicles that meet every
 criterion is at least the required probability (0.9973 by default), the rule the
 availability of :func:`~dispersion.aggregate.tables.availability` applies to each measured
-profile.
+profile. Whether the samples also *demonstrate* it (the exact one-sided 95 % lower bound at
+or above it) is reported beside: with no failure that takes ln 0.05 / ln 0.9973 = 1,108
+samples.
 """
 import dataclasses
 from dataclasses import dataclass
@@ -102,7 +104,10 @@ def assessment(res, sc, profile, probability):
     rows = [_criterion(table, c, n, sc) for c in criteria]
     passed = int(table.passed.sum())
     low, high = binomial_interval(passed, n)
-    joint = {"met": passed, "samples": n, "probability": passed / n, "low": float(low), "high": float(high)}
+    # one-sided 95 % (exact) lower bound: does the sample show the required probability?
+    bound = float(binomial_interval(passed, n, confidence=0.90, method="clopper_pearson")[0])
+    joint = {"met": passed, "samples": n, "probability": passed / n, "low": float(low), "high": float(high),
+             "lower_bound_95": bound, "demonstrated": bound >= probability}
     limiting = min(rows, key=lambda r: (r["probability"], r["criterion"])) if rows else {}
     decision = "GO" if passed / n >= probability else "NO-GO"
     return Assessment(decision, probability, profile, n, joint, rows, limiting, res.campaign_id,

@@ -53,6 +53,8 @@ def print_assessment(a):
               f"{a.samples} dispersed vehicles with gusts, {a.seconds:.1f} s")
     con.print(f"P(every criterion met) = {j['probability']:.4f}  95 % [{j['low']:.4f}, {j['high']:.4f}]  "
               f"({j['met']}/{j['samples']}; GO needs >= {a.probability_required:g})")
+    con.print(f"one-sided 95 % lower bound {j['lower_bound_95']:.4f}: "
+              f"{'demonstrated' if j['demonstrated'] else 'not demonstrated'} at 95 % confidence")
     t = Table("criterion", "P(met)", "95 % interval", "at altitude", box=None, pad_edge=False)
     for r in a.criteria:
         alt = "-" if r["altitude_m"] is None else f"{r['altitude_m'] / 1000:.1f} km"

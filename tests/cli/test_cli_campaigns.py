@@ -55,6 +55,11 @@ def test_a_campaign_whose_process_died_shows_stopped(results, tmp_path):
     write_manifest(d, m)
     doc = json.loads(cli("status", "dead", "--results", str(tmp_path), "--json").stdout)
     assert doc["status"] == "stopped"
+    (tmp_path / "broken").mkdir()                        # an unreadable manifest hides only its own campaign
+    (tmp_path / "broken" / "manifest.json").write_text("{not json")
+    assert [x["campaign_id"] for x in json.loads(cli("list", "--results", str(tmp_path), "--json").stdout)] == ["dead"]
+    r = cli("status", "broken", "--results", str(tmp_path))
+    assert r.returncode == 2 and "unreadable manifest" in r.stderr
 
 
 def test_show_formats_agree_with_the_library(results):

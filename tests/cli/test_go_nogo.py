@@ -35,6 +35,9 @@ def test_assessment_of_a_perth_sounding(tmp_path):
     assert r.returncode == (0 if a["decision"] == "GO" else 1)
     ci = stats.binomtest(met, 300).proportion_ci(0.95, method="wilson")
     assert (a["joint"]["low"], a["joint"]["high"]) == pytest.approx((ci.low, ci.high), abs=1e-12)
+    # 300 samples cannot demonstrate 0.9973 at 95 % even with no failure (that takes 1,108)
+    exact = stats.binomtest(met, 300, alternative="greater").proportion_ci(0.95, method="exact").low
+    assert a["joint"]["lower_bound_95"] == pytest.approx(exact, rel=1e-9) and not a["joint"]["demonstrated"]
     crit = {c["criterion"]: c for c in a["criteria"]}
     assert {"loads.q_alpha", "loads.bending_moment", "loads.engine_deflection", "maxq.stable"} <= set(crit)
     assert crit["loads.q_alpha"]["met"] == int(samples["loads.passed.q_alpha"].sum())

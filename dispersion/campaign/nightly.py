@@ -270,7 +270,7 @@ def _night_of(config, c, date, history, alerts, workers, scheduler, quiet):
             steps.close()
         row = history_row(date, c, res, job, tables, cached)
         out["history"] = row
-        previous = history[(history.name == c.name) & (history.campaign_id != campaign_id)] if len(history) else history
+        previous = history[(history.name == c.name) & (history.date < date)] if len(history) else history
         last = previous.sort_values("date", kind="stable").iloc[-1] if len(previous) else None
         if last is not None and read_manifest(config.results / last.campaign_id) is not None:
             out["previous"] = last.campaign_id

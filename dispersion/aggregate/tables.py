@@ -23,6 +23,7 @@ from dispersion.aggregate.statistics import (
     PERCENTILES, THREE_SIGMA, binomial_interval, ellipse, moments, percentiles, samples_for_percentile,
 )
 from dispersion.aggregate.techniques import regression_shares, rss, sensitivities, worst_case
+from dispersion.campaign.catalog import expected_tables
 from dispersion.campaign.results import CampaignError, read_manifest, write_parquet
 
 #: the tables of a campaign
@@ -274,13 +275,14 @@ def ellipses(path, pairs=None, probability=THREE_SIGMA, memory_mb=128):
 ZONE_SAMPLES = 100_000
 
 
-def zones(path, probability=THREE_SIGMA, max_samples=ZONE_SAMPLES):
+def zones(path, probability=THREE_SIGMA, max_samples=ZONE_SAMPLES, scenario=None):
     """Each analysed mode's zone of exclusion from the samples, beside eq 97's (section 4.3.3.3).
 
     For every condition, sweep point and mode with a complex nominal closed-loop root ``s_bar``, the
     samples' exact ``ln GH(s_bar) - ln GH_nominal(s_bar)`` in (gain dB, phase deg) and their
     99.73 % ellipse, beside the analytic ellipse of eq 89's linearisation (:mod:`~dispersion.aggregate.zones`),
-    from the first ``max_samples`` samples of the sweep point in chunk order.
+    from the first ``max_samples`` samples of the sweep point in chunk order; ``scenario`` as
+    in :func:`levels`.
 
     Returns
     -------
@@ -294,17 +296,17 @@ def zones(path, probability=THREE_SIGMA, max_samples=ZONE_SAMPLES):
     """
 
     from dispersion.aggregate.zones import compare_zones, zone_coordinates
-    from dispersion.sampling.distributions import variates, variates_to_parameters
+    from dispersion.sampling.distributions import variates_to_parameters
+    from dispersion.sampling.plan import sampled_variates
     from dispersion.stability.analysis import stability_analysis, statistical_zone
 
     manifest, parts = campaign_parts(path)
-    sc = campaign_scenario(manifest)
+    sc = scenario or campaign_scenario(manifest)
     definition = manifest["definition"]
-    sampled = [t for t in sc.tolerances if not t.is_sweep]
     rows = []
     for name in definition["conditions"]:
         cond = sc.condition(name)
-        var = variates(sampled, cond, sc.units)
+        var = sampled_variates(sc, name)
         inputs = [f"input.{name}.{v.name}" for v in var]
         for sweep, point in enumerate(definition["sweeps"]):
             nominal = stability_analysis(cond.structure, variates_to_parameters(
@@ -367,9 +369,10 @@ def aggregate_campaign(path, probability=THREE_SIGMA, progress=None):
     manifest, parts = campaign_parts(path)
     definition = manifest["definition"]
     tables, nominal = {}, {}
+    sc = campaign_scenario(manifest) if definition["conditions"] or definition["flythrough"] else None
     step("levels")
-    if definition["conditions"] or definition["flythrough"]:
-        tables["rss"], tables["contributors"] = levels(path)
+    if sc is not None:
+        tables["rss"], tables["contributors"] = levels(path, scenario=sc)
         stab = tables["rss"][tables["rss"].profile_id == ""]
         nominal = dict(zip(zip(stab.sweep, stab.output), stab.nominal))
     step("summary")
@@ -378,7 +381,8 @@ def aggregate_campaign(path, probability=THREE_SIGMA, progress=None):
     tables["ellipses"] = ellipses(path, probability=probability)
     step("zones")
     if definition["conditions"]:
-        tables["ellipses"] = pd.concat([tables["ellipses"], zones(path, probability)], ignore_index=True)
+        tables["ellipses"] = pd.concat([tables["ellipses"], zones(path, probability, scenario=sc)],
+                                       ignore_index=True)
     step("availability")
     if "profile_id" in pq.read_schema(parts[0]).names:
         tables["availability"] = availability(path, probability)
@@ -400,17 +404,6 @@ def table_meta(manifest, parts, probability):
     return {**{k: manifest.get(k) for k in keys}, "parts": len(parts), "samples": rows, "probability": probability}
 
 
-def expected_tables(manifest):
-    """The tables :func:`aggregate_campaign` writes for this campaign."""
-    d = manifest["definition"]
-    names = {"summary", "ellipses"}
-    if d["conditions"] or d["flythrough"]:
-        names |= {"rss", "contributors"}
-    if d["flythrough"]:
-        names.add("availability")
-    return names
-
-
 def campaign_tables(path, probability=None):
     """The campaign's tables by name, read from their Parquet files; aggregated first (at
     ``probability``, by default the one they had, else 0.9973) when one is missing or was
@@ -430,7 +423,7 @@ def campaign_tables(path, probability=None):
 REFERENCE_PERCENTILES = (50.0, 95.0)
 
 
-def levels(path, reference=REFERENCE_PERCENTILES, profiles=None):
+def levels(path, reference=REFERENCE_PERCENTILES, profiles=None, scenario=None):
     """Worst case, RSS and Monte Carlo side by side for every output (section 4.3.3.1).
 
     Sensitivities come from the kernels the campaign ran, at the nominal of each condition and
@@ -441,7 +434,8 @@ def levels(path, reference=REFERENCE_PERCENTILES, profiles=None):
     q-alpha over their samples (by default the median and the 95 % wind). The reference fly-throughs carry no discrete gust: the
     gust belongs to the wind, and where the campaign drew gusts the Monte Carlo spread through
     the profile includes theirs (``mc_gusts``), so that ``rss_over_mc`` is then below one.
-    Peak times and altitudes are left out: they jump from one peak to another.
+    Peak times and altitudes are left out: they jump from one peak to another. ``scenario``:
+    the campaign's, when the caller has read it already (:func:`campaign_scenario`).
 
     Returns
     -------
@@ -457,28 +451,29 @@ def levels(path, reference=REFERENCE_PERCENTILES, profiles=None):
     """
 
     from dispersion.loads.flythrough import in_plane_winds
-    from dispersion.sampling.distributions import variates
+    from dispersion.sampling.plan import sampled_variates
 
     manifest, parts = campaign_parts(path)
-    sc = campaign_scenario(manifest)
+    sc = scenario or campaign_scenario(manifest)
     definition = manifest["definition"]
-    sampled = [t for t in sc.tolerances if not t.is_sweep]
     rss_rows, share_rows = [], []
     names = pq.read_schema(parts[0]).names
     flown = "profile_id" in names
     gusts = any(c.startswith("input.gust.") for c in names)
     for name in definition["conditions"]:
-        var = variates(sampled, sc.condition(name), sc.units)
+        var = sampled_variates(sc, name)
         for sweep, point in enumerate(definition["sweeps"]):
             phi = _outputs(lambda p: _stability_outputs(sc, name, p), sc.condition(name), var, point)
             _level_rows(phi, var, sc.correlations, name, sweep, "", parts, False, rss_rows, share_rows)
     if flown:
         a = sc.ascent
-        var = variates(sampled, sc.condition(a.condition), sc.units)
+        var = sampled_variates(sc, a.condition)
         store = _campaign_store(manifest)
+        qa = read_columns(parts, ["profile_id", "profile_station", "profile_month", "loads.max_q_alpha"])
+        where = dict(zip(qa.profile_id, zip(qa.profile_station, qa.profile_month.astype(int))))
         for sweep, point in enumerate(definition["sweeps"]):
-            for pid in profiles or reference_winds(parts, sweep, reference):
-                z, u, v = store.grid_arrays([pid])
+            for pid in profiles or reference_winds(qa[qa.sweep == sweep], reference):
+                z, u, v = store.grid_arrays([pid], partitions={where[pid]} if pid in where else None)
                 winds = in_plane_winds(z, u, v, a.azimuth_deg)
                 phi = _outputs(lambda p: _flythrough_outputs(sc, p, winds), sc.condition(a.condition), var, point)
                 _level_rows(phi, var, sc.correlations, a.condition, sweep, pid, parts, gusts, rss_rows,
@@ -486,11 +481,11 @@ def levels(path, reference=REFERENCE_PERCENTILES, profiles=None):
     return pd.DataFrame(rss_rows), pd.DataFrame(share_rows)
 
 
-def reference_winds(parts, sweep, percentiles_):
-    """The campaign's profiles at ``percentiles_`` of their mean q-alpha over their samples
-    (the lower order statistic, so that each is a profile of the campaign), without repeats."""
-    frame = read_columns(parts, ["profile_id", "loads.max_q_alpha"])
-    mean = frame[frame.sweep == sweep].groupby("profile_id", sort=True)["loads.max_q_alpha"].mean()
+def reference_winds(frame, percentiles_):
+    """The profiles at ``percentiles_`` of their mean q-alpha over their samples (``frame``:
+    ``profile_id`` and ``loads.max_q_alpha`` of a sweep point), the lower order statistic so
+    that each is a profile of the campaign, without repeats."""
+    mean = frame.groupby("profile_id", sort=True)["loads.max_q_alpha"].mean()
     ranked = mean.sort_values(kind="stable")
     if ranked.empty:                        # the sweep point has no samples yet
         return []

@@ -10,10 +10,10 @@ import numpy as np
 
 from dispersion.aggregate.statistics import THREE_SIGMA, ellipse
 from dispersion.sampling.distributions import variates_to_parameters
+from dispersion.stability.zone import DB_PER_NEPER
 from dispersion.vehicle.assembly import open_loop
 
-#: dB per neper and degrees per radian: the zone's plane is (gain dB, phase deg)
-DB_PER_NEPER = 20.0 / np.log(10.0)
+#: degrees per radian: the zone's plane is (gain dB, phase deg)
 DEG_PER_RAD = 180.0 / np.pi
 
 

@@ -13,6 +13,17 @@ from pathlib import Path
 from dispersion.campaign.results import CampaignError, campaign_dir, read_manifest
 
 
+def expected_tables(manifest):
+    """The tables :func:`~dispersion.aggregate.tables.aggregate_campaign` writes for this campaign."""
+    d = manifest.get("definition", {})
+    names = {"summary", "ellipses"}
+    if d.get("conditions") or d.get("flythrough"):
+        names |= {"rss", "contributors"}
+    if d.get("flythrough"):
+        names.add("availability")
+    return names
+
+
 def campaign_manifests(results):
     """Every campaign under ``results`` as (directory, manifest), oldest first; a directory whose
     manifest cannot be read is left out (``status ID`` on it says why)."""
@@ -74,8 +85,8 @@ def campaign_row(directory, manifest):
             "design": definition.get("design", ""), "status": state(manifest),
             "chunks": manifest.get("chunks"), "chunks_done": max(done, min(parts, manifest.get("chunks") or 0)),
             "failed": sum(1 for c in chunks if c == "failed"), "started": manifest.get("started") or "",
-            "duration_s": duration_s(manifest), "aggregated": all((Path(directory) / f"{t}.parquet").exists()
-                                                                  for t in ("summary", "ellipses"))}
+            "duration_s": duration_s(manifest),
+            "aggregated": all((Path(directory) / f"{t}.parquet").exists() for t in expected_tables(manifest))}
 
 
 def duration_s(manifest):

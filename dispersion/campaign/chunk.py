@@ -214,8 +214,8 @@ def loads_columns(job, d):
     profile_ids = np.asarray(job.profiles, dtype=object)[d.profile_index]
     station = np.asarray([s for s, _ in job.partitions], dtype=object)[d.profile_index]
     month = np.asarray([m for _, m in job.partitions], np.int8)[d.profile_index]
-    top = float(np.max(sc.ascent.columns["altitude"]))
-    z, u, v = job.store.window_grid(profile_ids, 0.0, top, partitions=set(zip(station, month.astype(int))))
+    z, u, v = job.store.grid_arrays(profile_ids, partitions=set(zip(station, month.astype(int))),
+                                    extent=(0.0, float(np.max(sc.ascent.columns["altitude"]))))
     winds = in_plane_winds(z, u, v, sc.ascent.azimuth_deg)
     if d.gust:
         g = d.gust

@@ -211,11 +211,8 @@ def import_inboxes(config, quiet=True):
     store = WindStore(config.store)
     report = {"files_seen": len(files), "files_new": len(new), "profiles_new": 0, "unreadable": []}
     if new:
-        steps = Steps("importing", len(new) + 1, quiet=quiet)
-        try:
+        with Steps("importing", len(new) + 1, quiet=quiet) as steps:
             got = import_files(new, store, progress=steps)
-        finally:
-            steps.close()
         report["profiles_new"] = sum(1 for p in got["profiles"] if p["new"] and p["accepted"])
         report["rejected"] = sum(1 for p in got["profiles"] if p["new"] and not p["accepted"])
         report["unreadable"] = [f"{f['path']}: {f['error']}" for f in got["files"] if "error" in f]
@@ -263,11 +260,8 @@ def _night_of(config, c, date, history, alerts, workers, scheduler, quiet):
         if res.status != "complete":
             alerts.append(f"{c.name}: campaign {campaign_id} {res.status}: {len(res.failed)} chunks failed")
             return out
-        steps = Steps("aggregating", len(AGGREGATION_STEPS), quiet=quiet)
-        try:
+        with Steps("aggregating", len(AGGREGATION_STEPS), quiet=quiet) as steps:
             tables = aggregate_campaign(res.results_path, config.probability, progress=steps)
-        finally:
-            steps.close()
         row = history_row(date, c, res, job, tables, cached)
         out["history"] = row
         previous = history[(history.name == c.name) & (history.date < date)] if len(history) else history

@@ -64,7 +64,8 @@ class Progress:
 
 class Steps:
     """Named steps of a longer piece of work (aggregation, a report): a bar on a terminal,
-    one line per step otherwise, nothing when ``quiet``. Call it with each step's name."""
+    one line per step otherwise, nothing when ``quiet``. Call it with each step's name; as a
+    context manager it closes when the work ends, however it ends."""
 
     def __init__(self, what, total, stream=None, quiet=False):
         self.stream = stream or sys.stderr
@@ -89,3 +90,9 @@ class Steps:
         if self.bar is not None:
             self.bar.update(self.task, completed=self.total)
             self.bar.stop()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

@@ -222,7 +222,10 @@ def run_campaign(scenario_path, samples=None, seed=None, design=None, chunk_size
 
 def profile_cache(results, definition, wind_store):
     """The cache of an exhaustive wind draw's per-profile rows (:func:`~dispersion.campaign.chunk.cached_table`),
-    keyed by everything that shapes a (profile, vehicle) sample but the window; None otherwise."""
+    keyed by everything that shapes a (profile, vehicle) sample but the window; None otherwise.
+    The store's snapshot is left out on purpose: a profile id is a hash of the profile's content
+    (:attr:`~dispersion.winds.profile.Profile.profile_id`), so an id names the same winds in
+    every snapshot of the store, and the store's root (its grid) is in the key."""
     winds = definition["winds"]
     if not winds or winds["draw"] != "exhaustive":
         return None

@@ -8,6 +8,7 @@ import sys
 
 from rich.text import Text
 
+from dispersion.cli.options import results_option
 from dispersion.cli.output import FORMATS, STYLES, cell, console, write_frame, write_json
 
 #: each table's columns in a terminal, most important first: those that do not fit its width
@@ -25,22 +26,17 @@ TABLE_COLUMNS = {
 }
 
 
-def _results(p):
-    p.add_argument("--results", metavar="DIR", default=os.environ.get("DISPERSION_RESULTS", "results"),
-                   help="results directory (default: $DISPERSION_RESULTS, else results)")
-
-
 def register(sub):
     p = sub.add_parser("list", help="every campaign in the results directory",
                        description="One line per campaign: id, scenario, samples, design, status, start, duration.")
-    _results(p)
+    results_option(p)
     p.add_argument("--json", action="store_true", help="print a JSON list")
     p.set_defaults(run=run_list)
 
     p = sub.add_parser("status", help="progress of running campaigns, state of finished ones",
                        description="Chunks done of each running campaign, or the state of campaign ID.")
     p.add_argument("id", nargs="?", help="campaign id (or a unique prefix); default: every unfinished campaign")
-    _results(p)
+    results_option(p)
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(run=run_status)
 
@@ -52,7 +48,7 @@ def register(sub):
     p.add_argument("--format", choices=FORMATS, default="table",
                    help="table: fitted to the terminal; csv, json: every column, full precision; markdown")
     p.add_argument("--sweep", type=int, metavar="K", help="only sweep point K")
-    _results(p)
+    results_option(p)
     p.set_defaults(run=run_show)
 
     p = sub.add_parser("compare", help="what changed between two campaigns",
@@ -62,7 +58,7 @@ def register(sub):
     p.add_argument("b", help="campaign id B")
     p.add_argument("--all", action="store_true", help="every row, not only the significant changes")
     p.add_argument("--format", choices=FORMATS, default="table")
-    _results(p)
+    results_option(p)
     p.set_defaults(run=run_compare)
 
     p = sub.add_parser("report", help="HTML report with plots of a campaign",
@@ -72,7 +68,7 @@ def register(sub):
     p.add_argument("id", help="campaign id (or a unique prefix)")
     p.add_argument("--out", metavar="DIR", help="output directory (default: RESULTS/<id>/report)")
     p.add_argument("--quiet", action="store_true", help="no progress output")
-    _results(p)
+    results_option(p)
     p.set_defaults(run=run_report)
 
     p = sub.add_parser("validate", help="check a scenario without running it",
@@ -200,11 +196,8 @@ def run_report(args):
     from dispersion.report.campaign import REPORT_STEPS, write_report
 
     d = find_campaign(args.results, args.id)
-    steps = Steps("report", len(REPORT_STEPS), quiet=args.quiet)
-    try:
+    with Steps("report", len(REPORT_STEPS), quiet=args.quiet) as steps:
         page = write_report(d, args.out, progress=steps)
-    finally:
-        steps.close()
     print(page.resolve())
     return 0
 

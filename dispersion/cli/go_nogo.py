@@ -1,9 +1,7 @@
 """``dispersion go-nogo SCENARIO --profile FILE``: the day-of-launch assessment of one sounding."""
-import json
-import os
-import sys
 
-from dispersion.cli.output import console
+from dispersion.cli.options import cluster_options, results_option
+from dispersion.cli.output import console, write_json
 
 
 def register(sub):
@@ -14,30 +12,30 @@ def register(sub):
                                    "with the altitude where it peaks. Exit status 0: GO; 1: NO-GO or a failed run.")
     p.add_argument("scenario", help="scenario TOML file with [ascent] and [campaign]")
     p.add_argument("--profile", required=True, metavar="FILE", help="the measured profile")
-    p.add_argument("--samples", type=int, default=1000, metavar="N", help="dispersed vehicles (default 1000)")
-    p.add_argument("--probability", type=float, default=0.9973, metavar="P",
+    # defaults from dispersion.campaign.day_of_launch, resolved in run: it is slow to import
+    p.add_argument("--samples", type=int, metavar="N", help="dispersed vehicles (default 1000)")
+    p.add_argument("--probability", type=float, metavar="P",
                    help="fraction of the dispersed vehicles that must meet every criterion (default 0.9973)")
-    p.add_argument("--workers", type=int, metavar="W", help="worker processes of the embedded cluster")
-    p.add_argument("--scheduler", metavar="ADDR", default=os.environ.get("DISPERSION_SCHEDULER"),
-                   help="a running dask cluster instead of the embedded one")
-    p.add_argument("--results", metavar="DIR", default=os.environ.get("DISPERSION_RESULTS", "results"))
+    cluster_options(p)
+    results_option(p)
     p.add_argument("--quiet", action="store_true", help="no progress output")
     p.add_argument("--json", action="store_true", help="print the assessment as JSON")
     p.set_defaults(run=run)
 
 
 def run(args):
-    from dispersion.campaign.day_of_launch import assess_profile
+    from dispersion.aggregate.statistics import THREE_SIGMA
+    from dispersion.campaign.day_of_launch import SAMPLES, assess_profile
     from dispersion.errors import DispersionError
 
-    if not 0 < args.probability < 1:
-        raise DispersionError(f"--probability must be between 0 and 1, got {args.probability}")
-    a = assess_profile(args.scenario, args.profile, samples=args.samples, results=args.results,
-                       probability=args.probability, workers=args.workers, scheduler=args.scheduler,
+    probability = THREE_SIGMA if args.probability is None else args.probability
+    if not 0 < probability < 1:
+        raise DispersionError(f"--probability must be between 0 and 1, got {probability}")
+    a = assess_profile(args.scenario, args.profile, samples=SAMPLES if args.samples is None else args.samples, results=args.results,
+                       probability=probability, workers=args.workers, scheduler=args.scheduler,
                        progress=not args.quiet)
     if args.json:
-        json.dump(a.to_dict(), sys.stdout, indent=1)
-        sys.stdout.write("\n")
+        write_json(a.to_dict())
     else:
         print_assessment(a)
     return 0 if a.decision == "GO" else 1

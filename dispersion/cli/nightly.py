@@ -1,9 +1,9 @@
 """``dispersion nightly CONFIG``: the nightly dispersion job (see :mod:`dispersion.campaign.nightly`)."""
 import datetime
-import json
-import os
 import sys
 import time
+
+from dispersion.cli.options import cluster_options
 
 
 def register(sub):
@@ -15,9 +15,7 @@ def register(sub):
                                    "the lock says so and exits with 0.")
     p.add_argument("config", help="nightly configuration (TOML)")
     p.add_argument("--date", help="the night's date, YYYY-MM-DD (default: today, UTC)")
-    p.add_argument("--workers", type=int, metavar="W", help="worker processes of the embedded cluster")
-    p.add_argument("--scheduler", metavar="ADDR", default=os.environ.get("DISPERSION_SCHEDULER"),
-                   help="a running dask cluster instead of the embedded one (default: $DISPERSION_SCHEDULER)")
+    cluster_options(p)
     p.add_argument("--at", metavar="HH:MM",
                    help="run as a service: every day at this UTC time, never returning (docker-compose.yml)")
     p.add_argument("--quiet", action="store_true", help="no progress output")
@@ -64,7 +62,7 @@ def seconds_until(at, now):
 
 def run_once(config, args):
     from dispersion.campaign.nightly import NightlyLocked, run_nightly, summary_text
-    from dispersion.campaign.results import plain
+    from dispersion.cli.output import write_json
 
     try:
         night = run_nightly(config, args.date, args.workers, args.scheduler, quiet=args.quiet)
@@ -72,8 +70,7 @@ def run_once(config, args):
         print(f"dispersion nightly: {e}", file=sys.stderr)
         return 0
     if args.json:
-        json.dump(plain(night), sys.stdout, indent=1, default=str)
-        sys.stdout.write("\n")
+        write_json(night)
     else:
         sys.stdout.write(summary_text(night))
     return 1 if night["alerts"] else 0

@@ -1,9 +1,11 @@
 """``dispersion submit SCENARIO``: run (or resume) a Monte Carlo campaign on a dask cluster, then
 aggregate it; ``--detach`` hands it to a background process and returns its id at once."""
-import json
 import os
 import subprocess
 import sys
+
+from dispersion.cli.options import cluster_options, results_option
+from dispersion.cli.output import write_json
 
 
 def register(sub):
@@ -17,12 +19,8 @@ def register(sub):
     p.add_argument("--seed", type=int, metavar="S", help="campaign seed")
     p.add_argument("--design", choices=["mc", "lhs", "sobol"], help="Monte Carlo, Latin hypercube or Sobol")
     p.add_argument("--chunk-size", type=int, metavar="C", help="samples per chunk (one task, one Parquet file)")
-    p.add_argument("--workers", type=int, metavar="W", help="worker processes of the embedded cluster (default: cores)")
-    p.add_argument("--scheduler", metavar="ADDR", default=os.environ.get("DISPERSION_SCHEDULER"),
-                   help="tcp://HOST:PORT or scheduler file of a running dask cluster (default: $DISPERSION_SCHEDULER, "
-                        "else an embedded cluster)")
-    p.add_argument("--results", metavar="DIR", default=os.environ.get("DISPERSION_RESULTS", "results"),
-                   help="results directory (default: $DISPERSION_RESULTS, else results)")
+    cluster_options(p)
+    results_option(p)
     p.add_argument("--name", help="campaign id (default: scenario name and a hash of the campaign)")
     p.add_argument("--store", metavar="DIR", help="wind-profile store (default: campaign.winds.store)")
     p.add_argument("--no-aggregate", action="store_true", help="do not write the summary tables at the end")
@@ -36,7 +34,7 @@ def register(sub):
 
 
 #: options handed on to the background process of --detach
-PASSED = ("samples", "seed", "design", "chunk_size", "workers", "scheduler", "results", "name", "store")
+PASSED = ("samples", "seed", "design", "chunk_size", "workers", "scheduler", "results", "store")
 
 
 def run(args):
@@ -51,14 +49,10 @@ def run(args):
                        results=args.results, name=args.name, store=args.store, progress=not args.quiet)
     doc = res.to_dict()
     if res.status == "complete" and not args.no_aggregate:
-        steps = Steps("aggregating", len(AGGREGATION_STEPS), quiet=args.quiet)
-        try:
+        with Steps("aggregating", len(AGGREGATION_STEPS), quiet=args.quiet) as steps:
             doc["tables"] = sorted(aggregate_campaign(res.results_path, progress=steps))
-        finally:
-            steps.close()
     if args.json:
-        json.dump(doc, sys.stdout)
-        sys.stdout.write("\n")
+        write_json(doc)
     else:
         print(f"campaign {res.campaign_id}: {res.status}, {res.samples} samples in {res.results_path}"
               + (f"; tables {', '.join(doc['tables'])}" if doc.get("tables") else ""))
@@ -82,7 +76,7 @@ def detach(args):
            "--name", job.campaign_id]
     for key in PASSED:
         value = getattr(args, key)
-        if value is not None and key != "name":
+        if value is not None:
             value = os.path.abspath(value) if key in ("results", "store") else value
             cmd += [f"--{key.replace('_', '-')}", str(value)]
     if args.no_aggregate:
@@ -95,8 +89,7 @@ def detach(args):
     doc = {"campaign_id": job.campaign_id, "results_path": directory, "samples": manifest["total_samples"],
            "status": "queued", "pid": child.pid}
     if args.json:
-        json.dump(doc, sys.stdout)
-        sys.stdout.write("\n")
+        write_json(doc)
     else:
         print(f"campaign {job.campaign_id}: queued in process {child.pid}; "
               f"'dispersion status {job.campaign_id}' follows it")

@@ -62,11 +62,8 @@ def run_import(args):
         raise DispersionError("--min-top-km, --max-gap-km and --grid-m must be positive")
     config = QCConfig(min_top_m=1000 * args.min_top_km, max_gap_m=1000 * args.max_gap_km, grid_m=args.grid_m)
     files = profile_files(args.paths)
-    steps = Steps("importing", len(files) + 1, quiet=args.quiet)
-    try:
+    with Steps("importing", len(files) + 1, quiet=args.quiet) as steps:
         report = import_files(files, WindStore(args.store), config, progress=steps)
-    finally:
-        steps.close()
     failed = [f for f in report["files"] if "error" in f]
     if args.json:
         json.dump(report, sys.stdout, indent=2)

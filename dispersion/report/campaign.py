@@ -214,11 +214,12 @@ def _img(path):
 
 def nyquist_curves(sc, condition, inputs, point):
     """The nominal's and some samples' GH(j omega) at ``condition`` (from their drawn inputs)."""
-    from dispersion.sampling.distributions import variates, variates_to_parameters
+    from dispersion.sampling.distributions import variates_to_parameters
+    from dispersion.sampling.plan import sampled_variates
     from dispersion.stability.analysis import stability_analysis
 
     cond = sc.condition(condition)
-    var = variates([t for t in sc.tolerances if not t.is_sweep], cond, sc.units)
+    var = sampled_variates(sc, condition)
     values = np.vstack([[v.nominal for v in var], inputs[[f"input.{condition}.{v.name}" for v in var]].to_numpy(float)])
     res = stability_analysis(cond.structure, variates_to_parameters(cond, var, values, fixed=point), keep_response=True)
     curves = [(res.omega[i], res.response[i]) for i in range(values.shape[0])]

@@ -80,6 +80,11 @@ class SamplePlan:
         return sweep, start, min(self.chunk_size, self.samples - start)
 
 
+def sampled_variates(scenario, name):
+    """The drawn variates of condition ``name``: its tolerances but the swept ones (section 3.4.2)."""
+    return tuple(variates([t for t in scenario.tolerances if not t.is_sweep], scenario.condition(name), scenario.units))
+
+
 def profile_key(profile_id):
     """A stream key of a profile: 60 bits of the hash of its id."""
     return int(hashlib.sha256(str(profile_id).encode()).hexdigest()[:15], 16)
@@ -107,8 +112,7 @@ def sample_plan(scenario, campaign, samples, chunk_size, profiles, profile_ids=(
     names = list(campaign.conditions)
     if campaign.flythrough and scenario.ascent.condition not in names:
         names.append(scenario.ascent.condition)
-    sampled = [t for t in scenario.tolerances if not t.is_sweep]
-    conds = {n: tuple(variates(sampled, scenario.condition(n), scenario.units)) for n in names}
+    conds = {n: sampled_variates(scenario, n) for n in names}
     columns = tuple(dict.fromkeys(v.name for vs in conds.values() for v in vs))
     sweep_tols = [t for t in scenario.tolerances if t.is_sweep]
     sweeps = tuple(dict(zip([t.path for t in sweep_tols], point))
@@ -187,9 +191,12 @@ def draw_samples(plan, sweep, sample_id, conditions):
         u_vehicle = vehicles[k]
         g = np.empty((n, n_gust))
         if n_gust:
+            if not plan.profile_keys:
+                raise ValueError("an exhaustive draw with gusts needs the window's profile keys (sample_plan's "
+                                 "profile_ids): its gusts are keyed by profile, not by position")
             for p in np.unique(prof):                 # profiles of the batch, not samples
                 rows = prof == p
-                key = plan.profile_keys[p] if plan.profile_keys else int(p)
+                key = plan.profile_keys[p]
                 g[rows] = design_uniforms(plan.design, plan.seed, (*GUSTS, key), 0, plan.per_profile, n_gust,
                                           plan.per_profile)[k[rows]]
     else:

@@ -181,7 +181,7 @@ class WindStore:
             flt = (ds.field("station") == station) if flt is None else flt & (ds.field("station") == station)
         return ds.dataset(files, schema=GRID_SCHEMA, format="parquet").to_table(filter=flt).to_pandas()
 
-    def grid_arrays(self, profile_ids, partitions=None):
+    def grid_arrays(self, profile_ids, partitions=None, extent=None):
         """Profiles ``profile_ids`` on one shared altitude grid, in that order.
 
         Parameters
@@ -189,11 +189,15 @@ class WindStore:
         profile_ids : sequence of str
         partitions : collection of (station, month), optional
             Where the profiles are (:meth:`window` gives them): only those files are read.
+        extent : (bottom_m, top_m), optional
+            Reach at least from ``bottom_m`` to ``top_m`` (:func:`extend_grid`), whatever the
+            profiles' own extents: what is superimposed on the winds (a gust) then sees the same
+            altitudes for a profile whichever others share its batch.
 
         Returns
         -------
         altitude_m : ndarray, (G,)
-            The union of the profiles' grids.
+            The union of the profiles' grids (and of ``extent``).
         u_ms, v_ms : ndarray, (N, G)
             Beyond a profile's own bottom and top its end values hold.
 
@@ -211,14 +215,7 @@ class WindStore:
         z = np.unique(frame.altitude_m.to_numpy())
         u = np.stack([np.interp(z, groups[i].altitude_m, groups[i].u_ms) for i in ids])
         v = np.stack([np.interp(z, groups[i].altitude_m, groups[i].v_ms) for i in ids])
-        return z, u, v
-
-    def window_grid(self, profile_ids, bottom_m, top_m, partitions=None):
-        """:meth:`grid_arrays` on a grid that reaches from ``bottom_m`` to ``top_m`` whatever the
-        profiles' own extents, their end values held beyond them: what is superimposed on the
-        winds (a gust) then sees the same altitudes for a profile whichever others share its batch."""
-        z, u, v = self.grid_arrays(profile_ids, partitions)
-        return extend_grid(z, u, v, bottom_m, top_m)
+        return (z, u, v) if extent is None else extend_grid(z, u, v, *extent)
 
     def window(self, stations=None, months=None):
         """Accepted profiles of the given stations and months (all when None), in a fixed order.

@@ -68,5 +68,7 @@ def test_three_sigma_ellipse_scale_and_coverage():
     assert e["semi_minor"] == pytest.approx(3.4393 * np.sqrt(w[0]), rel=0.01)
     angle = np.degrees(np.arctan2(v[1, 1], v[0, 1])) % 180
     assert e["angle_deg"] % 180 == pytest.approx(angle, abs=0.5)
-    # an ellipse of k = 3 ("3 sigma") would hold only chi2.cdf(9, 2) = 98.89 % of the samples
-    assert stats.chi2.cdf(9, 2) == pytest.approx(0.98889, abs=1e-5)
+    # an ellipse of k = 3 ("3 sigma along each axis") holds only 1 - exp(-9/2) = 98.89 % of them
+    d = xy - xy.mean(axis=0)
+    inside3 = np.mean(np.einsum("ni,ij,nj->n", d, np.linalg.inv(np.cov(xy.T)), d) <= 9)
+    assert inside3 == pytest.approx(1 - np.exp(-4.5), abs=5e-4) and inside3 < e["coverage"] - 0.008

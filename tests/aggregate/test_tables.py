@@ -79,7 +79,8 @@ def test_ellipse_table(campaign):
     path, cols = campaign
     e = ellipses(path).iloc[0]
     assert (e.x, e.y) == ("loads.max_q_alpha_pitch", "loads.max_q_alpha_yaw")
-    assert e.scale == pytest.approx(np.sqrt(stats.chi2.ppf(0.9973, 2)))
+    assert e.scale == pytest.approx(3.44, abs=0.005)                  # eq 96 prints 3.44
+    # 4,000 bivariate normal samples: coverage 0.9973 with a binomial sd of 0.08 %; 0.995 is 3 sd below
     assert 0.995 < e.coverage <= 1.0 and e.n == 4000
 
 

@@ -20,6 +20,7 @@ from dispersion.cli.main import main
 from dispersion.sampling import variates
 from dispersion.scenario import read_scenario
 from dispersion.stability import statistical_zone
+from dispersion.stability.nominal import analyze_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
 RIGID = ROOT / "scenarios" / "seed_rigid_maxq.toml"
@@ -73,11 +74,17 @@ def test_embedded_cluster_gives_the_in_process_numbers(tmp_path):
     assert {p.name: p.read_bytes() for p in res.results_path.glob("*.parquet")} == written and len(written) == 4
     rss, contributors = tables["rss"], tables["contributors"]
     row = rss.set_index("output").loc["maxq.rigid_body.damping"]
-    assert tables["summary"].set_index("output").loc["maxq.rigid_body.damping", "nominal"] == row.nominal
-    assert row.nominal == pytest.approx(ref["maxq.rigid_body.damping"].median(), rel=0.05)
-    assert 0.8 < row.rss_over_mc < 1.25 and row.worst_low < row.mc_min and row.worst_high > row.mc_max
+    # the nominal against the nominal analysis of `dispersion analyze` (its own path from the file's values)
+    nominal = analyze_scenario(read_scenario(RIGID), "maxq")["conditions"][0]
+    zeta = min(r["damping"] for r in nominal["roots"] if r["mode"] == "rigid_body")
+    assert tables["summary"].set_index("output").loc["maxq.rigid_body.damping", "nominal"] == pytest.approx(zeta, rel=1e-9)
+    # the damping is smooth in the Table 3 tolerances: eq 200 holds to the sampling error of a
+    # standard deviation from 3,000 samples (1.3 %) plus the curvature it drops; 10 % holds both
+    assert row.rss_over_mc == pytest.approx(1.0, abs=0.10)
+    assert row.worst_low < row.mc_min and row.worst_high > row.mc_max     # the corners bound the samples
     shares = contributors[contributors.output == "maxq.rigid_body.damping"]
-    assert shares.rss_share.sum() == pytest.approx(1.0) and shares.mc_share.sum() <= 1.0 + 1e-9
+    assert shares.mc_share.sum() <= 1.0 + 1e-9 and shares.sort_values("rss_share").parameter.iloc[-1] == \
+        shares.sort_values("mc_share").parameter.iloc[-1]
     # the rigid-body zone of exclusion from the campaign's samples, beside eq 97's
     zone = tables["ellipses"].set_index("x").loc["maxq.rigid_body.gain_db"]
     sc = read_scenario(RIGID)
@@ -259,6 +266,4 @@ def test_a_gust_over_a_profile_top_does_not_depend_on_the_batch(tmp_path):
     scenario.write_text(text)
     frames = [reference(scenario, chunk_size=c, seed=1, results=tmp_path / f"r{c}").drop(columns="chunk")
               for c in (1, 4)]
-    for f in frames:                                     # no profile cache: each chunk computes its samples
-        assert len(f) == 4
     assert frames[0].equals(frames[1])

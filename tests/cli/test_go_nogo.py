@@ -41,8 +41,11 @@ def test_assessment_of_a_perth_sounding(tmp_path):
     crit = {c["criterion"]: c for c in a["criteria"]}
     assert {"loads.q_alpha", "loads.bending_moment", "loads.engine_deflection", "maxq.stable"} <= set(crit)
     assert crit["loads.q_alpha"]["met"] == int(samples["loads.passed.q_alpha"].sum())
-    assert a["limiting"]["probability"] == min(c["probability"] for c in a["criteria"])
-    # q-alpha peaks where the winds aloft are strongest, well inside the atmosphere
+    flags = samples[[c for c in samples.columns if c.startswith("loads.passed.") or c.endswith(".stable")]]
+    worst = flags.mean().sort_values(kind="stable")
+    assert a["limiting"]["probability"] == worst.iloc[0]              # from the samples' own flags
+    # q-alpha peaks near maximum dynamic pressure: the ascent table has it at 11.8 km, q above 70 % of
+    # it from 6.2 to 22.9 km; a peak read off at liftoff (or none) fails the band 3-20 km
     assert 3000 < crit["loads.q_alpha"]["altitude_m"] < 20000
     again = json.loads(go_nogo("--profile", str(SOUNDING), "--samples", "300", "--workers", "1", "--results",
                                str(tmp_path), "--json", "--quiet").stdout)

@@ -63,8 +63,8 @@ def test_two_nights(tmp_path):
     c2 = two["campaigns"][0]
     assert r.returncode == 0 and two["inbox"]["files_new"] == 1 and two["inbox"]["profiles_new"] == 1
     assert c2["profiles"] == 3 and c2["new_profiles"] == 1 and c2["previous"] == c1["campaign_id"]
-    assert isinstance(c2["changes"], list)
-    # the two profiles of the first night were reused, and are the numbers a fresh computation gives
+    # the two profiles of the first night were reused: night 2's rows of them are night 1's, bit for
+    # bit (that they equal a computation without the cache is tests/campaign's exhaustive test)
     a, b = samples(tmp_path / "results", c1["campaign_id"]), samples(tmp_path / "results", c2["campaign_id"])
     assert b[b.profile_id.isin(a.profile_id)].reset_index(drop=True).equals(a)
     history = pd.read_parquet(tmp_path / "results" / "nightly" / "history.parquet")

@@ -8,7 +8,7 @@ from scipy.stats import qmc
 
 from dispersion.errors import ModelError
 from dispersion.sampling.design import design_uniforms, rng
-from dispersion.sampling.plan import draw_chunk, sample_plan
+from dispersion.sampling.plan import draw_chunk, draw_samples, sample_plan
 from dispersion.scenario import parse_scenario
 
 BASE = {"scenario": {"name": "t", "units": "SI"},
@@ -51,7 +51,9 @@ def test_sobol_chunks_are_slices_of_one_sequence():
     whole = design_uniforms("sobol", 11, (1,), 0, 1024, 5)
     parts = np.concatenate([design_uniforms("sobol", 11, (1,), 256 * c, 256, 5) for c in range(4)])
     assert np.array_equal(whole, parts)
-    # scrambled Sobol' points beat plain random points on discrepancy (scipy's own measure)
+    # scrambled Sobol' points beat plain random points on discrepancy (scipy's own measure): for
+    # these 1,024 points in 5-d, 2.4e-5 against 1.1e-3 for random ones (error ~ N^-1 against
+    # N^-1/2), so the factor 0.2 leaves room and a plain random draw fails it
     random = np.random.default_rng(0).random((1024, 5))
     assert qmc.discrepancy(whole) < 0.2 * qmc.discrepancy(random)
 
@@ -78,6 +80,8 @@ def test_same_vehicle_at_every_condition_and_declared_laws():
     tau = a["actuator.tau_c"]
     s = 0.054 * 0.6 / 3
     assert stats.kstest(tau, stats.truncnorm(-1.5, 1.5, 0.054, s).cdf).pvalue > 1e-3
+    # within 0.001 sigma of a bound: 2 phi(1.5) 0.001 / (2 Phi(1.5) - 1) = 0.0003 of 20,000 draws, 6
+    # expected (Poisson sd 2.4); a clamp would pile hundreds there
     assert np.abs(tau - 0.054).max() < 1.5 * s and np.sum(np.abs(tau - 0.054) > 1.499 * s) < 20
     # every drawn value is kept; the swept K_R is no draw
     assert np.array_equal(d.inputs["a.autopilot.K_A"], a["autopilot.K_A"]) and "a.autopilot.K_R" not in d.inputs
@@ -126,6 +130,7 @@ def test_gust_draws(atlas):
     ft = 0.3048
     assert g["amplitude"].min() >= 0 and g["amplitude"].max() <= 30 * ft
     assert stats.kstest(g["altitude"], stats.uniform(20000 * ft, 40000 * ft).cdf).pvalue > 1e-3
+    # a fair plane choice: sd of the mean of 4,000 is 0.008, the band is 6 of them
     assert 0.45 < g["yaw"].mean() < 0.55 and set(np.unique(g["sign"])) == {-1.0, 1.0}
 
 
@@ -148,3 +153,19 @@ def test_bad_gust(atlas):
                                                                        "tolerance": 100}}}
     with pytest.raises(ValueError, match="campaign.gust.half_wavelength: must stay positive"):
         parse_scenario(raw, "atlas.toml")
+
+
+def test_an_exhaustive_profile_draws_its_gusts_whatever_the_window(atlas):
+    """An exhaustive draw's gusts come from a stream per profile key: the same profile's
+    (vehicle, gust) rows are the same when the window holds other profiles around it."""
+    camp = dataclasses.replace(atlas.campaign, winds=dataclasses.replace(atlas.campaign.winds, draw="exhaustive",
+                                                                         per_profile=4))
+    small = sample_plan(atlas, camp, None, 100, 2, ["p-b", "p-c"])
+    large = sample_plan(atlas, camp, None, 100, 4, ["p-a", "p-b", "p-x", "p-c"])
+    rows = lambda plan, p: draw_samples(plan, 0, p * 4 + np.arange(4), atlas.conditions).inputs
+    for p_small, p_large in ((0, 1), (1, 3)):
+        a, b = rows(small, p_small), rows(large, p_large)
+        assert all(np.array_equal(a[k], b[k]) for k in a)
+    assert not np.array_equal(rows(large, 0)["gust.altitude"], rows(large, 1)["gust.altitude"])
+    with pytest.raises(ValueError, match="profile keys"):
+        draw_samples(dataclasses.replace(large, profile_keys=()), 0, np.arange(4), atlas.conditions)

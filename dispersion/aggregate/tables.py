@@ -24,7 +24,7 @@ from dispersion.aggregate.statistics import (
 )
 from dispersion.aggregate.techniques import regression_shares, rss, sensitivities, worst_case
 from dispersion.campaign.catalog import expected_tables
-from dispersion.campaign.results import CampaignError, read_manifest, write_parquet
+from dispersion.campaign.results import META_KEY, CampaignError, read_manifest, write_parquet
 
 #: the tables of a campaign
 TABLES = ("summary", "rss", "contributors", "ellipses", "availability")
@@ -64,7 +64,7 @@ def sweep_points(manifest):
 
 
 def _units(part):
-    return json.loads(pq.read_schema(part).metadata[b"dispersion"]).get("units", {})
+    return json.loads(pq.read_schema(part).metadata[META_KEY]).get("units", {})
 
 
 def samples_dataset(parts):
@@ -410,7 +410,7 @@ def campaign_tables(path, probability=None):
     written from other samples, or at another ``probability`` when one is given."""
     manifest, parts = campaign_parts(path)
     files = {p.stem: p for p in Path(path).glob("*.parquet")}
-    metas = [json.loads(pq.read_schema(p).metadata[b"dispersion"]) for p in files.values()]
+    metas = [json.loads(pq.read_schema(p).metadata[META_KEY]) for p in files.values()]
     stored = metas[0].get("probability") if metas else None
     want = probability if probability is not None else (stored if stored is not None else THREE_SIGMA)
     current = table_meta(manifest, parts, want)

@@ -14,43 +14,116 @@ one matrix exponential of the augmented matrix (Van Loan's method):
       = [[Phi, P0, P1, G_d], ...],   G1 = P1,  G0 = P0 - P1.
 
 The exponential is the degree-16 Taylor polynomial (Paterson-Stockmeyer:
-seven matrix products) after scaling by a power of two chosen per sample,
-then squaring: a sample's numbers never depend on the other samples in its
+six matrix products) after balancing (a diagonal similarity by powers of
+two, as LAPACK's gebal: the loop's states mix radians, m/s and metres, and
+balancing takes a step's 1-norm from 3-9 to about 2) and scaling by a power
+of two chosen per sample, then squaring. Each sample's exponential is
+computed on its own, compiled, its products by BLAS into arrays that stay in
+the first-level cache: its numbers never depend on the other samples in its
 batch.
 """
 from math import factorial
 
+import numba
 import numpy as np
 
 #: after scaling, ||M||_1 <= THETA = 1, where the degree-16 remainder is below 1/17! = 2.8e-15
 THETA = 1.0
-COEFFICIENTS = [1.0 / factorial(k) for k in range(17)]
-CHUNKS = np.array(COEFFICIENTS[:16]).reshape(4, 4)
+COEFFICIENTS = np.array([1.0 / factorial(k) for k in range(17)])
+#: balancing sweeps stop when no scaling reduces a row and column norm pair by 5 % (gebal's rule)
+BALANCE_GAIN = 0.95
+MAX_SWEEPS = 32
 
 
 def expm_batch(M):
-    """Matrix exponentials of a stack ``M`` (N, s, s), per-sample scaling and squaring."""
-    norm = np.abs(M).sum(axis=-2).max(axis=-1)
-    squarings = np.maximum(0, np.ceil(np.log2(np.maximum(norm, 1e-300) / THETA))).astype(int)
-    X = M / (2.0 ** squarings)[:, None, None]
-    X2 = X @ X
-    X4 = X2 @ X2
-    powers = np.empty((4,) + X.shape)
-    powers[0] = np.eye(M.shape[-1])
-    powers[1], powers[2] = X, X2
-    np.matmul(X2, X, out=powers[3])
-    # the four degree-3 chunks c_4j I + c_4j+1 X + c_4j+2 X^2 + c_4j+3 X^3 in one product
-    chunks = np.tensordot(CHUNKS, powers, axes=(1, 0))
-    E = chunks[3] + COEFFICIENTS[16] * X4
-    for j in (2, 1, 0):
-        E = chunks[j] + X4 @ E
-    for j in range(int(squarings.max(initial=0))):
-        more = squarings > j
-        if more.all():
-            E = E @ E
-        else:
-            E[more] = E[more] @ E[more]
-    return E
+    """Matrix exponentials of a stack ``M`` (N, s, s), each balanced, scaled and squared on its own."""
+    M = np.ascontiguousarray(M, dtype=float)
+    out = np.empty_like(M)
+    _expm_stack(M, out, COEFFICIENTS)
+    return out
+
+
+@numba.njit(cache=True)
+def _balance(X, d, m):
+    """Scale X to D^-1 X D in place by powers of two; d holds D (gebal without permutations)."""
+    for i in range(m):
+        d[i] = 1.0
+    for _ in range(MAX_SWEEPS):
+        done = True
+        for i in range(m):
+            c = r = 0.0
+            for j in range(m):
+                if j != i:
+                    c += abs(X[j, i])
+                    r += abs(X[i, j])
+            if c == 0.0 or r == 0.0:
+                continue
+            f, s, g = 1.0, c + r, r / 2.0
+            while c < g:
+                f *= 2.0
+                c *= 4.0
+            g = r * 2.0
+            while c >= g:
+                f /= 2.0
+                c /= 4.0
+            if (c + r) / f < BALANCE_GAIN * s:
+                done = False
+                d[i] *= f
+                for j in range(m):
+                    X[i, j] /= f
+                    X[j, i] *= f
+        if done:
+            return
+
+
+@numba.njit(cache=True)
+def _expm_stack(M, out, C):
+    N, m = M.shape[0], M.shape[1]
+    X, X2, X3 = np.empty((m, m)), np.empty((m, m)), np.empty((m, m))
+    X4, E, T = np.empty((m, m)), np.empty((m, m)), np.empty((m, m))
+    d = np.empty(m)
+    for n in range(N):
+        for i in range(m):
+            for j in range(m):
+                X[i, j] = M[n, i, j]
+        _balance(X, d, m)
+        norm = 0.0
+        for j in range(m):
+            col = 0.0
+            for i in range(m):
+                col += abs(X[i, j])
+            norm = max(norm, col)
+        squarings = 0
+        while norm > THETA:
+            norm /= 2.0
+            squarings += 1
+        f = 2.0 ** -squarings
+        for i in range(m):
+            for j in range(m):
+                X[i, j] *= f
+        np.dot(X, X, X2)                 # BLAS into preallocated arrays: no allocation per product
+        np.dot(X2, X, X3)
+        np.dot(X2, X2, X4)
+        # Paterson-Stockmeyer: E = c16 X^4 + chunk_3, then E = X^4 E + chunk_j for j = 2, 1, 0, with
+        # chunk_j = c_4j I + c_4j+1 X + c_4j+2 X^2 + c_4j+3 X^3
+        for i in range(m):
+            for j in range(m):
+                E[i, j] = C[16] * X4[i, j] + C[13] * X[i, j] + C[14] * X2[i, j] + C[15] * X3[i, j]
+            E[i, i] += C[12]
+        for c in (8, 4, 0):
+            np.dot(X4, E, T)
+            for i in range(m):
+                for j in range(m):
+                    E[i, j] = T[i, j] + C[c + 1] * X[i, j] + C[c + 2] * X2[i, j] + C[c + 3] * X3[i, j]
+                E[i, i] += C[c]
+        for _ in range(squarings):
+            np.dot(E, E, T)
+            for i in range(m):
+                for j in range(m):
+                    E[i, j] = T[i, j]
+        for i in range(m):
+            for j in range(m):
+                out[n, i, j] = E[i, j] * d[i] / d[j]
 
 
 def discretize(A, B_w, B_d, h):

@@ -239,7 +239,7 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
             s_plant = (1 - theta) / p_a["rigid_body.V"][0] + theta / p_b["rigid_body.V"][0]
         else:
             s_plant = 0.5 * (inv_v[:-1] + inv_v[1:])
-        limited = _LimitedSteps(ascent, condition, structure, factors, (t_a, t_b), h, N, x.shape[-1])
+        limited = _LimitedSteps((sysm, ends[1][1]), h, N)
         samples = np.arange(N)
         while samples.size:              # again for the samples that stopped for their limited step matrices
             fly_segment(samples, x, M_a, M_b - M_a, theta, aw.normal(a, b + 1), s_plant, inv_v,
@@ -305,10 +305,13 @@ def _output_rows(inertial):
 
 
 def _step_matrix(sysm, rows, h):
-    """Transposed step matrix ``[[Phi, G0, G1], [C, D_w, 0]]^T`` (N, n + 2, n + r) at one time (kernel notes)."""
+    """Transposed step matrix ``[[Phi, G0, G1], [C, D_w, 0]]^T`` (N, n + 2, w) at one time (kernel notes).
+
+    ``w`` is n + r rounded up to whole SIMD vectors of 8 doubles, the padding zero.
+    """
     Phi, G0, G1, _ = discretize(sysm.A, sysm.B_w, sysm.B_d, h)
     N, n = G0.shape
-    Mt = np.zeros((N, n + 2, n + len(rows)))
+    Mt = np.zeros((N, n + 2, -(-(n + len(rows)) // 8) * 8))
     Mt[:, :n, :n] = Phi.transpose(0, 2, 1)
     Mt[:, n, :n] = G0
     Mt[:, n + 1, :n] = G1
@@ -325,26 +328,23 @@ class _LimitedSteps:
     While the command is beyond the engine limit the engine input is the limit itself, a
     constant; while the integrator sits at its limit pushed outward it holds still. Either way the
     loop is linear again (:meth:`FlySystem.limited`) and is discretised exactly like the free
-    loop, at both segment ends, for the samples and modes the kernel asks for (its ``slot`` and
-    ``pool``).
+    loop, at both segment ends (``systems``, the free loops there), for the samples and modes the
+    kernel asks for (its ``slot`` and ``pool``).
     """
 
     MODES = ((True, False), (False, True), (True, True))     # (engine held, integrator held), the kernel's order
 
-    def __init__(self, ascent, condition, structure, factors, ends, h, N, n):
-        self.args = ascent, condition, structure, factors, ends, h
+    def __init__(self, systems, h, N):
+        self.systems, self.h = systems, h
+        n = systems[0].A.shape[-1]
         self.slot = np.full((N, 3), -1, dtype=np.int64)
         self.pool = (np.zeros((0, n, n)), np.zeros((0, n, n)), np.zeros((0, 3, n)), np.zeros((0, 3, n)))
 
     def add(self, samples, modes):
-        ascent, condition, structure, factors, ends, h = self.args
         for mode in np.unique(modes):
             idx = samples[modes == mode]
-            sub = {k: (kind, f[idx]) for k, (kind, f) in factors.items()}
-            (Phi0, *G0), (Phi1, *G1) = (
-                discretize(*flythrough_system(structure, apply_dispersion(
-                    nominal_parameters(ascent, condition, t), sub, idx.size)).limited(*self.MODES[mode]), h)
-                for t in ends)
+            (Phi0, *G0), (Phi1, *G1) = (discretize(*sysm.take(idx).limited(*self.MODES[mode]), self.h)
+                                        for sysm in self.systems)
             G0, G1 = np.stack(G0, axis=1), np.stack(G1, axis=1)
             more = (Phi0.transpose(0, 2, 1), (Phi1 - Phi0).transpose(0, 2, 1), G0, G1 - G0)
             self.slot[idx, mode] = self.pool[0].shape[0] + np.arange(idx.size)

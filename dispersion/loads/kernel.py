@@ -9,9 +9,10 @@ because a step is a few hundred multiply-adds, far too little work for one numpy
 Layouts (N samples, n states, r output rows, planes ordered pitch, yaw):
 
 * state ``x`` (N, 2, n);
-* step matrix, transposed so a step is a sum of columns: ``Mt`` (N, n + 2, n + r), input ``j``
+* step matrix, transposed so a step is a sum of columns: ``Mt`` (N, n + 2, w), input ``j``
   (a state, then the wind input at the step's start and end) to output ``o`` (the next state,
-  then the rows ``command``, ``error`` and optionally the two accelerations);
+  then the rows ``command``, ``error`` and optionally the two accelerations), ``w >= n + r``
+  columns (zero-padded to whole SIMD vectors, so that the compiled product vectorises);
 * engine- or integrator-limited step matrices in a pool: ``slot[i, mode]`` is the row of sample
   ``i``'s matrices for ``mode`` (0 engine at its limit, 1 integrator held, 2 both), -1 while not
   yet computed; then the sample stops with ``need[i] = mode`` at step ``resume[i]``, to go on from
@@ -31,54 +32,17 @@ HISTORY_COLUMNS = {"alpha": (0, 2), "engine_deflection": (2, 4), "q_alpha": (4, 
 HISTORY_STATIONS = 15
 
 
-@numba.njit(cache=True, inline="always")
-def _interpolate(out, a, d, theta):
-    flat_o, flat_a, flat_d = out.ravel(), a.ravel(), d.ravel()
-    for e in range(flat_o.size):
-        flat_o[e] = flat_a[e] + theta * flat_d[e]
-
-
-@numba.njit(cache=True, inline="always")
-def _record(i, k, jl, q, alpha0, alpha1, y, n, x, ipsi, ix, iz, st, inertial, fpk, qa_k, bm, bm_k, hist_slot, hist,
-            wind0, wind1):
-    """Peaks of sample i at global step k (segment step jl) from its angles and output rows."""
-    total = np.sqrt(alpha0 * alpha0 + alpha1 * alpha1)
-    qa = q * total
-    if qa > fpk[i, QA]:
-        fpk[i, QA] = qa
-        qa_k[i] = k
-    fpk[i, QA_PITCH] = max(fpk[i, QA_PITCH], q * abs(alpha0))
-    fpk[i, QA_YAW] = max(fpk[i, QA_YAW], q * abs(alpha1))
-    fpk[i, ALPHA] = max(fpk[i, ALPHA], total)
-    fpk[i, ALPHA_PITCH] = max(fpk[i, ALPHA_PITCH], abs(alpha0))
-    fpk[i, ALPHA_YAW] = max(fpk[i, ALPHA_YAW], abs(alpha1))
-    xi0, xi1 = x[0, ix], x[1, ix]
-    fpk[i, XI] = max(fpk[i, XI], np.sqrt(xi0 * xi0 + xi1 * xi1))
-    fpk[i, XI_PITCH] = max(fpk[i, XI_PITCH], abs(xi0))
-    fpk[i, XI_YAW] = max(fpk[i, XI_YAW], abs(xi1))
-    A, B, C_y, C_psi, allowable = st
-    h = hist_slot[i]
-    for s in range(bm.shape[1]):
-        m0 = A[jl, s] * q * alpha0 + B[jl, s] * xi0
-        m1 = A[jl, s] * q * alpha1 + B[jl, s] * xi1
-        if inertial:
-            m0 -= C_y[jl, s] * y[0, n + 2] + C_psi[jl, s] * y[0, n + 3]
-            m1 -= C_y[jl, s] * y[1, n + 2] + C_psi[jl, s] * y[1, n + 3]
-        ratio = np.sqrt(m0 * m0 + m1 * m1) / allowable[jl, s]
-        if ratio > bm[i, s]:
-            bm[i, s] = ratio
-            bm_k[i, s] = k
-        if h >= 0:
-            hist[h, k, HISTORY_STATIONS + s] = ratio
-    if h >= 0:
-        row = hist[h, k]
-        row[0], row[1], row[2], row[3], row[4] = alpha0, alpha1, xi0, xi1, qa
-        row[5], row[6], row[7], row[8] = y[0, n], y[1, n], y[0, n + 1], y[1, n + 1]
-        row[11], row[12] = wind0, wind1
-        for p in range(2):
-            row[9 + p] = x[p, ipsi]
-            if iz >= 0:
-                row[13 + p] = x[p, iz]
+@numba.njit(cache=True)
+def _keep_history(hist, h, k, alpha0, alpha1, xi0, xi1, qa, y, n, x, ipsi, iz, wind0, wind1):
+    """Row k of kept history h (called only for the few kept samples)."""
+    row = hist[h, k]
+    row[0], row[1], row[2], row[3], row[4] = alpha0, alpha1, xi0, xi1, qa
+    row[5], row[6], row[7], row[8] = y[0, n], y[1, n], y[0, n + 1], y[1, n + 1]
+    row[11], row[12] = wind0, wind1
+    for p in range(2):
+        row[9 + p] = x[p, ipsi]
+        if iz >= 0:
+            row[13 + p] = x[p, iz]
 
 
 @numba.njit(cache=True)
@@ -93,7 +57,7 @@ def fly_segment(samples, x, Mt, dMt, theta, wn, s_plant, inv_v, q, k0, times, in
         The samples to fly; each starts at ``resume[i]`` (0 for a fresh segment).
     x : (N, 2, n)
         States at that step, overwritten with the states at the segment's end.
-    Mt, dMt : (N, n + 2, n + r)
+    Mt, dMt : (N, n + 2, w)
         Transposed step matrix at the segment's start and its change over the segment.
     theta : (steps,)
         Interpolation fraction of each step (constant over each group of ``SUBSTEPS``).
@@ -129,82 +93,117 @@ def fly_segment(samples, x, Mt, dMt, theta, wn, s_plant, inv_v, q, k0, times, in
     n = x.shape[2]
     w_in, w_out = Mt.shape[1], Mt.shape[2]
     steps = theta.size
+    S = bm.shape[1]
+    st_A, st_B, st_Cy, st_Cpsi, st_allowable = st
     Mk = np.empty((w_in, w_out))
     y = np.empty((2, w_out))
     xin = np.empty((2, w_in))
     u = np.empty((2, 2))
     Lt, dLt, LG, dLG = pool
+    # No calls with array arguments and no array views inside the step loop: numba counts the
+    # references of each, two atomic operations a time, which cost more than the step's arithmetic.
     for ii in range(samples.size):
         i = samples[ii]
         if flags[i, 2]:
             continue
-        xs = x[i]
         j0 = resume[i]
         need[i] = -1
+        h = hist_slot[i]
         for j in range(j0, steps + (1 if last else 0)):
             final = j == steps
+            if final or j == j0 or j % SUBSTEPS == 0:
+                th = 1.0 if final else theta[j]
+                for c in range(w_in):
+                    for o in range(w_out):
+                        Mk[c, o] = Mt[i, c, o] + th * dMt[i, c, o]
             if final:
-                _interpolate(Mk, Mt[i], dMt[i], 1.0)
                 for p in range(2):
                     u[p, 0] = u[p, 1] = wn[i, p, j] * s_plant[steps - 1]
             else:
-                if j == j0 or j % SUBSTEPS == 0:
-                    _interpolate(Mk, Mt[i], dMt[i], theta[j])
                 for p in range(2):
                     u[p, 0] = wn[i, p, j] * s_plant[j]
                     u[p, 1] = wn[i, p, j + 1] * s_plant[j]
             # y = [x; u0; u1] @ Mk: the next state, then the output rows at this step
             for p in range(2):
                 for c in range(n):
-                    xin[p, c] = xs[p, c]
+                    xin[p, c] = x[i, p, c]
                 xin[p, n], xin[p, n + 1] = u[p, 0], u[p, 1]
-            y0, y1, x0, x1 = y[0], y[1], xin[0], xin[1]
-            y0[:] = 0.0
-            y1[:] = 0.0
+            for o in range(w_out):
+                y[0, o] = 0.0
+                y[1, o] = 0.0
             for c in range(w_in):
-                a0, a1, row = x0[c], x1[c], Mk[c]
+                a0, a1 = xin[0, c], xin[1, c]
                 for o in range(w_out):
-                    y0[o] += row[o] * a0
-                    y1[o] += row[o] * a1
+                    y[0, o] += Mk[c, o] * a0
+                    y[1, o] += Mk[c, o] * a1
             # eq 1: alpha = psi - v/V + w_n/V; the vehicle's own angle leaves the wind's out
             wa0, wa1 = wn[i, 0, j] * inv_v[j], wn[i, 1, j] * inv_v[j]
-            alpha0, alpha1 = xs[0, ipsi] + wa0, xs[1, ipsi] + wa1
+            alpha0, alpha1 = x[i, 0, ipsi] + wa0, x[i, 1, ipsi] + wa1
             if iv >= 0:
-                alpha0 -= xs[0, iv] * inv_v[j]
-                alpha1 -= xs[1, iv] * inv_v[j]
+                alpha0 -= x[i, 0, iv] * inv_v[j]
+                alpha1 -= x[i, 1, iv] * inv_v[j]
             own0, own1 = alpha0 - wa0, alpha1 - wa1
             if not own0 * own0 + own1 * own1 <= alive * alive:     # also catches NaN
                 flags[i, 2] = True
                 div_time[i] = times[k0 + j]
                 if iy >= 0:
-                    drift_div[i, 0], drift_div[i, 1] = xs[0, iy], xs[1, iy]
+                    drift_div[i, 0], drift_div[i, 1] = x[i, 0, iy], x[i, 1, iy]
                 break
-            _record(i, k0 + j, j, q[j], alpha0, alpha1, y, n, xs, ipsi, ix, iz, st, inertial, fpk, qa_k, bm, bm_k,
-                    hist_slot, hist, wa0, wa1)
+            # the peaks of this step (global step k)
+            k = k0 + j
+            qj = q[j]
+            total = np.sqrt(alpha0 * alpha0 + alpha1 * alpha1)
+            qa = qj * total
+            if qa > fpk[i, QA]:
+                fpk[i, QA] = qa
+                qa_k[i] = k
+            fpk[i, QA_PITCH] = max(fpk[i, QA_PITCH], qj * abs(alpha0))
+            fpk[i, QA_YAW] = max(fpk[i, QA_YAW], qj * abs(alpha1))
+            fpk[i, ALPHA] = max(fpk[i, ALPHA], total)
+            fpk[i, ALPHA_PITCH] = max(fpk[i, ALPHA_PITCH], abs(alpha0))
+            fpk[i, ALPHA_YAW] = max(fpk[i, ALPHA_YAW], abs(alpha1))
+            xi0, xi1 = x[i, 0, ix], x[i, 1, ix]
+            fpk[i, XI] = max(fpk[i, XI], np.sqrt(xi0 * xi0 + xi1 * xi1))
+            fpk[i, XI_PITCH] = max(fpk[i, XI_PITCH], abs(xi0))
+            fpk[i, XI_YAW] = max(fpk[i, XI_YAW], abs(xi1))
+            for s in range(S):
+                m0 = st_A[j, s] * qj * alpha0 + st_B[j, s] * xi0
+                m1 = st_A[j, s] * qj * alpha1 + st_B[j, s] * xi1
+                if inertial:
+                    m0 -= st_Cy[j, s] * y[0, n + 2] + st_Cpsi[j, s] * y[0, n + 3]
+                    m1 -= st_Cy[j, s] * y[1, n + 2] + st_Cpsi[j, s] * y[1, n + 3]
+                ratio = np.sqrt(m0 * m0 + m1 * m1) / st_allowable[j, s]
+                if ratio > bm[i, s]:
+                    bm[i, s] = ratio
+                    bm_k[i, s] = k
+                if h >= 0:
+                    hist[h, k, HISTORY_STATIONS + s] = ratio
+            if h >= 0:
+                _keep_history(hist, h, k, alpha0, alpha1, xi0, xi1, qa, y, n, x[i], ipsi, iz, wa0, wa1)
             if final:
                 break
             stop = False
             for p in range(2):
                 cmd, err = y[p, n], y[p, n + 1]
                 over = abs(cmd) > lim
-                clamped = iz >= 0 and abs(xs[p, iz]) >= zmax[i] * (1 - 1e-12) and xs[p, iz] * err > 0
+                clamped = iz >= 0 and abs(x[i, p, iz]) >= zmax[i] * (1 - 1e-12) and x[i, p, iz] * err > 0
                 if not (over or clamped):
                     continue
                 mode = 2 if over and clamped else (0 if over else 1)
-                s = slot[i, mode]
-                if s < 0:                 # the caller computes this sample's limited matrices and resumes here
+                sl = slot[i, mode]
+                if sl < 0:                 # the caller computes this sample's limited matrices and resumes here
                     need[i], resume[i] = mode, j
                     stop = True
                     break
                 th = theta[j]
                 d = lim if cmd > 0 else -lim
                 for o in range(n):
-                    y[p, o] = (LG[s, 0, o] + th * dLG[s, 0, o]) * u[p, 0] + (LG[s, 1, o] + th * dLG[s, 1, o]) * u[p, 1] \
-                        + (LG[s, 2, o] + th * dLG[s, 2, o]) * d
+                    y[p, o] = (LG[sl, 0, o] + th * dLG[sl, 0, o]) * u[p, 0] \
+                        + (LG[sl, 1, o] + th * dLG[sl, 1, o]) * u[p, 1] + (LG[sl, 2, o] + th * dLG[sl, 2, o]) * d
                 for c in range(n):
-                    xc = xs[p, c]
+                    xc = x[i, p, c]
                     for o in range(n):
-                        y[p, o] += (Lt[s, c, o] + th * dLt[s, c, o]) * xc
+                        y[p, o] += (Lt[sl, c, o] + th * dLt[sl, c, o]) * xc
                 if over:
                     flags[i, 0] = True
             if stop:
@@ -220,6 +219,6 @@ def fly_segment(samples, x, Mt, dMt, theta, wn, s_plant, inv_v, q, k0, times, in
                     y[p, iz] = min(max(y[p, iz], -zmax[i]), zmax[i])
                     flags[i, 1] = True
                 for o in range(n):
-                    xs[p, o] = y[p, o]
+                    x[i, p, o] = y[p, o]
         if need[i] < 0:
             resume[i] = 0

@@ -43,6 +43,12 @@ class FlySystem:
     names: tuple
     command_d: np.ndarray = None         # (N,) feedthrough of d into the command
 
+    def take(self, idx):
+        """The loop of samples ``idx`` only."""
+        return FlySystem(self.A[idx], self.B_w[idx], self.B_d[idx],
+                         {k: (C[idx], D[idx]) for k, (C, D) in self.outputs.items()}, self.index, self.names,
+                         None if self.command_d is None else self.command_d[idx])
+
     def limited(self, engine, integrator):
         """The loop with the engine held at its limit and/or the integrator held still.
 

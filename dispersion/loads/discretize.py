@@ -14,10 +14,10 @@ one matrix exponential of the augmented matrix (Van Loan's method):
       = [[Phi, P0, P1, G_d], ...],   G1 = P1,  G0 = P0 - P1.
 
 The exponential is the degree-16 Taylor polynomial (Paterson-Stockmeyer:
-six matrix products) after balancing (a diagonal similarity by powers of
-two, as LAPACK's gebal: the loop's states mix radians, m/s and metres, and
-balancing takes a step's 1-norm from 3-9 to about 2) and scaling by a power
-of two chosen per sample, then squaring. Each sample's exponential is
+six matrix products) after scaling by a power of two chosen per sample,
+then squaring. (Balancing first, as LAPACK's gebal, would take a step's
+1-norm from 3-9 to about 2 and save a squaring or two, but costs more than
+it saves and does not change the accuracy.) Each sample's exponential is
 computed on its own, compiled, its products by BLAS into arrays that stay in
 the first-level cache: its numbers never depend on the other samples in its
 batch.
@@ -30,13 +30,12 @@ import numpy as np
 #: after scaling, ||M||_1 <= THETA = 1, where the degree-16 remainder is below 1/17! = 2.8e-15
 THETA = 1.0
 COEFFICIENTS = np.array([1.0 / factorial(k) for k in range(17)])
-#: balancing sweeps stop when no scaling reduces a row and column norm pair by 5 % (gebal's rule)
-BALANCE_GAIN = 0.95
-MAX_SWEEPS = 32
+#: a bound that only a non-finite matrix reaches (its exponential is then non-finite, never a hang)
+MAX_SQUARINGS = 64
 
 
 def expm_batch(M):
-    """Matrix exponentials of a stack ``M`` (N, s, s), each balanced, scaled and squared on its own."""
+    """Matrix exponentials of a stack ``M`` (N, s, s), each scaled and squared on its own."""
     M = np.ascontiguousarray(M, dtype=float)
     out = np.empty_like(M)
     _expm_stack(M, out, COEFFICIENTS)
@@ -44,49 +43,14 @@ def expm_batch(M):
 
 
 @numba.njit(cache=True)
-def _balance(X, d, m):
-    """Scale X to D^-1 X D in place by powers of two; d holds D (gebal without permutations)."""
-    for i in range(m):
-        d[i] = 1.0
-    for _ in range(MAX_SWEEPS):
-        done = True
-        for i in range(m):
-            c = r = 0.0
-            for j in range(m):
-                if j != i:
-                    c += abs(X[j, i])
-                    r += abs(X[i, j])
-            if c == 0.0 or r == 0.0:
-                continue
-            f, s, g = 1.0, c + r, r / 2.0
-            while c < g:
-                f *= 2.0
-                c *= 4.0
-            g = r * 2.0
-            while c >= g:
-                f /= 2.0
-                c /= 4.0
-            if (c + r) / f < BALANCE_GAIN * s:
-                done = False
-                d[i] *= f
-                for j in range(m):
-                    X[i, j] /= f
-                    X[j, i] *= f
-        if done:
-            return
-
-
-@numba.njit(cache=True)
 def _expm_stack(M, out, C):
     N, m = M.shape[0], M.shape[1]
     X, X2, X3 = np.empty((m, m)), np.empty((m, m)), np.empty((m, m))
     X4, E, T = np.empty((m, m)), np.empty((m, m)), np.empty((m, m))
-    d = np.empty(m)
     for n in range(N):
         for i in range(m):
             for j in range(m):
                 X[i, j] = M[n, i, j]
-        _balance(X, d, m)
         norm = 0.0
         for j in range(m):
             col = 0.0
@@ -94,7 +58,7 @@ def _expm_stack(M, out, C):
                 col += abs(X[i, j])
             norm = max(norm, col)
         squarings = 0
-        while norm > THETA:
+        while norm > THETA and squarings < MAX_SQUARINGS:
             norm /= 2.0
             squarings += 1
         f = 2.0 ** -squarings
@@ -123,7 +87,7 @@ def _expm_stack(M, out, C):
                     E[i, j] = T[i, j]
         for i in range(m):
             for j in range(m):
-                out[n, i, j] = E[i, j] * d[i] / d[j]
+                out[n, i, j] = E[i, j]
 
 
 def discretize(A, B_w, B_d, h):

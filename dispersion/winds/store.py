@@ -207,14 +207,18 @@ class WindStore:
             Naming the first id that is not an accepted profile of the store.
         """
         ids = list(profile_ids)
-        frame = self.grid(sorted(set(ids)), partitions=partitions)
-        groups = {pid: g.sort_values("altitude_m") for pid, g in frame.groupby("profile_id")}
-        missing = [pid for pid in ids if pid not in groups]
+        frame = self.grid(sorted(set(ids)), partitions=partitions).sort_values(["profile_id", "altitude_m"])
+        pid, alt = frame.profile_id.to_numpy(), frame.altitude_m.to_numpy()
+        uu, vv = frame.u_ms.to_numpy(), frame.v_ms.to_numpy()
+        cuts = np.flatnonzero(pid[1:] != pid[:-1]) + 1
+        rows = {p: slice(a, b) for p, a, b in zip(pid[np.r_[0, cuts]] if pid.size else [], np.r_[0, cuts],
+                                                   np.r_[cuts, pid.size])}
+        missing = [i for i in ids if i not in rows]
         if missing:
             raise KeyError(missing[0])
-        z = np.unique(frame.altitude_m.to_numpy())
-        u = np.stack([np.interp(z, groups[i].altitude_m, groups[i].u_ms) for i in ids])
-        v = np.stack([np.interp(z, groups[i].altitude_m, groups[i].v_ms) for i in ids])
+        z = np.unique(alt)
+        u = np.stack([np.interp(z, alt[rows[i]], uu[rows[i]]) for i in ids])
+        v = np.stack([np.interp(z, alt[rows[i]], vv[rows[i]]) for i in ids])
         return (z, u, v) if extent is None else extend_grid(z, u, v, *extent)
 
     def window(self, stations=None, months=None):

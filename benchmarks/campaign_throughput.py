@@ -19,6 +19,9 @@ in one run:
   time / (2 x wall time), and the workers' compute rate (samples / task time)
   against the kernel's: two processes share caches and memory bandwidth;
 * scheduler overhead per chunk: (2 x wall time - the chunk tasks' own time) / chunks;
+* the machine's own ceiling: a register-only compiled loop (twelve independent multiply-add
+  chains, no memory traffic) in two processes at once against one alone, just before and just
+  after the campaign. Perfectly parallel code cannot beat it, whatever the software;
 * peak resident memory of each worker after the ``--samples`` campaign and
   after a ``--memory-samples`` one (stability at the three conditions only: a
   fly-through of that many samples would take hours here), each on a fresh
@@ -83,6 +86,44 @@ def kernel_rate(scenario, chunks=8):
     return n / (time.perf_counter() - t)
 
 
+def _register_loop(n):
+    """Twelve independent multiply-add chains: arithmetic only, in registers."""
+    import numba
+
+    @numba.njit(cache=False)
+    def chains(n):
+        s0 = s1 = s2 = s3 = s4 = s5 = s6 = s7 = s8 = s9 = s10 = s11 = 1.0
+        for _ in range(n):
+            s0 = s0 * 0.9999999 + 1e-7
+            s1 = s1 * 0.9999998 + 1e-7
+            s2 = s2 * 0.9999997 + 1e-7
+            s3 = s3 * 0.9999996 + 1e-7
+            s4 = s4 * 0.9999995 + 1e-7
+            s5 = s5 * 0.9999994 + 1e-7
+            s6 = s6 * 0.9999993 + 1e-7
+            s7 = s7 * 0.9999992 + 1e-7
+            s8 = s8 * 0.9999991 + 1e-7
+            s9 = s9 * 0.9999990 + 1e-7
+            s10 = s10 * 0.9999989 + 1e-7
+            s11 = s11 * 0.9999988 + 1e-7
+        return s0 + s1 + s2 + s3 + s4 + s5 + s6 + s7 + s8 + s9 + s10 + s11
+
+    chains(10)
+    t = time.perf_counter()
+    chains(n)
+    return time.perf_counter() - t
+
+
+def host_pair_efficiency(n=600_000_000):
+    """Time of the register loop alone over its time in each of two processes at once."""
+    from concurrent.futures import ProcessPoolExecutor
+    import multiprocessing
+    with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as pool:
+        alone = pool.submit(_register_loop, n).result()
+        pair = [f.result() for f in [pool.submit(_register_loop, n) for _ in range(2)]]
+    return alone / max(pair)
+
+
 def campaign_run(scenario, samples, results):
     """One campaign on a fresh two-worker cluster; the result and each worker's peak RSS [MB]."""
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
@@ -110,7 +151,9 @@ def main():
     tmp = Path(tempfile.mkdtemp(prefix="campaign-bench-"))
     fly, stab = scenario_file(tmp, True), scenario_file(tmp, False)
     before = kernel_rate(fly)
+    ceiling_before = host_pair_efficiency()
     res, peak = campaign_run(fly, args.samples, tmp / "results")
+    ceiling_after = host_pair_efficiency()
     after = kernel_rate(fly)
     kernel = 0.5 * (before + after)
     rate = res.samples / res.seconds
@@ -119,7 +162,9 @@ def main():
         "samples": res.samples, "chunks": -(-res.samples // 256), "status": res.status,
         "kernel_samples_per_s_one_core_before": before, "kernel_samples_per_s_one_core_after": after,
         "campaign_samples_per_s_two_workers": rate,
-        "parallel_efficiency": rate / (2 * kernel), "campaign_wall_s": res.seconds,
+        "parallel_efficiency": rate / (2 * kernel), "host_pair_efficiency_register_loop_before": ceiling_before,
+        "host_pair_efficiency_register_loop_after": ceiling_after,
+        "campaign_wall_s": res.seconds,
         "utilisation": res.compute_seconds / (2 * res.seconds),
         "worker_compute_samples_per_s": res.samples / res.compute_seconds,
         "overhead_per_chunk_s": (2 * res.seconds - res.compute_seconds) / res.computed_chunks,

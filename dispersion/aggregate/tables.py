@@ -24,7 +24,7 @@ from dispersion.aggregate.statistics import (
 )
 from dispersion.aggregate.techniques import regression_shares, rss, sensitivities, worst_case
 from dispersion.campaign.catalog import expected_tables
-from dispersion.campaign.results import META_KEY, CampaignError, read_manifest, write_parquet
+from dispersion.campaign.results import META_KEY, CampaignError, part_files, read_manifest, write_parquet
 
 #: the tables of a campaign
 TABLES = ("summary", "rss", "contributors", "ellipses", "availability")
@@ -45,7 +45,7 @@ def campaign_parts(path):
     manifest = read_manifest(path)
     if manifest is None:
         raise CampaignError(f"{path}: no campaign here (no manifest.json)")
-    parts = sorted((path / "samples").glob("part-*.parquet"))
+    parts = part_files(path)
     if not parts:
         raise CampaignError(f"{path}: the campaign has no samples yet")
     return manifest, parts

@@ -10,7 +10,7 @@ import os
 import platform
 from pathlib import Path
 
-from dispersion.campaign.results import CampaignError, campaign_dir, read_manifest
+from dispersion.campaign.results import CampaignError, campaign_dir, part_files, read_manifest
 
 
 def expected_tables(manifest):
@@ -79,7 +79,7 @@ def campaign_row(directory, manifest):
     definition = manifest.get("definition", {})
     chunks = manifest.get("chunk_status") or []
     done = sum(1 for c in chunks if c == "done")
-    parts = len(list((Path(directory) / "samples").glob("part-*.parquet")))
+    parts = len(part_files(directory))
     return {"campaign_id": manifest["campaign_id"], "scenario": definition.get("scenario", ""),
             "scenario_file": Path(manifest.get("scenario_file", "")).name, "samples": manifest.get("total_samples"),
             "design": definition.get("design", ""), "status": state(manifest),

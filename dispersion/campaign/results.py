@@ -56,6 +56,16 @@ def part_path(directory, chunk):
     return Path(directory) / "samples" / f"part-{chunk:05d}.parquet"
 
 
+def part_files(directory):
+    """The part files under ``directory``, in chunk order (past chunk 99,999 names no longer sort as text)."""
+    parts = []
+    for f in (Path(directory) / "samples").glob("part-*.parquet"):
+        digits = f.stem[len("part-"):]
+        if digits.isdigit():
+            parts.append((int(digits), f))
+    return [f for _, f in sorted(parts)]
+
+
 def failure_path(directory, chunk):
     return Path(directory) / "failures" / f"chunk-{chunk:05d}.txt"
 

@@ -239,7 +239,7 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
             s_plant = (1 - theta) / p_a["rigid_body.V"][0] + theta / p_b["rigid_body.V"][0]
         else:
             s_plant = 0.5 * (inv_v[:-1] + inv_v[1:])
-        limited = _LimitedSteps((sysm, ends[1][1]), h, N)
+        limited = _LimitedSteps((ends[0][1], ends[1][1]), h, N)
         samples = np.arange(N)
         while samples.size:              # again for the samples that stopped for their limited step matrices
             fly_segment(samples, x, M_a, M_b - M_a, theta, aw.normal(a, b + 1), s_plant, inv_v,
@@ -305,13 +305,10 @@ def _output_rows(inertial):
 
 
 def _step_matrix(sysm, rows, h):
-    """Transposed step matrix ``[[Phi, G0, G1], [C, D_w, 0]]^T`` (N, n + 2, w) at one time (kernel notes).
-
-    ``w`` is n + r rounded up to whole SIMD vectors of 8 doubles, the padding zero.
-    """
+    """Transposed step matrix ``[[Phi, G0, G1], [C, D_w, 0]]^T`` (N, n + 2, n + r) at one time (kernel notes)."""
     Phi, G0, G1, _ = discretize(sysm.A, sysm.B_w, sysm.B_d, h)
     N, n = G0.shape
-    Mt = np.zeros((N, n + 2, -(-(n + len(rows)) // 8) * 8))
+    Mt = np.zeros((N, n + 2, n + len(rows)))
     Mt[:, :n, :n] = Phi.transpose(0, 2, 1)
     Mt[:, n, :n] = G0
     Mt[:, n + 1, :n] = G1

@@ -9,10 +9,9 @@ because a step is a few hundred multiply-adds, far too little work for one numpy
 Layouts (N samples, n states, r output rows, planes ordered pitch, yaw):
 
 * state ``x`` (N, 2, n);
-* step matrix, transposed so a step is a sum of columns: ``Mt`` (N, n + 2, w), input ``j``
+* step matrix, transposed so a step is a sum of columns: ``Mt`` (N, n + 2, n + r), input ``j``
   (a state, then the wind input at the step's start and end) to output ``o`` (the next state,
-  then the rows ``command``, ``error`` and optionally the two accelerations), ``w >= n + r``
-  columns (zero-padded to whole SIMD vectors, so that the compiled product vectorises);
+  then the rows ``command``, ``error`` and optionally the two accelerations);
 * engine- or integrator-limited step matrices in a pool: ``slot[i, mode]`` is the row of sample
   ``i``'s matrices for ``mode`` (0 engine at its limit, 1 integrator held, 2 both), -1 while not
   yet computed; then the sample stops with ``need[i] = mode`` at step ``resume[i]``, to go on from
@@ -57,7 +56,7 @@ def fly_segment(samples, x, Mt, dMt, theta, wn, s_plant, inv_v, q, k0, times, in
         The samples to fly; each starts at ``resume[i]`` (0 for a fresh segment).
     x : (N, 2, n)
         States at that step, overwritten with the states at the segment's end.
-    Mt, dMt : (N, n + 2, w)
+    Mt, dMt : (N, n + 2, n + r)
         Transposed step matrix at the segment's start and its change over the segment.
     theta : (steps,)
         Interpolation fraction of each step (constant over each group of ``SUBSTEPS``).
@@ -101,7 +100,7 @@ def fly_segment(samples, x, Mt, dMt, theta, wn, s_plant, inv_v, q, k0, times, in
     u = np.empty((2, 2))
     Lt, dLt, LG, dLG = pool
     # No calls with array arguments and no array views inside the step loop: numba counts the
-    # references of each, two atomic operations a time, which cost more than the step's arithmetic.
+    # references to each (an atomic increment and decrement), which cost more than a step's arithmetic.
     for ii in range(samples.size):
         i = samples[ii]
         if flags[i, 2]:

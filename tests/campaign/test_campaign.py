@@ -15,7 +15,7 @@ from dispersion.aggregate import aggregate_campaign
 from dispersion.aggregate.zones import DB_PER_NEPER, monte_carlo_zone
 from dispersion.campaign import CampaignError, prepare_campaign, run_campaign
 from dispersion.campaign.chunk import chunk_table, run_chunk
-from dispersion.campaign.results import part_path
+from dispersion.campaign.results import part_files, part_path
 from dispersion.cli.main import main
 from dispersion.sampling import variates
 from dispersion.scenario import read_scenario
@@ -132,6 +132,17 @@ def test_another_campaign_under_the_same_name_is_refused(tmp_path, cluster):
 def test_names_cannot_leave_the_results_directory(tmp_path, name):
     with pytest.raises(CampaignError, match="campaign name"):
         prepare_campaign(RIGID, results=tmp_path, name=name)
+
+
+def test_parts_are_read_in_chunk_order_past_five_digits(tmp_path):
+    """part-100000 comes after part-99999 (as text it would sort first); temporary and foreign
+    files are not parts."""
+    for chunk in (100000, 2, 99999):
+        part_path(tmp_path, chunk).parent.mkdir(exist_ok=True)
+        part_path(tmp_path, chunk).touch()
+    (tmp_path / "samples" / ".part-00003.parquet.1234.tmp").touch()
+    (tmp_path / "samples" / "part-notes.parquet").touch()
+    assert [p.name for p in part_files(tmp_path)] == ["part-00002.parquet", "part-99999.parquet", "part-100000.parquet"]
 
 
 def failing_task(job, chunk):

@@ -5,6 +5,7 @@ Layout::
     RESULTS/<campaign-id>/manifest.json
     RESULTS/<campaign-id>/samples/part-00000.parquet    one row per sample of chunk 0
     RESULTS/<campaign-id>/failures/chunk-00003.txt      why a chunk was ended, while it is failing
+    RESULTS/<campaign-id>/.lock                         held by the process running the campaign
 
 Every write goes to a temporary file beside its target, then one rename, so a
 killed process never leaves a half-written part or manifest; readers
@@ -13,10 +14,13 @@ temporary files. A part carries its campaign's definition hash, its chunk
 index and its row count in its schema metadata: a part is valid when those
 match, and a valid part is never computed again.
 """
+import contextlib
 import datetime
+import fcntl
 import io
 import json
 import os
+import platform
 import re
 import uuid
 from pathlib import Path
@@ -50,6 +54,34 @@ def campaign_dir(results, campaign_id):
     if path.parent != root:
         raise CampaignError(f"campaign id {campaign_id!r} leaves the results directory {root}")
     return path
+
+
+@contextlib.contextmanager
+def campaign_lock(directory, campaign_id):
+    """Hold the campaign's lock while it runs: a second run of it at the same time is refused.
+
+    An advisory ``flock`` on ``.lock``: the system releases it when its process ends, however it
+    ends, so a crashed run never leaves the campaign locked.
+    """
+    path = Path(directory) / ".lock"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a+") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            f.seek(0)
+            holder = f.read().strip() or "another process"
+            raise CampaignError(f"campaign {campaign_id} is already running ({holder}); "
+                                "'dispersion status' follows it") from None
+        f.seek(0)
+        f.truncate()
+        f.write(f"pid {os.getpid()} on {platform.node()}\n")
+        f.flush()
+        try:
+            yield
+        finally:
+            f.truncate(0)
+            fcntl.flock(f, fcntl.LOCK_UN)
 
 
 def part_path(directory, chunk):

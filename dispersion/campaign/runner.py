@@ -26,7 +26,8 @@ from dispersion.campaign.chunk import CampaignJob, run_chunk, run_with_timeout
 from dispersion.campaign.cluster import connect
 from dispersion.campaign.progress import Progress
 from dispersion.campaign.results import (
-    CampaignError, campaign_dir, check_name, failure_path, part_is_valid, read_manifest, utc_now, write_manifest,
+    CampaignError, campaign_dir, campaign_lock, check_name, failure_path, part_is_valid, read_manifest, utc_now,
+    write_manifest,
 )
 from dispersion.loads.flythrough import TRAJECTORY
 from dispersion.sampling.design import DESIGNS
@@ -183,6 +184,12 @@ def run_campaign(scenario_path, samples=None, seed=None, design=None, chunk_size
     t0 = time.monotonic()
     check_cluster(workers, scheduler)
     job, manifest = prepare_campaign(scenario_path, samples, seed, design, chunk_size, results, name, store, **overrides)
+    with campaign_lock(job.directory, job.campaign_id):
+        return _run_locked(job, manifest, workers, scheduler, progress, chunk_task, t0)
+
+
+def _run_locked(job, manifest, workers, scheduler, progress, chunk_task, t0):
+    """The body of :func:`run_campaign`, with the campaign's lock held."""
     directory, plan = Path(job.directory), job.plan
     old = previous_manifest(job, manifest)
     rows = [plan.chunk_range(c)[2] for c in range(plan.chunks)]
@@ -256,10 +263,11 @@ def check_cluster(workers, scheduler):
 
 def queue_campaign(job, manifest):
     """Record a campaign about to be handed to a background process (``dispersion submit --detach``);
-    refuses another campaign's directory."""
-    old = previous_manifest(job, manifest)
-    write_manifest(job.directory, {**(old or manifest), "status": "queued", "pid": None, "host": platform.node(),
-                                   "created": (old or {}).get("created", utc_now())})
+    refuses another campaign's directory, and the campaign while it runs."""
+    with campaign_lock(job.directory, job.campaign_id):
+        old = previous_manifest(job, manifest)
+        write_manifest(job.directory, {**(old or manifest), "status": "queued", "pid": None, "host": platform.node(),
+                                       "created": (old or {}).get("created", utc_now())})
 
 
 def queued_in(job, pid):

@@ -15,7 +15,7 @@ from dispersion.aggregate import aggregate_campaign
 from dispersion.aggregate.zones import DB_PER_NEPER, monte_carlo_zone
 from dispersion.campaign import CampaignError, prepare_campaign, run_campaign
 from dispersion.campaign.chunk import chunk_table, run_chunk
-from dispersion.campaign.results import part_files, part_path
+from dispersion.campaign.results import campaign_lock, part_files, part_path
 from dispersion.cli.main import main
 from dispersion.sampling import variates
 from dispersion.scenario import read_scenario
@@ -126,6 +126,24 @@ def test_another_campaign_under_the_same_name_is_refused(tmp_path, cluster):
     run_campaign(RIGID, samples=100, seed=1, results=tmp_path, name="x", scheduler=cluster, progress=False)
     with pytest.raises(CampaignError, match="holds another campaign"):
         run_campaign(RIGID, samples=100, seed=2, results=tmp_path, name="x", scheduler=cluster, progress=False)
+
+
+def test_a_campaign_running_elsewhere_is_not_run_twice(tmp_path, capsys):
+    """While one process holds a campaign, another submit of it is refused (exit 2, one line) and
+    changes nothing; the lock goes with its holder, so the campaign runs once it is released."""
+    job, _ = prepare_campaign(RIGID, samples=100, seed=1, results=tmp_path, name="held")
+    with campaign_lock(job.directory, job.campaign_id):
+        with pytest.raises(CampaignError, match=r"held is already running \(pid \d+ on "):
+            run_campaign(RIGID, samples=100, seed=1, results=tmp_path, name="held", progress=False)
+        assert main(["submit", str(RIGID), "--samples", "100", "--seed", "1", "--results", str(tmp_path),
+                     "--name", "held", "--quiet"]) == 2
+        assert main(["submit", str(RIGID), "--samples", "100", "--seed", "1", "--results", str(tmp_path),
+                     "--name", "held", "--quiet", "--detach"]) == 2
+        err = capsys.readouterr().err
+        assert err.count("already running") == 2 and "Traceback" not in err
+        assert not (Path(job.directory) / "manifest.json").exists()
+    res = run_campaign(RIGID, samples=100, seed=1, results=tmp_path, name="held", workers=1, progress=False)
+    assert res.status == "complete"
 
 
 @pytest.mark.parametrize("name", ["../escape", "a/b", ".hidden", "", "x" * 101])

@@ -89,28 +89,20 @@ def kernel_rate(scenario, chunks=8):
 def _register_loop(n):
     """Twelve independent multiply-add chains: arithmetic only, in registers."""
     import numba
+    import numpy as np
 
     @numba.njit(cache=False)
-    def chains(n):
-        s0 = s1 = s2 = s3 = s4 = s5 = s6 = s7 = s8 = s9 = s10 = s11 = 1.0
+    def chains(n, rate):
+        s = np.ones(rate.size)
         for _ in range(n):
-            s0 = s0 * 0.9999999 + 1e-7
-            s1 = s1 * 0.9999998 + 1e-7
-            s2 = s2 * 0.9999997 + 1e-7
-            s3 = s3 * 0.9999996 + 1e-7
-            s4 = s4 * 0.9999995 + 1e-7
-            s5 = s5 * 0.9999994 + 1e-7
-            s6 = s6 * 0.9999993 + 1e-7
-            s7 = s7 * 0.9999992 + 1e-7
-            s8 = s8 * 0.9999991 + 1e-7
-            s9 = s9 * 0.9999990 + 1e-7
-            s10 = s10 * 0.9999989 + 1e-7
-            s11 = s11 * 0.9999988 + 1e-7
-        return s0 + s1 + s2 + s3 + s4 + s5 + s6 + s7 + s8 + s9 + s10 + s11
+            for k in range(rate.size):
+                s[k] = s[k] * rate[k] + 1e-7
+        return s.sum()
 
-    chains(10)
+    rate = 1.0 - 1e-7 * np.arange(1, 13)
+    chains(10, rate)
     t = time.perf_counter()
-    chains(n)
+    chains(n, rate)
     return time.perf_counter() - t
 
 

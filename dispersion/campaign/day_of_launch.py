@@ -20,7 +20,7 @@ import pyarrow.dataset as ds
 from dispersion.aggregate.statistics import THREE_SIGMA, binomial_interval
 from dispersion.aggregate.tables import criteria_columns
 from dispersion.campaign.results import CampaignError
-from dispersion.campaign.runner import prepare_campaign, run_campaign
+from dispersion.campaign.runner import prepare_campaign, run_prepared
 from dispersion.scenario import read_scenario
 from dispersion.scenario.campaign import WindWindow
 from dispersion.winds.store import WindStore, import_files
@@ -61,12 +61,11 @@ def assess_profile(scenario_path, profile_file, samples=SAMPLES, results="result
         raise CampaignError(f"{scenario_path}: the scenario has no fly-through campaign ([ascent] and [campaign])")
     profile = import_profile(profile_file, Path(results) / "day-of-launch")
     window = WindWindow(store=profile["store"])              # this profile alone, whatever the scenario's window
-    job, _ = prepare_campaign(scenario_path, samples=samples, results=results, winds=window)
     # the id names the sounding and the definition: the same assessment again is read back, another
     # (more samples, a changed scenario) runs beside it
-    name = f"go-nogo-{profile['profile_id']}-{job.definition_hash[:8]}"
-    res = run_campaign(scenario_path, samples=samples, workers=workers, scheduler=scheduler, results=results,
-                       name=name, progress=progress, winds=window)
+    job, manifest = prepare_campaign(scenario_path, samples=samples, results=results, winds=window,
+                                     name=lambda definition: f"go-nogo-{profile['profile_id']}-{definition[:8]}")
+    res = run_prepared(job, manifest, workers=workers, scheduler=scheduler, progress=progress)
     if res.status != "complete":
         raise CampaignError(f"the assessment campaign {res.campaign_id} {res.status}: {res.failed}")
     return assessment(res, sc, profile, probability)

@@ -53,7 +53,7 @@ from dispersion.campaign.progress import Steps
 from dispersion.campaign.results import (
     CampaignError, atomic_write_bytes, check_name, plain, read_manifest, utc_now, write_parquet,
 )
-from dispersion.campaign.runner import prepare_campaign, run_campaign
+from dispersion.campaign.runner import prepare_campaign, run_prepared
 from dispersion.errors import DispersionError
 from dispersion.scenario.campaign import WindWindow
 from dispersion.winds.store import WindStore, import_files, profile_files
@@ -245,16 +245,15 @@ def _night_of(config, c, date, history, alerts, workers, scheduler, quiet):
     window = WindWindow(str(config.store), c.stations, c.months, "exhaustive", c.per_profile)
     out = {"name": c.name, "campaign_id": None}
     try:
-        job, _ = prepare_campaign(c.scenario, results=config.results, winds=window)
-        if not job.plan.profiles:
-            raise CampaignError(f"{c.scenario} flies no winds ([ascent] with campaign.flythrough)")
         # the id names the night and the definition (store snapshot included): a same-night rerun
         # of the same campaign resumes it, a changed scenario starts another
-        campaign_id = f"nightly-{c.name}-{date}-{job.definition_hash[:8]}"
-        out["campaign_id"] = campaign_id
+        job, manifest = prepare_campaign(c.scenario, results=config.results, winds=window,
+                                         name=lambda definition: f"nightly-{c.name}-{date}-{definition[:8]}")
+        if not job.plan.profiles:
+            raise CampaignError(f"{c.scenario} flies no winds ([ascent] with campaign.flythrough)")
+        campaign_id = out["campaign_id"] = job.campaign_id
         cached = _cached_profiles(job)
-        res = run_campaign(c.scenario, results=config.results, name=campaign_id, winds=window, workers=workers,
-                           scheduler=scheduler, progress=not quiet)
+        res = run_prepared(job, manifest, workers=workers, scheduler=scheduler, progress=not quiet)
         out.update(status=res.status, samples=res.samples, profiles=job.plan.profiles,
                    new_profiles=job.plan.profiles - cached, seconds=round(res.seconds, 1))
         if res.status != "complete":

@@ -82,7 +82,8 @@ def prepare_campaign(scenario_path, samples=None, seed=None, design=None, chunk_
 
     Parameters override the scenario's ``[campaign]`` table; ``store`` overrides
     ``campaign.winds.store`` and ``winds`` (a :class:`~dispersion.scenario.campaign.WindWindow`)
-    the whole ``[campaign.winds]`` table.
+    the whole ``[campaign.winds]`` table. ``name`` is the campaign id, or a function giving it
+    from the definition hash (an id that changes with the definition).
 
     Returns
     -------
@@ -132,6 +133,8 @@ def prepare_campaign(scenario_path, samples=None, seed=None, design=None, chunk_
                                                  for k, v in camp.gust.items()},
     }
     definition_hash = hashlib.sha256(json.dumps(definition, sort_keys=True, default=list).encode()).hexdigest()
+    if callable(name):
+        name = name(definition_hash)
     campaign_id = check_name(name) if name is not None else f"{check_name(sc.name, 'scenario name')}-{definition_hash[:10]}"
     directory = campaign_dir(results, campaign_id)
     provenance = {"scenario_file": str(Path(sc.path).resolve()), "scenario_hash": sc.content_hash, "seed": camp.seed,
@@ -184,12 +187,19 @@ def run_campaign(scenario_path, samples=None, seed=None, design=None, chunk_size
     t0 = time.monotonic()
     check_cluster(workers, scheduler)
     job, manifest = prepare_campaign(scenario_path, samples, seed, design, chunk_size, results, name, store, **overrides)
+    return run_prepared(job, manifest, workers, scheduler, progress, chunk_task, t0)
+
+
+def run_prepared(job, manifest, workers=None, scheduler=None, progress=True, chunk_task=run_chunk, t0=None):
+    """Run (or resume) the campaign of :func:`prepare_campaign` (``job, manifest``), holding its lock;
+    the other parameters as :func:`run_campaign`'s."""
+    t0 = time.monotonic() if t0 is None else t0
+    check_cluster(workers, scheduler)
     with campaign_lock(job.directory, job.campaign_id):
         return _run_locked(job, manifest, workers, scheduler, progress, chunk_task, t0)
 
 
 def _run_locked(job, manifest, workers, scheduler, progress, chunk_task, t0):
-    """The body of :func:`run_campaign`, with the campaign's lock held."""
     directory, plan = Path(job.directory), job.plan
     old = previous_manifest(job, manifest)
     rows = [plan.chunk_range(c)[2] for c in range(plan.chunks)]

@@ -48,14 +48,11 @@ def _expm_stack(M, out, C):
     X, X2, X3 = np.empty((m, m)), np.empty((m, m)), np.empty((m, m))
     X4, E, T = np.empty((m, m)), np.empty((m, m)), np.empty((m, m))
     for n in range(N):
-        for i in range(m):
-            for j in range(m):
-                X[i, j] = M[n, i, j]
         norm = 0.0
         for j in range(m):
             col = 0.0
             for i in range(m):
-                col += abs(X[i, j])
+                col += abs(M[n, i, j])
             norm = max(norm, col)
         squarings = 0
         while norm > THETA and squarings < MAX_SQUARINGS:
@@ -64,7 +61,7 @@ def _expm_stack(M, out, C):
         f = 2.0 ** -squarings
         for i in range(m):
             for j in range(m):
-                X[i, j] *= f
+                X[i, j] = M[n, i, j] * f
         np.dot(X, X, X2)                 # BLAS into preallocated arrays: no allocation per product
         np.dot(X2, X, X3)
         np.dot(X2, X2, X4)

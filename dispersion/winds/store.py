@@ -211,8 +211,7 @@ class WindStore:
         pid, alt = frame.profile_id.to_numpy(), frame.altitude_m.to_numpy()
         uu, vv = frame.u_ms.to_numpy(), frame.v_ms.to_numpy()
         cuts = np.flatnonzero(pid[1:] != pid[:-1]) + 1
-        rows = {p: slice(a, b) for p, a, b in zip(pid[np.r_[0, cuts]] if pid.size else [], np.r_[0, cuts],
-                                                   np.r_[cuts, pid.size])}
+        rows = {pid[a]: slice(a, b) for a, b in zip(np.r_[0, cuts], np.r_[cuts, pid.size])} if pid.size else {}
         missing = [i for i in ids if i not in rows]
         if missing:
             raise KeyError(missing[0])

@@ -12,6 +12,10 @@ COPY dispersion ./dispersion
 COPY scenarios ./scenarios
 COPY wind_profiles ./wind_profiles
 COPY nightly.toml ./
+# The volume mount points exist, owned by the user the services run as: a new named volume takes its
+# mount point's owner, and the nightly job writes its store and results there.
 RUN pip install . "dask==${DASK_VERSION}" "distributed==${DASK_VERSION}" \
-    && useradd --create-home --uid 1000 dispersion && mkdir -p /results && chown dispersion /results
+    && useradd --create-home --uid 1000 dispersion \
+    && mkdir -p /results /opt/dispersion/results /opt/dispersion/wind_store /opt/dispersion/inbox \
+    && chown dispersion /results /opt/dispersion/results /opt/dispersion/wind_store /opt/dispersion/inbox
 USER dispersion

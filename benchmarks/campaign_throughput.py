@@ -8,10 +8,10 @@ conditions and a third, ``maxq_soft``, the bending condition with a 10 % lower
 first-mode frequency), its wind from the embedded store and a gust. Measured
 in one run:
 
-* the kernel: :func:`dispersion.campaign.chunk.chunk_table` on chunks of the
-  default size in this process, one core, just before and just after the
-  campaign (this shared machine's speed drifts by tens of percent over minutes,
-  so the two are averaged and both reported);
+* the kernel: :func:`dispersion.campaign.chunk.chunk_table` on ``--kernel-chunks``
+  chunks of the default size in this process, one core, just before and just
+  after the campaign (this shared machine's speed drifts by tens of percent over
+  minutes, so the two are averaged and both reported);
 * the campaign: :func:`dispersion.campaign.run_campaign` of ``--samples`` on
   an embedded cluster of two single-threaded worker processes (two cores);
   parallel efficiency = campaign samples/s / (2 x kernel samples/s);
@@ -22,6 +22,8 @@ in one run:
 * the machine's own ceiling: a register-only compiled loop (twelve independent multiply-add
   chains, no memory traffic) in two processes at once against one alone, just before and just
   after the campaign. Perfectly parallel code cannot beat it, whatever the software;
+* the host's share of each phase: the CPU time the hypervisor gave to others while this machine's
+  processes wanted to run (``steal`` in ``/proc/stat``) over that time plus the time they ran;
 * peak resident memory of each worker after the ``--samples`` campaign and
   after a ``--memory-samples`` one (stability at the three conditions only: a
   fly-through of that many samples would take hours here), each on a fresh
@@ -74,6 +76,26 @@ def scenario_file(directory, flythrough):
     path = Path(directory) / ("three_conditions.toml" if flythrough else "three_conditions_stability.toml")
     path.write_text(text + THIRD.format(omega=0.9 * first["omega"]) + block)
     return path
+
+
+class HostSteal:
+    """Share of wanted CPU time the hypervisor withheld between ``start`` and ``share`` (/proc/stat)."""
+
+    def __init__(self):
+        self.start()
+
+    @staticmethod
+    def _ticks():
+        fields = [int(v) for v in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
+        busy = sum(fields[:3]) + sum(fields[5:7])          # user, nice, system, irq, softirq
+        return busy, fields[7]                             # steal
+
+    def start(self):
+        self.t0 = self._ticks()
+
+    def share(self):
+        (b0, s0), (b1, s1) = self.t0, self._ticks()
+        return (s1 - s0) / max(1, (b1 - b0) + (s1 - s0))
 
 
 def kernel_rate(scenario, chunks=8):
@@ -138,15 +160,22 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--samples", type=int, default=200_000)
     ap.add_argument("--memory-samples", type=int, default=2_000_000)
+    ap.add_argument("--kernel-chunks", type=int, default=24, help="chunks of the reference, before and after")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="campaign-bench-"))
     fly, stab = scenario_file(tmp, True), scenario_file(tmp, False)
-    before = kernel_rate(fly)
+    steal = HostSteal()
+    before = kernel_rate(fly, args.kernel_chunks)
+    steal_before = steal.share()
     ceiling_before = host_pair_efficiency()
+    steal.start()
     res, peak = campaign_run(fly, args.samples, tmp / "results")
+    steal_campaign = steal.share()
     ceiling_after = host_pair_efficiency()
-    after = kernel_rate(fly)
+    steal.start()
+    after = kernel_rate(fly, args.kernel_chunks)
+    steal_after = steal.share()
     kernel = 0.5 * (before + after)
     rate = res.samples / res.seconds
     out = {
@@ -156,6 +185,8 @@ def main():
         "campaign_samples_per_s_two_workers": rate,
         "parallel_efficiency": rate / (2 * kernel), "host_pair_efficiency_register_loop_before": ceiling_before,
         "host_pair_efficiency_register_loop_after": ceiling_after,
+        "host_steal_kernel_before": steal_before, "host_steal_campaign": steal_campaign,
+        "host_steal_kernel_after": steal_after,
         "campaign_wall_s": res.seconds,
         "utilisation": res.compute_seconds / (2 * res.seconds),
         "worker_compute_samples_per_s": res.samples / res.compute_seconds,

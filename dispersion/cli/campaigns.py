@@ -185,7 +185,7 @@ def run_compare(args):
     if args.format == "table" and shown.empty:
         print(f"{da.name} -> {db.name}: no significant change in {len(rows)} figures compared")
         return 0
-    write_frame(shown, args.format, ["item", "a", "b", "change", "significant", "section", "sweep"],
+    write_frame(shown, args.format, ["item", "a", "b", "change", "significant", "section", "point"],
                 f"{da.name} -> {db.name}: {int(rows.significant.sum())} significant changes of {len(rows)}")
     return 0
 

@@ -118,3 +118,17 @@ def test_the_shipped_configuration_reads():
     c = read_config(ROOT / "nightly.toml")
     assert c.results == ROOT / "results" and c.campaigns[0].scenario == ROOT / "scenarios" / "atlas_centaur_ascent.toml"
     assert c.thresholds["max_availability_drop"] == 0.05
+
+
+def test_summary_names_each_change_and_its_sweep_point():
+    """The night's summary.md lists the significant changes; a swept campaign's say at which point."""
+    from dispersion.campaign.nightly import summary_text
+    change = lambda point: {"item": "P(loads.max_q_alpha fails)", "point": point, "a": 0.01, "b": 0.03}
+    night = {"date": "2026-12-15", "alerts": [],
+             "inbox": {"files_new": 0, "files_seen": 0, "profiles_new": 0, "unreadable": [], "snapshot": "s"},
+             "campaigns": [{"name": "atlas", "campaign_id": "n2", "status": "complete", "previous": "n1",
+                            "changes": [change(""), change("autopilot.K_A=1.5")]}]}
+    text = summary_text(night)
+    assert "- against n1: 2 significant changes" in text
+    assert "  - P(loads.max_q_alpha fails): 0.01 -> 0.03" in text
+    assert "  - P(loads.max_q_alpha fails) at autopilot.K_A=1.5: 0.01 -> 0.03" in text

@@ -27,6 +27,7 @@ With ``infinite_velocity`` the lateral velocity ``v`` is dropped and
 """
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import scipy.linalg
 import scipy.signal
@@ -96,7 +97,7 @@ class Descriptor:
     def standard(self):
         """State-space ``(A, B_u, B_w)`` with ``E`` solved out, (N, n, n) and (N, n)."""
         rhs = np.concatenate([self.A, self.B_u[..., None], self.B_w[..., None]], axis=-1)
-        sol = np.linalg.solve(self.E, rhs)
+        sol = solve_stack(self.E, rhs)
         n = self.A.shape[-1]
         return sol[..., :n], sol[..., n], sol[..., n + 1]
 
@@ -110,6 +111,59 @@ class Descriptor:
         d_u = np.einsum("ki,ki->k", C_dot, B_u)
         d_w = D_w + np.einsum("ki,ki->k", C_dot, B_w)
         return c, d_u, d_w
+
+
+def solve_stack(E, rhs):
+    """``E^-1 rhs`` for a stack (N, n, n) and (N, n, m), real or complex.
+
+    Gaussian elimination with partial pivoting, compiled, one sample at a time. ``E`` is a mass
+    matrix: the identity but for a few inertial couplings, so most eliminations are skipped;
+    this is several times faster than ``numpy.linalg.solve``, whose cost on a stack of small
+    matrices is its per-matrix LAPACK call. A singular ``E`` raises ``LinAlgError`` as numpy does.
+    """
+    dtype = np.result_type(E, rhs, float)
+    out = np.empty(np.shape(rhs), dtype)
+    if not _eliminate(np.ascontiguousarray(E, dtype), np.ascontiguousarray(rhs, dtype), out):
+        raise np.linalg.LinAlgError("Singular matrix")
+    return out
+
+
+@numba.njit(cache=True)
+def _eliminate(E, R, out):
+    N, n, m = R.shape
+    a = np.empty((n, n), E.dtype)
+    b = np.empty((n, m), R.dtype)
+    for k in range(N):
+        a[:] = E[k]
+        b[:] = R[k]
+        for c in range(n):
+            p = c
+            for i in range(c + 1, n):
+                if abs(a[i, c]) > abs(a[p, c]):
+                    p = i
+            if a[p, c] == 0:
+                return False
+            if p != c:
+                for j in range(n):
+                    a[c, j], a[p, j] = a[p, j], a[c, j]
+                for j in range(m):
+                    b[c, j], b[p, j] = b[p, j], b[c, j]
+            for i in range(c + 1, n):
+                f = a[i, c] / a[c, c]
+                if f != 0:                      # most rows of a mass matrix have nothing to eliminate
+                    for j in range(c + 1, n):
+                        a[i, j] -= f * a[c, j]
+                    for j in range(m):
+                        b[i, j] -= f * b[c, j]
+        for c in range(n - 1, -1, -1):
+            for j in range(m):
+                s = b[c, j]
+                for i in range(c + 1, n):
+                    s -= a[c, i] * b[i, j]
+                b[c, j] = s / a[c, c]
+        out[k] = b
+    return True
+
 
 
 def plant_descriptor(structure, p, actuator="model"):

@@ -242,7 +242,7 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
         limited = _LimitedSteps((ends[0][1], ends[1][1]), h, N)
         samples = np.arange(N)
         while samples.size:              # again for the samples that stopped for their limited step matrices
-            fly_segment(samples, x, M_a, M_b - M_a, theta, aw.normal(a, b + 1), s_plant, inv_v,
+            fly_segment(samples, x, M_a, M_b - M_a, theta, aw.window(a, b + 1), s_plant, inv_v,
                         path["dynamic_pressure"][a:b + 1], a, times, _kernel_index(sysm), zmax,
                         ascent.engine_limit, ascent.divergence_alpha, st.window(a, b + 1), st.inertial, b == K,
                         limited.slot, limited.pool, peaks.need, peaks.resume, peaks.fpk, peaks.qa_k,
@@ -390,16 +390,12 @@ class _WindInput:
         hk = np.clip(path["altitude"], z[0], z[-1])
         self.i = np.clip(np.searchsorted(z, hk, side="right") - 1, 0, len(z) - 2)
         self.f = (hk - z[self.i]) / (z[self.i + 1] - z[self.i])
-        self.along, self.cross = winds.along, winds.cross
+        self.along, self.cross = np.ascontiguousarray(winds.along), np.ascontiguousarray(winds.cross)
         self.sin_gamma = path["sin_gamma"]
 
-    def normal(self, a, b):
-        """Wind normal to the flight path at steps a..b-1, (N, plane, b - a) [m/s]."""
-        i, f = self.i[a:b], self.f[a:b]
-        out = np.empty((self.along.shape[0], 2, b - a))
-        out[:, 0] = (self.along[:, i] * (1 - f) + self.along[:, i + 1] * f) * self.sin_gamma[a:b]
-        out[:, 1] = self.cross[:, i] * (1 - f) + self.cross[:, i + 1] * f
-        return out
+    def window(self, a, b):
+        """What the kernel interpolates the wind normal to the path from at steps a..b-1 (its notes)."""
+        return self.along, self.cross, self.i[a:b], self.f[a:b], self.sin_gamma[a:b]
 
 
 class _StationCoefficients:

@@ -45,7 +45,7 @@ def _keep_history(hist, h, k, alpha0, alpha1, xi0, xi1, qa, y, n, x, ipsi, iz, w
 
 
 @numba.njit(cache=True)
-def fly_segment(samples, x, Mt, dMt, theta, wn, s_plant, inv_v, q, k0, times, index, zmax, lim, alive,
+def fly_segment(samples, x, Mt, dMt, theta, wind, s_plant, inv_v, q, k0, times, index, zmax, lim, alive,
                 st, inertial, last, slot, pool, need, resume, fpk, qa_k, bm, bm_k, flags, div_time, drift_div,
                 hist_slot, hist):
     """Fly ``samples`` from their ``resume`` step through the segment's ``theta.size`` steps.
@@ -60,8 +60,12 @@ def fly_segment(samples, x, Mt, dMt, theta, wn, s_plant, inv_v, q, k0, times, in
         Transposed step matrix at the segment's start and its change over the segment.
     theta : (steps,)
         Interpolation fraction of each step (constant over each group of ``SUBSTEPS``).
-    wn : (N, 2, steps + 1)
-        Wind normal to the flight path at the segment's steps [m/s].
+    wind : tuple
+        ``(along, cross, level, fraction, sin_gamma)``: the samples' along- and cross-track winds
+        (N, G) [m/s] on their altitude grid, and at each of the segment's steps (steps + 1,) the
+        grid level below the flight's altitude, the fraction of the way to the next and the flight
+        path's sin(gamma). The wind normal to the path is interpolated here, at each step, rather
+        than for the whole segment beforehand: the samples' winds are gathered once, not twice.
     s_plant : (steps,)
         The 1/V the plant divides the wind by over each step.
     inv_v, q : (steps + 1,)
@@ -99,6 +103,8 @@ def fly_segment(samples, x, Mt, dMt, theta, wn, s_plant, inv_v, q, k0, times, in
     xin = np.empty((2, w_in))
     u = np.empty((2, 2))
     Lt, dLt, LG, dLG = pool
+    along, cross, level, fraction, sin_gamma = wind
+    wn = np.empty((2, 2))               # [plane, this step / the next]
     # No calls with array arguments and no array views inside the step loop: numba counts the
     # references to each (an atomic increment and decrement), which cost more than a step's arithmetic.
     for ii in range(samples.size):
@@ -115,13 +121,18 @@ def fly_segment(samples, x, Mt, dMt, theta, wn, s_plant, inv_v, q, k0, times, in
                 for c in range(w_in):
                     for o in range(w_out):
                         Mk[c, o] = Mt[i, c, o] + th * dMt[i, c, o]
+            # the wind normal to the flight path at steps j and j + 1 (pitch: its along-track part)
+            for e in range(1 if final else 2):
+                g, f = level[j + e], fraction[j + e]
+                wn[0, e] = (along[i, g] * (1 - f) + along[i, g + 1] * f) * sin_gamma[j + e]
+                wn[1, e] = cross[i, g] * (1 - f) + cross[i, g + 1] * f
             if final:
                 for p in range(2):
-                    u[p, 0] = u[p, 1] = wn[i, p, j] * s_plant[steps - 1]
+                    u[p, 0] = u[p, 1] = wn[p, 0] * s_plant[steps - 1]
             else:
                 for p in range(2):
-                    u[p, 0] = wn[i, p, j] * s_plant[j]
-                    u[p, 1] = wn[i, p, j + 1] * s_plant[j]
+                    u[p, 0] = wn[p, 0] * s_plant[j]
+                    u[p, 1] = wn[p, 1] * s_plant[j]
             # y = [x; u0; u1] @ Mk: the next state, then the output rows at this step
             for p in range(2):
                 for c in range(n):
@@ -136,7 +147,7 @@ def fly_segment(samples, x, Mt, dMt, theta, wn, s_plant, inv_v, q, k0, times, in
                     y[0, o] += Mk[c, o] * a0
                     y[1, o] += Mk[c, o] * a1
             # eq 1: alpha = psi - v/V + w_n/V; the vehicle's own angle leaves the wind's out
-            wa0, wa1 = wn[i, 0, j] * inv_v[j], wn[i, 1, j] * inv_v[j]
+            wa0, wa1 = wn[0, 0] * inv_v[j], wn[1, 0] * inv_v[j]
             alpha0, alpha1 = x[i, 0, ipsi] + wa0, x[i, 1, ipsi] + wa1
             if iv >= 0:
                 alpha0 -= x[i, 0, iv] * inv_v[j]

@@ -384,8 +384,8 @@ def summary_text(night):
         if c.get("previous"):
             changes = c.get("changes", [])
             lines.append(f"- against {c['previous']}: {len(changes)} significant changes")
-            lines += [f"  - {x['item']}" + (f" at {x['point']}" if x["point"] else "") + f": {x['a']:.4g} -> {x['b']:.4g}"
-                      for x in changes]
+            at = lambda x: f" at {x['point']}" if x["point"] else ""
+            lines += [f"  - {x['item']}{at(x)}: {x['a']:.4g} -> {x['b']:.4g}" for x in changes]
         lines.append("")
     lines += ["## Alerts", ""] + ([f"- {a}" for a in night["alerts"]] or ["none"]) + [""]
     return "\n".join(lines)

@@ -165,7 +165,6 @@ def _eliminate(E, R, out):
     return True
 
 
-
 def plant_descriptor(structure, p, actuator="model"):
     """Assemble vehicle, actuator and sensors in descriptor form.
 

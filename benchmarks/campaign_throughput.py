@@ -46,9 +46,11 @@ from pathlib import Path  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+import dask  # noqa: E402
 from distributed import Client, LocalCluster  # noqa: E402
 
 from dispersion.campaign import prepare_campaign, run_campaign  # noqa: E402
+from dispersion.campaign.cluster import WORKER_CONFIG  # noqa: E402
 from dispersion.campaign.chunk import chunk_table, tune_allocator  # noqa: E402
 
 THIRD = """
@@ -140,8 +142,10 @@ def host_pair_efficiency(n=600_000_000):
 
 def campaign_run(scenario, samples, results):
     """One campaign on a fresh two-worker cluster; the result and each worker's peak RSS [MB]."""
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None) as cluster, Client(cluster) as client:
+    with dask.config.set(WORKER_CONFIG):          # as the embedded cluster's workers run
+        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                               dashboard_address=None)
+    with cluster, Client(cluster) as client:
         res = run_campaign(scenario, samples=samples, results=results, scheduler=cluster.scheduler_address,
                            progress=False)
         peak = client.run(peak_rss_mb)

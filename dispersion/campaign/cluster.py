@@ -6,14 +6,21 @@ from pathlib import Path
 
 from dispersion.campaign.results import CampaignError
 
+#: dask settings of the embedded cluster's workers. dask's statistical profiler keeps a call tree
+#: per second for an hour: a worker's memory grew by 0.1 MB a chunk with it (413 MB after 300 s of
+#: stability chunks, 553 MB after 790 s) and levelled off at 389 MB without it
+#: (benchmarks/README.md); docker-compose.yml sets the same for its workers.
+WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
+
 
 @contextlib.contextmanager
 def connect(scheduler=None, workers=None):
     """A ``distributed.Client``: to ``scheduler`` (an address or a scheduler file), else to an embedded cluster.
 
     The embedded cluster has ``workers`` worker processes (default: one per core) of one thread
-    each, listens on the loopback only, and stops when the block ends.
+    each, with :data:`WORKER_CONFIG`, listens on the loopback only, and stops when the block ends.
     """
+    import dask
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
@@ -26,6 +33,8 @@ def connect(scheduler=None, workers=None):
             yield client
         return
     n = (os.cpu_count() or 1) if workers is None else workers
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+    with dask.config.set(WORKER_CONFIG):           # the nannies hand their config to the workers they start
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                               dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
+    with cluster, Client(cluster) as client:
         yield client

@@ -100,6 +100,18 @@ def test_embedded_cluster_gives_the_in_process_numbers(tmp_path):
     assert zone.semi_minor == pytest.approx(zone.analytic_semi_minor, rel=0.05)
 
 
+def test_embedded_workers_run_without_the_statistical_profiler():
+    """dask's profiler grows a worker's memory with every second of work (WORKER_CONFIG's notes):
+    the embedded cluster's workers have it off, while this process's own config is unchanged."""
+    import dask
+    from dispersion.campaign.cluster import connect
+    with connect(workers=1) as client:
+        seen = client.run(lambda dask_worker: (dask.config.get("distributed.worker.profile.enabled"),
+                                               "profile" in dask_worker.periodic_callbacks))
+    assert list(seen.values()) == [(False, False)]
+    assert dask.config.get("distributed.worker.profile.enabled") is True
+
+
 @pytest.mark.parametrize("scenario, samples, chunks", [(RIGID, 1500, (1500, 250, 1024)), (ATLAS, 36, (36, 7))])
 def test_the_chunking_does_not_change_the_numbers(scenario, samples, chunks):
     """Draws come from fixed blocks of the sample index, and the kernels compute each sample

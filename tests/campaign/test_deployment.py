@@ -25,6 +25,8 @@ def test_compose_file():
     assert services["scheduler"]["command"][:2] == ["dask", "scheduler"]
     assert services["worker"]["command"][:2] == ["dask", "worker"]
     assert "${WORKERS:-2}" in str(services["worker"]["deploy"]["replicas"])
+    # as the embedded cluster's workers (dispersion.campaign.cluster.WORKER_CONFIG)
+    assert services["worker"]["environment"]["DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED"] == "False"
     ports = services["scheduler"]["ports"]
     assert len(ports) == 2 and all(p.startswith("127.0.0.1:") for p in ports)
     assert not any("ports" in s for n, s in services.items() if n != "scheduler")

@@ -40,7 +40,7 @@ services:
     <<: *node
     command: ["dask", "worker", "tcp://scheduler:8786", "--nthreads", "1", "--nworkers", "1", "--no-dashboard"]
     environment:
-      # dask's statistical profiler keeps a call tree a second for an hour: a worker's memory grows with it
+      # dask's statistical profiler keeps a call tree a second for 1,000 s: a worker's memory grows with it
       DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED: "False"
     depends_on: [scheduler]
     deploy:

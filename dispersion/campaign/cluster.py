@@ -7,9 +7,10 @@ from pathlib import Path
 from dispersion.campaign.results import CampaignError
 
 #: dask settings of the embedded cluster's workers. dask's statistical profiler keeps a call tree
-#: per second for an hour: a worker's memory grew by 0.1 MB a chunk with it (413 MB after 300 s of
-#: stability chunks, 553 MB after 790 s) and levelled off at 389 MB without it
-#: (benchmarks/README.md); docker-compose.yml sets the same for its workers.
+#: a second for the last 1,000 s (``distributed.admin.low-level-log-length``): with it a worker's
+#: memory grew by about 0.1 MB a second of work (413 MB after 300 s of stability chunks, 553 MB
+#: after 790 s); without it, it levelled off at 389 MB (benchmarks/README.md).
+#: docker-compose.yml sets the same for its workers.
 WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
 
 

@@ -46,11 +46,8 @@ from pathlib import Path  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import dask  # noqa: E402
-from distributed import Client, LocalCluster  # noqa: E402
-
 from dispersion.campaign import prepare_campaign, run_campaign  # noqa: E402
-from dispersion.campaign.cluster import WORKER_CONFIG  # noqa: E402
+from dispersion.campaign.cluster import connect  # noqa: E402
 from dispersion.campaign.chunk import chunk_table, tune_allocator  # noqa: E402
 
 THIRD = """
@@ -142,11 +139,8 @@ def host_pair_efficiency(n=600_000_000):
 
 def campaign_run(scenario, samples, results):
     """One campaign on a fresh two-worker cluster; the result and each worker's peak RSS [MB]."""
-    with dask.config.set(WORKER_CONFIG):          # as the embedded cluster's workers run
-        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address=None)
-    with cluster, Client(cluster) as client:
-        res = run_campaign(scenario, samples=samples, results=results, scheduler=cluster.scheduler_address,
+    with connect(workers=2) as client:             # the embedded cluster itself
+        res = run_campaign(scenario, samples=samples, results=results, scheduler=client.scheduler.address,
                            progress=False)
         peak = client.run(peak_rss_mb)
     return res, sorted(peak.values())

@@ -121,8 +121,13 @@ def fly_segment(samples, x, Mt, dMt, theta, wind, s_plant, inv_v, q, k0, times, 
                 for c in range(w_in):
                     for o in range(w_out):
                         Mk[c, o] = Mt[i, c, o] + th * dMt[i, c, o]
-            # the wind normal to the flight path at steps j and j + 1 (pitch: its along-track part)
-            for e in range(1 if final else 2):
+            # the wind normal to the flight path at steps j and j + 1 (pitch: its along-track part);
+            # step j's is the previous step's j + 1
+            first = 0
+            if j > j0:
+                wn[0, 0], wn[1, 0] = wn[0, 1], wn[1, 1]
+                first = 1
+            for e in range(first, 1 if final else 2):
                 g, f = level[j + e], fraction[j + e]
                 wn[0, e] = (along[i, g] * (1 - f) + along[i, g + 1] * f) * sin_gamma[j + e]
                 wn[1, e] = cross[i, g] * (1 - f) + cross[i, g + 1] * f

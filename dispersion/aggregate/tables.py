@@ -527,11 +527,9 @@ def _stability_outputs(sc, name, p):
 
 def _flythrough_outputs(sc, p, winds):
     from dispersion.campaign.chunk import flythrough_columns
-    from dispersion.loads.flythrough import Winds
 
     m = next(iter(p.values())).shape[0]
-    many = Winds(winds.altitude_m, np.repeat(winds.along, m, axis=0), np.repeat(winds.cross, m, axis=0))
-    cols, _ = flythrough_columns(sc, p, many)
+    cols, _ = flythrough_columns(sc, p, winds.take(np.zeros(m, np.int64)))
     return {k: v for k, v in cols.items() if "_time" not in k and "_altitude" not in k}
 
 

@@ -44,7 +44,7 @@ from dispersion.loads.trajectory import (
     apply_dispersion, flight_path, interpolate_rows, nominal_parameters, start_time,
 )
 from dispersion.vehicle.assembly import filter_realization
-from dispersion.winds.gusts import discrete_gust, in_plane_components
+from dispersion.winds.gusts import in_plane_components
 
 #: parameters that are the trajectory itself, not dispersed in a fly-through
 TRAJECTORY = {"rigid_body.V"}
@@ -55,8 +55,22 @@ STEPS_PER_PERIOD = 16
 
 
 @dataclass
+class Gusts:
+    """Discrete 1 - cos gusts of a batch (eq 20 along altitude), M per sample, each array (N, M).
+
+    ``amplitude_ms`` carries the gust's sign; ``yaw`` True puts it in the cross-track wind,
+    False in the along-track wind.
+    """
+
+    base_m: np.ndarray
+    amplitude_ms: np.ndarray
+    half_wavelength_m: np.ndarray
+    yaw: np.ndarray
+
+
+@dataclass
 class Winds:
-    """In-plane winds of a batch on one altitude grid.
+    """In-plane winds of a batch on one altitude grid, and discrete gusts on top.
 
     Attributes
     ----------
@@ -65,15 +79,25 @@ class Winds:
     along, cross : ndarray, (N, G)
         Along-track (toward the flight direction) and cross-track (toward
         the right) wind [m/s]. Beyond the grid the end values hold.
+    gusts : Gusts, optional
+        Gusts (:func:`add_gusts`). They are evaluated at each step's own altitude, not laid on
+        the grid: a gust a few grid spacings long would lose most of its peak between levels.
     """
 
     altitude_m: np.ndarray
     along: np.ndarray
     cross: np.ndarray
+    gusts: Gusts = None
 
     @property
     def n(self):
         return self.along.shape[0]
+
+    def take(self, index):
+        """The winds of samples ``index`` (indices, repeats allowed), their gusts with them."""
+        index = np.asarray(index, np.int64)
+        gusts = None if self.gusts is None else Gusts(*(g[index] for g in dataclasses.astuple(self.gusts)))
+        return Winds(self.altitude_m, self.along[index], self.cross[index], gusts)
 
 
 def in_plane_winds(altitude_m, u_ms, v_ms, azimuth_deg):
@@ -83,17 +107,19 @@ def in_plane_winds(altitude_m, u_ms, v_ms, azimuth_deg):
 
 
 def add_gusts(winds, base_m, amplitude_ms, half_wavelength_m, yaw_plane, sign=1.0):
-    """Superimpose one discrete 1 - cos gust per sample (eq 20 along altitude).
+    """Superimpose one discrete 1 - cos gust per sample (eq 20 along altitude, :func:`discrete_gust`).
 
     Parameters are per sample, (N,) or scalars; ``yaw_plane`` True puts the
-    gust in the cross-track wind, False in the along-track wind.
+    gust in the cross-track wind, False in the along-track wind. Gusts add up:
+    each call adds one more to every sample.
     """
     n = winds.n
-    b = lambda x: np.broadcast_to(np.asarray(x, float), (n,))[:, None]
-    g = np.broadcast_to(np.asarray(sign, float), (n,))[:, None] * discrete_gust(
-        winds.altitude_m[None, :], b(base_m), b(amplitude_ms), b(half_wavelength_m))
-    yaw = np.broadcast_to(np.asarray(yaw_plane, bool), (n,))[:, None]
-    return Winds(winds.altitude_m, winds.along + np.where(yaw, 0.0, g), winds.cross + np.where(yaw, g, 0.0))
+    col = lambda x, dtype=float: np.broadcast_to(np.asarray(x, dtype), (n,))[:, None]
+    new = Gusts(col(base_m), col(sign) * col(amplitude_ms), col(half_wavelength_m), col(yaw_plane, bool))
+    if winds.gusts is not None:
+        new = Gusts(*(np.concatenate(pair, axis=1) for pair in zip(dataclasses.astuple(winds.gusts),
+                                                                   dataclasses.astuple(new))))
+    return dataclasses.replace(winds, gusts=new)
 
 
 @dataclass
@@ -286,6 +312,18 @@ def _check_winds(winds):
         if bad.any():
             i, g = np.argwhere(bad)[0]
             raise ModelError(f"winds: sample {i} has a non-finite {name}-track wind at {z[g]:.0f} m")
+    if winds.gusts is not None:
+        g = winds.gusts
+        shapes = {np.shape(a) for a in dataclasses.astuple(g)}
+        if len(shapes) != 1 or len(next(iter(shapes))) != 2 or next(iter(shapes))[0] != winds.n:
+            raise ModelError(f"winds: the gust arrays have shapes {sorted(shapes)}, expected one (N, M) with N = {winds.n}")
+        ok = np.isfinite(g.base_m) & np.isfinite(g.amplitude_ms) & (g.half_wavelength_m > 0) & np.isfinite(
+            g.half_wavelength_m)
+        if not ok.all():
+            i, m = np.argwhere(~ok)[0]
+            raise ModelError(f"winds: gust {m} of sample {i} needs a finite base and amplitude and a positive "
+                             f"half-wavelength (got {g.base_m[i, m]}, {g.amplitude_ms[i, m]}, "
+                             f"{g.half_wavelength_m[i, m]})")
 
 
 def _structure(ascent, condition, t):
@@ -383,7 +421,7 @@ def _segment_edges(ascent, times, segment):
 
 
 class _WindInput:
-    """The wind component normal to the flight path at each step (module notes)."""
+    """The winds at each step, as the kernel interpolates them (module notes)."""
 
     def __init__(self, winds, path):
         z = winds.altitude_m
@@ -391,11 +429,14 @@ class _WindInput:
         self.i = np.clip(np.searchsorted(z, hk, side="right") - 1, 0, len(z) - 2)
         self.f = (hk - z[self.i]) / (z[self.i + 1] - z[self.i])
         self.along, self.cross = np.ascontiguousarray(winds.along), np.ascontiguousarray(winds.cross)
-        self.sin_gamma = path["sin_gamma"]
+        self.altitude, self.sin_gamma = path["altitude"], path["sin_gamma"]
+        g = winds.gusts or Gusts(*(np.zeros((winds.n, 0), t) for t in (float, float, float, bool)))
+        self.gusts = tuple(np.ascontiguousarray(a) for a in dataclasses.astuple(g))
 
     def window(self, a, b):
-        """What the kernel interpolates the wind normal to the path from at steps a..b-1 (its notes)."""
-        return self.along, self.cross, self.i[a:b], self.f[a:b], self.sin_gamma[a:b]
+        """What the kernel takes the wind normal to the path from at steps a..b-1 (its notes)."""
+        return (self.along, self.cross, self.i[a:b], self.f[a:b], self.sin_gamma[a:b], self.altitude[a:b]) \
+            + self.gusts
 
 
 class _StationCoefficients:

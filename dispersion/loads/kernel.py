@@ -61,11 +61,14 @@ def fly_segment(samples, x, Mt, dMt, theta, wind, s_plant, inv_v, q, k0, times, 
     theta : (steps,)
         Interpolation fraction of each step (constant over each group of ``SUBSTEPS``).
     wind : tuple
-        ``(along, cross, level, fraction, sin_gamma)``: the samples' along- and cross-track winds
-        (N, G) [m/s] on their altitude grid, and at each of the segment's steps (steps + 1,) the
-        grid level below the flight's altitude, the fraction of the way to the next and the flight
-        path's sin(gamma). The wind normal to the path is interpolated here, at each step, rather
-        than for the whole segment beforehand: the samples' winds are gathered once, not twice.
+        ``(along, cross, level, fraction, sin_gamma, altitude, base, amplitude, half_wavelength,
+        yaw)``: the samples' along- and cross-track winds (N, G) [m/s] on their altitude grid; at
+        each of the segment's steps (steps + 1,) the grid level below the flight's altitude, the
+        fraction of the way to the next, the flight path's sin(gamma) and the altitude [m]; and the
+        samples' gusts (N, M) (:class:`~dispersion.loads.flythrough.Gusts`). The wind normal to
+        the path is interpolated here, at each step, rather than for the whole segment
+        beforehand: the samples' winds are gathered once, not twice. The gusts are evaluated
+        at the step's altitude, so that the grid's spacing does not cut them down.
     s_plant : (steps,)
         The 1/V the plant divides the wind by over each step.
     inv_v, q : (steps + 1,)
@@ -103,7 +106,7 @@ def fly_segment(samples, x, Mt, dMt, theta, wind, s_plant, inv_v, q, k0, times, 
     xin = np.empty((2, w_in))
     u = np.empty((2, 2))
     Lt, dLt, LG, dLG = pool
-    along, cross, level, fraction, sin_gamma = wind
+    along, cross, level, fraction, sin_gamma, altitude, g_base, g_amp, g_half, g_yaw = wind
     wn = np.empty((2, 2))               # [plane, this step / the next]
     # No calls with array arguments and no array views inside the step loop: numba counts the
     # references to each (an atomic increment and decrement), which cost more than a step's arithmetic.
@@ -129,8 +132,17 @@ def fly_segment(samples, x, Mt, dMt, theta, wind, s_plant, inv_v, q, k0, times, 
                 first = 1
             for e in range(first, 1 if final else 2):
                 g, f = level[j + e], fraction[j + e]
-                wn[0, e] = (along[i, g] * (1 - f) + along[i, g + 1] * f) * sin_gamma[j + e]
-                wn[1, e] = cross[i, g] * (1 - f) + cross[i, g + 1] * f
+                wa = along[i, g] * (1 - f) + along[i, g + 1] * f
+                wc = cross[i, g] * (1 - f) + cross[i, g + 1] * f
+                for m in range(g_base.shape[1]):          # eq 20, as dispersion.winds.gusts.discrete_gust
+                    xg = (altitude[j + e] - g_base[i, m]) / g_half[i, m]
+                    if 0.0 <= xg <= 2.0:
+                        if g_yaw[i, m]:
+                            wc += 0.5 * g_amp[i, m] * (1.0 - np.cos(np.pi * xg))
+                        else:
+                            wa += 0.5 * g_amp[i, m] * (1.0 - np.cos(np.pi * xg))
+                wn[0, e] = wa * sin_gamma[j + e]
+                wn[1, e] = wc
             if final:
                 for p in range(2):
                     u[p, 0] = u[p, 1] = wn[p, 0] * s_plant[steps - 1]

@@ -4,9 +4,10 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 from scipy import signal
 
-from dispersion.loads.flythrough import Winds, fly_through
+from dispersion.loads.flythrough import Winds, add_gusts, fly_through
 from dispersion.loads.system import flythrough_system
 from dispersion.loads.trajectory import nominal_parameters
+from dispersion.winds.gusts import discrete_gust
 
 DEG = np.pi / 180
 
@@ -81,20 +82,21 @@ def test_angle_of_attack_feedback_reduces_steady_state_eq_108(constant_scenario,
 
 
 def test_batch_equals_single_runs_bit_for_bit(full_constant):
-    """Each sample's numbers do not depend on the other samples of its batch."""
+    """Each sample's numbers (its gust too) do not depend on the other samples of its batch."""
     a, c = full_constant.ascent, full_constant.condition()
     z = np.arange(0.0, 40e3, 50.0)
     rng = np.random.default_rng(7)
     n = 5
     winds = Winds(z, rng.normal(0, 15, (n, 1)) * np.sin(z / 2000.0)[None, :],
                   rng.normal(0, 15, (n, 1)) * np.sin(z / 3100.0 + 1)[None, :])
+    winds = add_gusts(winds, rng.uniform(5e3, 15e3, n), rng.uniform(0, 9, n), rng.uniform(30, 150, n),
+                      rng.random(n) < 0.5)
     factors = {"autopilot.K_A": ("ratio", rng.uniform(0.85, 1.15, n)),
                "slosh.one.omega": ("ratio", rng.uniform(0.9, 1.1, n)),
                "rigid_body.mu_alpha": ("ratio", rng.uniform(0.8, 1.6, n))}
     batch = fly_through(a, c, winds, factors)
     for i in range(n):
-        one = fly_through(a, c, Winds(z, winds.along[i:i + 1], winds.cross[i:i + 1]),
-                          {k: (kind, f[i:i + 1]) for k, (kind, f) in factors.items()})
+        one = fly_through(a, c, winds.take([i]), {k: (kind, f[i:i + 1]) for k, (kind, f) in factors.items()})
         for name in ("max_q_alpha", "max_alpha_plane", "max_engine_deflection_plane", "bending_moment_ratio",
                      "drift", "max_q_alpha_time"):
             assert_array_equal(getattr(batch, name)[i], getattr(one, name)[0], err_msg=name)
@@ -172,3 +174,43 @@ def test_batch_equals_single_runs_at_the_limits(constant_scenario):
         for name in ("max_q_alpha", "max_engine_deflection_plane", "engine_limited", "integrator_limited",
                      "divergent", "divergence_time", "drift"):
             assert_array_equal(getattr(batch, name)[i], getattr(one, name)[0], err_msg=f"{name} sample {i}")
+
+
+def test_a_short_gust_is_flown_whole_on_a_coarse_grid(full_constant):
+    """A 1 - cos gust of half-wavelength 30 m (the short end of Leahy's range) on the stores'
+    50-m grid flies like the same gust laid on a 0.1-m grid: the gust is evaluated at each step's
+    altitude, not at the grid's levels. Laid on the 50-m grid itself it would peak at 6.75 m/s
+    instead of 9 (the level 40 m into its 60 m) and cut the q-alpha it adds by a quarter.
+
+    Tolerance 1e-5 relative: linear interpolation on the 0.1-m grid misses the gust by at most
+    (A/2)(pi/d)^2 dz^2/8 = 6e-6 m/s, under 1e-6 of the gust, and q-alpha is linear in the wind.
+    """
+    a, c = full_constant.ascent, full_constant.condition()
+    base, amplitude, half = 10010.0, 9.0, 30.0
+    coarse = np.arange(0.0, 40e3, 50.0)
+    fine = np.union1d(coarse, base + np.arange(0.0, 2 * half + 0.05, 0.1))
+    calm = lambda z: Winds(z, np.zeros((1, z.size)), np.zeros((1, z.size)))
+    flown = fly_through(a, c, add_gusts(calm(coarse), base, amplitude, half, False))
+    laid = lambda z: fly_through(a, c, Winds(z, discrete_gust(z, base, amplitude, half)[None, :], np.zeros((1, z.size))))
+    reference, on_levels = laid(fine), laid(coarse)
+    assert flown.max_q_alpha[0] == pytest.approx(reference.max_q_alpha[0], rel=1e-5)
+    assert flown.max_q_alpha_time[0] == reference.max_q_alpha_time[0]
+    assert on_levels.max_q_alpha[0] < 0.85 * reference.max_q_alpha[0]     # what the grid did to it
+
+
+def test_gusts_add_up_and_stay_with_their_samples(full_constant):
+    """Two gusts on a sample fly as their sum laid on a fine grid; taking samples keeps each one's."""
+    a, c = full_constant.ascent, full_constant.condition()
+    z = np.arange(0.0, 40e3, 0.5)
+    two = lambda w: add_gusts(add_gusts(w, [8000.0, 9000.0], 6.0, 60.0, False),
+                              [12000.0, 8500.0], [4.0, 7.0], [100.0, 45.0], [True, False], sign=[1.0, -1.0])
+    zero = np.zeros((2, z.size))
+    winds = two(Winds(z, zero, zero))
+    laid = Winds(z, np.stack([discrete_gust(z, 8000.0, 6.0, 60.0),
+                              discrete_gust(z, 9000.0, 6.0, 60.0) - discrete_gust(z, 8500.0, 7.0, 45.0)]),
+                 np.stack([discrete_gust(z, 12000.0, 4.0, 100.0), np.zeros(z.size)]))
+    r, ref = fly_through(a, c, winds), fly_through(a, c, laid)
+    assert_allclose(r.max_q_alpha, ref.max_q_alpha, rtol=1e-4)      # the 0.5-m grid: (A/2)(pi/d)^2 dz^2/8 < 1e-4 A
+    assert_allclose(r.max_q_alpha_plane, ref.max_q_alpha_plane, rtol=1e-4)
+    one = fly_through(a, c, winds.take([1]))
+    assert_array_equal(one.max_q_alpha, r.max_q_alpha[1:])

@@ -104,11 +104,20 @@ def ellipse(x, y, probability=THREE_SIGMA):
         return nan
     centre = np.array([x.mean(), y.mean()])
     cov = np.cov(np.stack([x, y]))
-    w, v = np.linalg.eigh(cov)
-    if w[0] <= 0:
+    if np.linalg.eigvalsh(cov)[0] <= 0:
         return {**nan, "centre_x": centre[0], "centre_y": centre[1]}
-    d = np.stack([x, y], axis=1) - centre
-    inside = np.einsum("ni,ij,nj->n", d, np.linalg.inv(cov), d) <= k * k
-    return dict(centre_x=float(centre[0]), centre_y=float(centre[1]), semi_major=float(k * np.sqrt(w[1])),
-                semi_minor=float(k * np.sqrt(w[0])), angle_deg=float(np.degrees(np.arctan2(v[1, 1], v[0, 1]))),
-                scale=k, n=int(x.size), coverage=float(inside.mean()))
+    return dict(centre_x=float(centre[0]), centre_y=float(centre[1]), **ellipse_axes(cov, k), scale=k,
+                n=int(x.size), coverage=float(inside_ellipse(np.stack([x, y], axis=1) - centre, cov, k).mean()))
+
+
+def ellipse_axes(cov, k):
+    """``semi_major``, ``semi_minor`` and ``angle_deg`` (of the major axis from the x axis) of the
+    ellipse ``d^T C^-1 d = k^2`` of a (2, 2) covariance ``cov``."""
+    w, v = np.linalg.eigh(cov)
+    return dict(semi_major=float(k * np.sqrt(w[1])), semi_minor=float(k * np.sqrt(max(w[0], 0.0))),
+                angle_deg=float(np.degrees(np.arctan2(v[1, 1], v[0, 1]))))
+
+
+def inside_ellipse(d, cov, k):
+    """Whether each offset ``d`` (n, 2) from the centre lies inside ``d^T C^-1 d <= k^2``."""
+    return np.einsum("ni,ij,nj->n", d, np.linalg.inv(cov), d) <= k * k

@@ -8,7 +8,7 @@ difference measures eq 89's linearisation error.
 """
 import numpy as np
 
-from dispersion.aggregate.statistics import THREE_SIGMA, ellipse
+from dispersion.aggregate.statistics import THREE_SIGMA, ellipse, ellipse_axes, inside_ellipse
 from dispersion.sampling.distributions import variates_to_parameters
 from dispersion.stability.zone import DB_PER_NEPER
 from dispersion.vehicle.assembly import open_loop
@@ -54,13 +54,10 @@ def compare_zones(u, v, zone, probability=THREE_SIGMA):
     ok = np.isfinite(u) & np.isfinite(v)
     u, v = u[ok], v[ok]
     mc = ellipse(u, v, probability)
-    cov = np.array([[zone.sigma_u2 * DB_PER_NEPER**2, zone.mu_uv * DB_PER_NEPER * DEG_PER_RAD],
-                    [zone.mu_uv * DB_PER_NEPER * DEG_PER_RAD, zone.sigma_v2 * DEG_PER_RAD**2]])
-    k2 = mc["scale"] ** 2
-    evals, evecs = np.linalg.eigh(cov)
-    d = np.stack([u, v], axis=1)
+    cov, k = zone.covariance_db_deg, mc["scale"]
+    analytic = ellipse_axes(cov, k)
     # a degenerate zone (no variate moves the phase, say) has no inside
-    inside = (np.einsum("ni,ij,nj->n", d, np.linalg.inv(cov), d) <= k2 if evals[0] > 0
+    inside = (inside_ellipse(np.stack([u, v], axis=1), cov, k) if np.linalg.eigvalsh(cov)[0] > 0
               else np.full(u.size, np.nan))
     mc_cov = np.cov(np.stack([u, v]))
     return {
@@ -69,9 +66,7 @@ def compare_zones(u, v, zone, probability=THREE_SIGMA):
         "analytic_sigma_deg": float(np.sqrt(cov[1, 1])), "mc_sigma_deg": float(np.sqrt(mc_cov[1, 1])),
         "analytic_correlation": float(cov[0, 1] / np.sqrt(cov[0, 0] * cov[1, 1])),
         "mc_correlation": float(mc_cov[0, 1] / np.sqrt(mc_cov[0, 0] * mc_cov[1, 1])),
-        "analytic_semi_major": float(mc["scale"] * np.sqrt(evals[1])),
-        "analytic_semi_minor": float(mc["scale"] * np.sqrt(evals[0])),
-        "analytic_angle_deg": float(np.degrees(np.arctan2(evecs[1, 1], evecs[0, 1]))),
+        **{f"analytic_{key}": value for key, value in analytic.items()},
         "mc_semi_major": mc["semi_major"], "mc_semi_minor": mc["semi_minor"], "mc_angle_deg": mc["angle_deg"],
         "mc_mean_db": mc["centre_x"], "mc_mean_deg": mc["centre_y"],
         "analytic_coverage": float(inside.mean()), "mc_coverage": mc["coverage"],

@@ -139,11 +139,15 @@ class StatisticalZone:
         return float(w2), float(z2)
 
     @property
+    def covariance_db_deg(self):
+        """Covariance of (u, v) in (dB, deg), (2, 2): eq 89's variances in the zone's plane."""
+        scale = np.diag([DB_PER_NEPER, np.degrees(1.0)])
+        return scale @ np.array([[self.sigma_u2, self.mu_uv], [self.mu_uv, self.sigma_v2]]) @ scale
+
+    @property
     def ellipse(self):
         """The 99.73 % ellipse in (dB, deg): coefficients of eq 97/103."""
-        scale = np.diag([DB_PER_NEPER, np.degrees(1.0)])
-        cov = scale @ np.array([[self.sigma_u2, self.mu_uv], [self.mu_uv, self.sigma_v2]]) @ scale
-        m = np.linalg.inv(cov) / ELLIPSE_99_73**2
+        m = np.linalg.inv(self.covariance_db_deg) / ELLIPSE_99_73**2
         return Ellipse(float(m[0, 0]), float(2 * m[0, 1]), float(m[1, 1]))
 
     def contributors(self):

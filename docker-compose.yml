@@ -15,6 +15,15 @@
 # wind_profiles): a campaign's paths must be the same on every node. Mount your own wind store at the
 # same path in every service (e.g. ./my_store:/winds) and pass --store /winds.
 
+# dask settings of every node, as the embedded cluster's (dispersion.campaign.cluster.CLUSTER_CONFIG): no
+# statistical profiler (it grows a worker's memory with every second of work), and the event-loop,
+# memory and system monitors at intervals for long tasks rather than interactive ones
+x-dask: &dask
+  DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED: "False"
+  DASK_DISTRIBUTED__ADMIN__TICK__INTERVAL: "1s"
+  DASK_DISTRIBUTED__WORKER__MEMORY__MONITOR_INTERVAL: "1s"
+  DASK_DISTRIBUTED__ADMIN__SYSTEM_MONITOR__INTERVAL: "2s"
+
 x-node: &node
   build:
     context: .
@@ -32,6 +41,7 @@ services:
   scheduler:
     <<: *node
     command: ["dask", "scheduler", "--host", "0.0.0.0", "--port", "8786", "--dashboard-address", ":8787"]
+    environment: *dask
     ports:
       - "127.0.0.1:${SCHEDULER_PORT:-8786}:8786"
       - "127.0.0.1:${DASHBOARD_PORT:-8787}:8787"
@@ -39,9 +49,7 @@ services:
   worker:
     <<: *node
     command: ["dask", "worker", "tcp://scheduler:8786", "--nthreads", "1", "--nworkers", "1", "--no-dashboard"]
-    environment:
-      # dask's statistical profiler keeps a call tree a second for 1,000 s: a worker's memory grows with it
-      DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED: "False"
+    environment: *dask
     depends_on: [scheduler]
     deploy:
       replicas: ${WORKERS:-2}

@@ -100,16 +100,21 @@ def test_embedded_cluster_gives_the_in_process_numbers(tmp_path):
     assert zone.semi_minor == pytest.approx(zone.analytic_semi_minor, rel=0.05)
 
 
-def test_embedded_workers_run_without_the_statistical_profiler():
-    """dask's profiler grows a worker's memory with every second of work (WORKER_CONFIG's notes):
-    the embedded cluster's workers have it off, while this process's own config is unchanged."""
+def test_embedded_cluster_runs_with_its_settings():
+    """dask's profiler grows a worker's memory with every second of work, and its monitors take
+    CPU time from the workers (CLUSTER_CONFIG's notes): the embedded cluster's scheduler and
+    workers run with the campaign's settings, while this process's own config is unchanged."""
     import dask
-    from dispersion.campaign.cluster import connect
+    from dispersion.campaign.cluster import CLUSTER_CONFIG, connect
     with connect(workers=1) as client:
-        seen = client.run(lambda dask_worker: (dask.config.get("distributed.worker.profile.enabled"),
-                                               "profile" in dask_worker.periodic_callbacks))
-    assert list(seen.values()) == [(False, False)]
+        seen = client.run(lambda dask_worker: ({k: dask.config.get(k) for k in CLUSTER_CONFIG},
+                                               "profile" in dask_worker.periodic_callbacks,
+                                               dask_worker.periodic_callbacks["tick"].callback_time))
+        tick = client.run_on_scheduler(lambda dask_scheduler: dask_scheduler.periodic_callbacks["tick"].callback_time)
+    assert list(seen.values()) == [(CLUSTER_CONFIG, False, 1000.0)]
+    assert tick == 1000.0
     assert dask.config.get("distributed.worker.profile.enabled") is True
+    assert dask.config.get("distributed.admin.tick.interval") == "20ms"
 
 
 @pytest.mark.parametrize("scenario, samples, chunks", [(RIGID, 1500, (1500, 250, 1024)), (ATLAS, 36, (36, 7))])

@@ -8,7 +8,10 @@ and the nightly job; the mount-point check below is the one of those that failed
 import re
 from pathlib import Path
 
+import dask
 import yaml
+
+from dispersion.campaign.cluster import CLUSTER_CONFIG
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -25,8 +28,12 @@ def test_compose_file():
     assert services["scheduler"]["command"][:2] == ["dask", "scheduler"]
     assert services["worker"]["command"][:2] == ["dask", "worker"]
     assert "${WORKERS:-2}" in str(services["worker"]["deploy"]["replicas"])
-    # as the embedded cluster's workers (dispersion.campaign.cluster.WORKER_CONFIG)
-    assert services["worker"]["environment"]["DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED"] == "False"
+    # the scheduler and workers have the embedded cluster's dask settings, as dask reads them from the environment
+    for name in ("scheduler", "worker"):
+        env = services[name]["environment"]
+        with dask.config.set(dask.config.collect_env(env)):
+            for key, value in CLUSTER_CONFIG.items():
+                assert dask.config.get(key) == value, (name, key)
     ports = services["scheduler"]["ports"]
     assert len(ports) == 2 and all(p.startswith("127.0.0.1:") for p in ports)
     assert not any("ports" in s for n, s in services.items() if n != "scheduler")

@@ -55,7 +55,6 @@ def bench_query(count, batch=5000):
             profiles.append(Profile(station, when, z, rng.normal(10, 5, z.size), rng.normal(0, 5, z.size)))
         store.import_profiles(profiles)
     build = time.perf_counter() - t0
-    files = store._files("levels", "S07", 3)
     t0 = time.perf_counter()
     one = store.profiles(station="S07", month=3)
     lv = store.grid(one.profile_id, station="S07", month=3)

@@ -67,6 +67,11 @@ class Gusts:
     half_wavelength_m: np.ndarray
     yaw: np.ndarray
 
+    @property
+    def arrays(self):
+        """The four arrays in field order (not copied, as ``dataclasses.astuple`` would)."""
+        return self.base_m, self.amplitude_ms, self.half_wavelength_m, self.yaw
+
 
 @dataclass
 class Winds:
@@ -96,7 +101,7 @@ class Winds:
     def take(self, index):
         """The winds of samples ``index`` (indices, repeats allowed), their gusts with them."""
         index = np.asarray(index, np.int64)
-        gusts = None if self.gusts is None else Gusts(*(g[index] for g in dataclasses.astuple(self.gusts)))
+        gusts = None if self.gusts is None else Gusts(*(g[index] for g in self.gusts.arrays))
         return Winds(self.altitude_m, self.along[index], self.cross[index], gusts)
 
 
@@ -107,7 +112,8 @@ def in_plane_winds(altitude_m, u_ms, v_ms, azimuth_deg):
 
 
 def add_gusts(winds, base_m, amplitude_ms, half_wavelength_m, yaw_plane, sign=1.0):
-    """Superimpose one discrete 1 - cos gust per sample (eq 20 along altitude, :func:`discrete_gust`).
+    """Superimpose one discrete 1 - cos gust per sample (eq 20 along altitude,
+    :func:`~dispersion.winds.gusts.discrete_gust`).
 
     Parameters are per sample, (N,) or scalars; ``yaw_plane`` True puts the
     gust in the cross-track wind, False in the along-track wind. Gusts add up:
@@ -117,8 +123,7 @@ def add_gusts(winds, base_m, amplitude_ms, half_wavelength_m, yaw_plane, sign=1.
     col = lambda x, dtype=float: np.broadcast_to(np.asarray(x, dtype), (n,))[:, None]
     new = Gusts(col(base_m), col(sign) * col(amplitude_ms), col(half_wavelength_m), col(yaw_plane, bool))
     if winds.gusts is not None:
-        new = Gusts(*(np.concatenate(pair, axis=1) for pair in zip(dataclasses.astuple(winds.gusts),
-                                                                   dataclasses.astuple(new))))
+        new = Gusts(*(np.concatenate(pair, axis=1) for pair in zip(winds.gusts.arrays, new.arrays)))
     return dataclasses.replace(winds, gusts=new)
 
 
@@ -314,7 +319,7 @@ def _check_winds(winds):
             raise ModelError(f"winds: sample {i} has a non-finite {name}-track wind at {z[g]:.0f} m")
     if winds.gusts is not None:
         g = winds.gusts
-        shapes = {np.shape(a) for a in dataclasses.astuple(g)}
+        shapes = {np.shape(a) for a in g.arrays}
         if len(shapes) != 1 or len(next(iter(shapes))) != 2 or next(iter(shapes))[0] != winds.n:
             raise ModelError(f"winds: the gust arrays have shapes {sorted(shapes)}, expected one (N, M) with N = {winds.n}")
         ok = np.isfinite(g.base_m) & np.isfinite(g.amplitude_ms) & (g.half_wavelength_m > 0) & np.isfinite(
@@ -431,7 +436,7 @@ class _WindInput:
         self.along, self.cross = np.ascontiguousarray(winds.along), np.ascontiguousarray(winds.cross)
         self.altitude, self.sin_gamma = path["altitude"], path["sin_gamma"]
         g = winds.gusts or Gusts(*(np.zeros((winds.n, 0), t) for t in (float, float, float, bool)))
-        self.gusts = tuple(np.ascontiguousarray(a) for a in dataclasses.astuple(g))
+        self.gusts = tuple(np.ascontiguousarray(a) for a in g.arrays)
 
     def window(self, a, b):
         """What the kernel takes the wind normal to the path from at steps a..b-1 (its notes)."""

@@ -66,9 +66,9 @@ def test_eq148_servo(liftoff):
     Eq 127 with these parameters gives 32.90 deg at 14.07 rad/s (the rounded factors of eq 148, 32.87);
     the page's 32.5 is a reading.
     """
-    c = liftoff.condition()
-    p = batch_parameters(c, 1)
-    a2, a1, a0 = 2 * 0.48214285714 * 70.0, 70.0**2, 23.6 * 70.0**2
+    p = batch_parameters(liftoff.condition(), 1)
+    K_c, w_c, z_c = (p[f"actuator.{k}"][0] for k in ("K_c", "omega_c", "zeta_c"))
+    a2, a1, a0 = 2 * z_c * w_c, w_c**2, K_c * w_c**2
     np.testing.assert_allclose(np.sort_complex(np.roots([1, a2, a1, a0])),
                                np.sort_complex(np.roots(np.polymul([1, 30.7], [1, 36.8, 3770]))), rtol=5e-3)
     lag = np.degrees(np.angle(np.polyval([1, a2, a1, a0], 1j * W1)))

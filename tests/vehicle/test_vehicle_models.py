@@ -55,13 +55,12 @@ def test_spring_mass_equals_pendulum(staging):
         l_s = l - 0.37 * L                                  # arbitrary station
         mode.update(model="spring_mass", l_s=l_s, m_z=(l - l_s) * M * w * w, m_q=(l - l_s - L) * M)
     spring = parse_scenario(doc).condition("staging")
-    for cond in (staging.condition("staging"), spring):
-        tf = vehicle_transfer(cond.structure, batch_parameters(cond, 1))
-        roots = stability_analysis(cond.structure, batch_parameters(cond, 1)).roots.values[0]
-        if cond is spring:
-            np.testing.assert_allclose(np.sort_complex(tf.zeros[0]), np.sort_complex(ref_zeros), rtol=1e-9, atol=1e-9)
-            np.testing.assert_allclose(np.sort_complex(roots), np.sort_complex(ref_roots), rtol=1e-9)
-        ref_zeros, ref_roots = tf.zeros[0], roots
+    (ref_zeros, ref_roots), (zeros, roots) = (
+        (vehicle_transfer(cond.structure, batch_parameters(cond, 1)).zeros[0],
+         stability_analysis(cond.structure, batch_parameters(cond, 1)).roots.values[0])
+        for cond in (staging.condition("staging"), spring))
+    np.testing.assert_allclose(np.sort_complex(zeros), np.sort_complex(ref_zeros), rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(np.sort_complex(roots), np.sort_complex(ref_roots), rtol=1e-9)
 
 
 def test_eq18_steady_angle_of_attack_without_integrator(maxq):

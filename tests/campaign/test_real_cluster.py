@@ -1,4 +1,5 @@
-"""A real cluster: ``dask scheduler`` and two ``dask worker`` processes on 127.0.0.1, one killed mid-campaign."""
+"""A real cluster: ``dask scheduler`` and two ``dask worker`` processes on 127.0.0.1 with
+docker-compose.yml's dask settings, one killed mid-campaign."""
 import os
 import signal
 import subprocess
@@ -6,18 +7,23 @@ import sys
 import time
 from pathlib import Path
 
+import dask
 import pandas as pd
 import pyarrow.dataset as ds
 import pytest
+import yaml
 from distributed import Client
 
 from dispersion.campaign import prepare_campaign, run_campaign
+from dispersion.campaign.cluster import CLUSTER_CONFIG
 from dispersion.campaign.chunk import chunk_table
 from dispersion.campaign.progress import Progress
 
 ROOT = Path(__file__).resolve().parents[2]
 RIGID = ROOT / "scenarios" / "seed_rigid_maxq.toml"
 DASK = Path(sys.executable).parent / "dask"
+#: the dask settings docker-compose.yml gives its nodes, which the README offers for a cluster of one's own
+DASK_ENV = yaml.safe_load((ROOT / "docker-compose.yml").read_text())["x-dask"]
 
 
 @pytest.fixture
@@ -26,7 +32,7 @@ def real_cluster(tmp_path):
     sched = tmp_path / "scheduler.json"
     log = open(tmp_path / "cluster.log", "w")
     start = lambda *args: subprocess.Popen([str(DASK), *args], stdout=log, stderr=subprocess.STDOUT,
-                                           start_new_session=True)
+                                           start_new_session=True, env={**os.environ, **DASK_ENV})
     procs = [start("scheduler", "--host", "127.0.0.1", "--port", "0", "--dashboard-address", "127.0.0.1:0",
                    "--scheduler-file", str(sched))]
     try:
@@ -88,8 +94,11 @@ def test_campaign_through_a_running_scheduler_and_two_workers(tmp_path, real_clu
     got = _table(res.results_path)
     assert len(got) == 6000 and got.sample_id.is_unique
     assert got.equals(_undisturbed(**kw))
-    with Client(scheduler_file=str(sched)) as c:          # both workers took part
+    with Client(scheduler_file=str(sched)) as c:          # both workers took part, with the compose settings
         assert len(c.nthreads()) == 2
+        seen = c.run(lambda: {k: dask.config.get(k) for k in CLUSTER_CONFIG})
+        tick = c.run_on_scheduler(lambda dask_scheduler: dask_scheduler.periodic_callbacks["tick"].callback_time)
+    assert list(seen.values()) == [CLUSTER_CONFIG] * 2 and tick == 1000.0
 
 
 def test_killing_a_worker_mid_campaign_loses_nothing(tmp_path, real_cluster):

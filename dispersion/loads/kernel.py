@@ -137,10 +137,11 @@ def fly_segment(samples, x, Mt, dMt, theta, wind, s_plant, inv_v, q, k0, times, 
                 for m in range(g_base.shape[1]):          # eq 20, as dispersion.winds.gusts.discrete_gust
                     xg = (altitude[j + e] - g_base[i, m]) / g_half[i, m]
                     if 0.0 <= xg <= 2.0:
+                        gust = 0.5 * g_amp[i, m] * (1.0 - np.cos(np.pi * xg))
                         if g_yaw[i, m]:
-                            wc += 0.5 * g_amp[i, m] * (1.0 - np.cos(np.pi * xg))
+                            wc += gust
                         else:
-                            wa += 0.5 * g_amp[i, m] * (1.0 - np.cos(np.pi * xg))
+                            wa += gust
                 wn[0, e] = wa * sin_gamma[j + e]
                 wn[1, e] = wc
             if final:

@@ -104,15 +104,17 @@ def ellipse(x, y, probability=THREE_SIGMA):
         return nan
     centre = np.array([x.mean(), y.mean()])
     cov = np.cov(np.stack([x, y]))
-    if np.linalg.eigvalsh(cov)[0] <= 0:
+    axes = ellipse_axes(cov, k)
+    if axes["semi_minor"] == 0:
         return {**nan, "centre_x": centre[0], "centre_y": centre[1]}
-    return dict(centre_x=float(centre[0]), centre_y=float(centre[1]), **ellipse_axes(cov, k), scale=k,
+    return dict(centre_x=float(centre[0]), centre_y=float(centre[1]), **axes, scale=k,
                 n=int(x.size), coverage=float(inside_ellipse(np.stack([x, y], axis=1) - centre, cov, k).mean()))
 
 
 def ellipse_axes(cov, k):
     """``semi_major``, ``semi_minor`` and ``angle_deg`` (of the major axis from the x axis) of the
-    ellipse ``d^T C^-1 d = k^2`` of a (2, 2) covariance ``cov``."""
+    ellipse ``d^T C^-1 d = k^2`` of a (2, 2) covariance ``cov``; ``semi_minor`` is 0 for a
+    degenerate (singular or not positive definite) covariance."""
     w, v = np.linalg.eigh(cov)
     return dict(semi_major=float(k * np.sqrt(w[1])), semi_minor=float(k * np.sqrt(max(w[0], 0.0))),
                 angle_deg=float(np.degrees(np.arctan2(v[1, 1], v[0, 1]))))

@@ -57,7 +57,7 @@ def compare_zones(u, v, zone, probability=THREE_SIGMA):
     cov, k = zone.covariance_db_deg, mc["scale"]
     analytic = ellipse_axes(cov, k)
     # a degenerate zone (no variate moves the phase, say) has no inside
-    inside = (inside_ellipse(np.stack([u, v], axis=1), cov, k) if np.linalg.eigvalsh(cov)[0] > 0
+    inside = (inside_ellipse(np.stack([u, v], axis=1), cov, k) if analytic["semi_minor"] > 0
               else np.full(u.size, np.nan))
     mc_cov = np.cov(np.stack([u, v]))
     return {

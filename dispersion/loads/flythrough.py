@@ -319,9 +319,9 @@ def _check_winds(winds):
             raise ModelError(f"winds: sample {i} has a non-finite {name}-track wind at {z[g]:.0f} m")
     if winds.gusts is not None:
         g = winds.gusts
-        shapes = {np.shape(a) for a in g.arrays}
-        if len(shapes) != 1 or len(next(iter(shapes))) != 2 or next(iter(shapes))[0] != winds.n:
-            raise ModelError(f"winds: the gust arrays have shapes {sorted(shapes)}, expected one (N, M) with N = {winds.n}")
+        shapes = [np.shape(a) for a in g.arrays]
+        if len(set(shapes)) != 1 or len(shapes[0]) != 2 or shapes[0][0] != winds.n:
+            raise ModelError(f"winds: the gust arrays have shapes {shapes}, expected one (N, M) with N = {winds.n}")
         ok = np.isfinite(g.base_m) & np.isfinite(g.amplitude_ms) & (g.half_wavelength_m > 0) & np.isfinite(
             g.half_wavelength_m)
         if not ok.all():

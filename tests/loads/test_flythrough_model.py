@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from dispersion.loads.flythrough import Winds, fly_through
+from dispersion.loads.flythrough import Winds, add_gusts, fly_through
 
 DEG = np.pi / 180
 RELIEF = "[condition.autopilot.load_relief]\nkind = \"angle_of_attack\"\nK_beta = 0.5\n"
@@ -153,6 +153,14 @@ def test_non_finite_wind_is_refused_with_the_sample(full_constant):
     cross[2, 100] = np.nan
     with pytest.raises(ModelError, match="sample 2 has a non-finite cross-track wind at 5000 m"):
         fly_through(full_constant.ascent, full_constant.condition(), Winds(z, np.zeros((3, z.size)), cross))
+
+
+def test_a_gust_without_a_length_is_refused_with_the_sample(full_constant):
+    from dispersion.errors import ModelError
+    z = np.arange(0.0, 30e3, 50.0)
+    winds = add_gusts(Winds(z, np.zeros((3, z.size)), np.zeros((3, z.size))), 8000.0, 9.0, [60.0, 0.0, 30.0], True)
+    with pytest.raises(ModelError, match="gust 0 of sample 1 needs .* a positive half-wavelength"):
+        fly_through(full_constant.ascent, full_constant.condition(), winds)
 
 
 def test_a_divergent_sample_keeps_its_flags_and_peaks_from_before(constant_scenario):

@@ -180,7 +180,8 @@ def test_a_short_gust_is_flown_whole_on_a_coarse_grid(full_constant):
     """A 1 - cos gust of half-wavelength 30 m (the short end of Leahy's range) on the stores'
     50-m grid flies like the same gust laid on a 0.1-m grid: the gust is evaluated at each step's
     altitude, not at the grid's levels. Laid on the 50-m grid itself it would peak at 6.75 m/s
-    instead of 9 (the level 40 m into its 60 m) and cut the q-alpha it adds by a quarter.
+    instead of 9 (the level 40 m into its 60 m), 0.75 of the gust: the calm vehicle's q-alpha then
+    comes out at 0.70 of the reference, asserted below 0.85.
 
     Tolerance 1e-5 relative: linear interpolation on the 0.1-m grid misses the gust by at most
     (A/2)(pi/d)^2 dz^2/8 = 6e-6 m/s, under 1e-6 of the gust, and q-alpha is linear in the wind.

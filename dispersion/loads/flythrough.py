@@ -37,7 +37,7 @@ from dispersion.errors import ModelError
 from dispersion.loads.discretize import discretize
 from dispersion.loads.kernel import (
     ALPHA, ALPHA_PITCH, ALPHA_YAW, HISTORY_COLUMNS, HISTORY_STATIONS, QA, QA_PITCH, QA_YAW, SUBSTEPS, XI, XI_PITCH,
-    XI_YAW, fly_segment,
+    XI_YAW, fly_segment, padded_width,
 )
 from dispersion.loads.system import flythrough_system
 from dispersion.loads.trajectory import (
@@ -348,10 +348,10 @@ def _output_rows(inertial):
 
 
 def _step_matrix(sysm, rows, h):
-    """Transposed step matrix ``[[Phi, G0, G1], [C, D_w, 0]]^T`` (N, n + 2, n + r) at one time (kernel notes)."""
+    """Transposed step matrix ``[[Phi, G0, G1], [C, D_w, 0]]^T`` (N, n + 2, P) at one time (kernel notes)."""
     Phi, G0, G1, _ = discretize(sysm.A, sysm.B_w, sysm.B_d, h)
     N, n = G0.shape
-    Mt = np.zeros((N, n + 2, n + len(rows)))
+    Mt = np.zeros((N, n + 2, padded_width(n + len(rows))))
     Mt[:, :n, :n] = Phi.transpose(0, 2, 1)
     Mt[:, n, :n] = G0
     Mt[:, n + 1, :n] = G1
@@ -455,8 +455,9 @@ class _StationCoefficients:
         self.inertial = bool(s) and bool(np.any(self.C_y) or np.any(self.C_psi))
 
     def window(self, a, b):
-        """The coefficients at steps a..b-1, as the kernel takes them."""
-        return tuple(np.ascontiguousarray(c[a:b]) for c in (self.A, self.B, self.C_y, self.C_psi, self.allowable))
+        """The coefficients at steps a..b-1, as the kernel takes them (1 / allowable^2 last)."""
+        return tuple(np.ascontiguousarray(c[a:b]) for c in (self.A, self.B, self.C_y, self.C_psi,
+                                                             self.allowable ** -2.0))
 
 
 class _Peaks:
@@ -479,7 +480,8 @@ class _Peaks:
                              HISTORY_STATIONS + S), np.nan)
 
     def result(self, ascent, times, path, h, segments, x, sysm):
-        qa, k = self.fpk[:, QA], self.qa_k
+        qa, k = np.sqrt(self.fpk[:, QA]), self.qa_k          # the kernel's combined peaks are squares
+        bm = np.sqrt(self.bm)
         engine_limited, integrator_limited, divergent = self.flags.T
         xi_plane = self.fpk[:, [XI_PITCH, XI_YAW]]
         drift = x[:, :, sysm.index["y"]] if "y" in sysm.index else np.zeros((qa.shape[0], 2))
@@ -487,15 +489,15 @@ class _Peaks:
                   "engine_deflection": ~engine_limited & (xi_plane.max(axis=1) < ascent.engine_limit)}
         if ascent.q_alpha_limit is not None:
             passed["q_alpha"] = qa <= ascent.q_alpha_limit
-        if self.bm.shape[1]:
-            passed["bending_moment"] = (self.bm <= 1.0).all(axis=1)
+        if bm.shape[1]:
+            passed["bending_moment"] = (bm <= 1.0).all(axis=1)
         return FlyResult(
             max_q_alpha=qa, max_q_alpha_time=times[k], max_q_alpha_altitude=path["altitude"][k],
-            max_q_alpha_plane=self.fpk[:, [QA_PITCH, QA_YAW]], max_alpha=self.fpk[:, ALPHA],
+            max_q_alpha_plane=self.fpk[:, [QA_PITCH, QA_YAW]], max_alpha=np.sqrt(self.fpk[:, ALPHA]),
             max_alpha_plane=self.fpk[:, [ALPHA_PITCH, ALPHA_YAW]],
-            max_engine_deflection=self.fpk[:, XI], max_engine_deflection_plane=xi_plane,
+            max_engine_deflection=np.sqrt(self.fpk[:, XI]), max_engine_deflection_plane=xi_plane,
             engine_limited=engine_limited.copy(), integrator_limited=integrator_limited.copy(),
-            bending_moment_ratio=self.bm, bending_moment_ratio_time=times[self.bm_k],
+            bending_moment_ratio=bm, bending_moment_ratio_time=times[self.bm_k],
             drift=np.where(divergent[:, None], self.drift_at_divergence, drift),
             divergent=divergent.copy(), divergence_time=self.divergence_time,
             passed=passed, stations=tuple(s.name for s in ascent.stations), engine_limit=ascent.engine_limit,

@@ -9,9 +9,11 @@ because a step is a few hundred multiply-adds, far too little work for one numpy
 Layouts (N samples, n states, r output rows, planes ordered pitch, yaw):
 
 * state ``x`` (N, 2, n);
-* step matrix, transposed so a step is a sum of columns: ``Mt`` (N, n + 2, n + r), input ``j``
+* step matrix, transposed so a step is a sum of columns: ``Mt`` (N, n + 2, P), input ``j``
   (a state, then the wind input at the step's start and end) to output ``o`` (the next state,
-  then the rows ``command``, ``error`` and optionally the two accelerations);
+  then the rows ``command``, ``error`` and optionally the two accelerations), the columns padded
+  with zeros to ``P``, a multiple of :data:`BLOCK` (:func:`padded_width`), for the vector product
+  :func:`matvec2`;
 * engine- or integrator-limited step matrices in a pool: ``slot[i, mode]`` is the row of sample
   ``i``'s matrices for ``mode`` (0 engine at its limit, 1 integrator held, 2 both), -1 while not
   yet computed; then the sample stops with ``need[i] = mode`` at step ``resume[i]``, to go on from
@@ -19,16 +21,76 @@ Layouts (N samples, n states, r output rows, planes ordered pitch, yaw):
 """
 import numba
 import numpy as np
+from llvmlite import ir
+from numba.core import cgutils, types
+from numba.extending import intrinsic
 
 #: steps between refreshes of the interpolated step matrices (0.2 s at the largest step)
 SUBSTEPS = 8
 
-#: columns of the float peaks ``fpk`` (N, 9)
+#: columns of the float peaks ``fpk`` (N, 9); QA, ALPHA and XI hold squares (:func:`fly_segment`)
 QA, QA_PITCH, QA_YAW, ALPHA, ALPHA_PITCH, ALPHA_YAW, XI, XI_PITCH, XI_YAW = range(9)
 #: columns of the kept histories (H, K + 1, 15 + S): the bending-moment ratios follow
 HISTORY_COLUMNS = {"alpha": (0, 2), "engine_deflection": (2, 4), "q_alpha": (4, 5), "command": (5, 7),
                    "error": (7, 9), "psi": (9, 11), "wind_angle_of_attack": (11, 13), "integrator": (13, 15)}
 HISTORY_STATIONS = 15
+
+#: outputs per block of the vector product: six 4-double vectors a plane, twelve accumulators in all
+BLOCK, LANES = 24, 4
+
+
+def padded_width(outputs):
+    """Columns of a step matrix with ``outputs`` outputs, padded to whole blocks of :func:`matvec2`."""
+    return BLOCK * -(-outputs // BLOCK)
+
+
+@intrinsic
+def matvec2(typingctx, m_ptr, x0_ptr, x1_ptr, y0_ptr, y1_ptr, rows, blocks):
+    """``y_p = x_p @ M`` for the two planes p, ``M`` (rows, BLOCK * blocks) row-major; raw pointers.
+
+    Written as vector instructions because numba cannot vectorise it: its arrays may alias, so
+    LLVM keeps the accumulators in memory and reloads them for every input (or runs the loop as
+    scalars). Here a block's twelve accumulators are stack values, which LLVM keeps in registers,
+    and each input adds one fused multiply-add per vector (``llvm.fma``: correctly rounded, so the
+    numbers are the same on every machine, with or without FMA hardware). Raw pointers, not
+    arrays, so that numba counts no references inside the step loop (module notes).
+    """
+    sig = types.void(types.uintp, types.uintp, types.uintp, types.uintp, types.uintp, types.intp, types.intp)
+
+    def codegen(context, builder, signature, args):
+        dbl = ir.DoubleType()
+        vec, idx = ir.VectorType(dbl, LANES), ir.IntType(32)
+        m, x0, x1, y0, y1 = (builder.inttoptr(a, dbl.as_pointer()) for a in args[:5])
+        rows, blocks = args[5], args[6]
+        const = lambda k: ir.Constant(rows.type, k)
+        fma = cgutils.get_or_insert_function(builder.module, ir.FunctionType(vec, [vec] * 3), f"llvm.fma.v{LANES}f64")
+        per = BLOCK // LANES
+        stride = builder.mul(blocks, const(BLOCK))
+
+        def at(ptr, offset):
+            return builder.bitcast(builder.gep(ptr, [offset]), vec.as_pointer())
+
+        with cgutils.for_range(builder, blocks) as block:
+            first = builder.mul(block.index, const(BLOCK))
+            acc = [[cgutils.alloca_once_value(builder, ir.Constant(vec, [0.0] * LANES)) for _ in range(per)]
+                   for _ in range(2)]
+            with cgutils.for_range(builder, rows) as row:
+                base = builder.add(builder.mul(row.index, stride), first)
+                xs = []
+                for xp in (x0, x1):
+                    one = builder.insert_element(ir.Constant(vec, ir.Undefined),
+                                                 builder.load(builder.gep(xp, [row.index])), ir.Constant(idx, 0))
+                    xs.append(builder.shuffle_vector(one, ir.Constant(vec, ir.Undefined),
+                                                     ir.Constant(ir.VectorType(idx, LANES), [0] * LANES)))
+                for k in range(per):
+                    mk = builder.load(at(m, builder.add(base, const(k * LANES))), align=8)
+                    for p in range(2):
+                        builder.store(builder.call(fma, [mk, xs[p], builder.load(acc[p][k])]), acc[p][k])
+            for p, yp in enumerate((y0, y1)):
+                for k in range(per):
+                    builder.store(builder.load(acc[p][k]), at(yp, builder.add(first, const(k * LANES))), align=8)
+        return context.get_dummy_value()
+    return sig, codegen
 
 
 @numba.njit(cache=True)
@@ -56,8 +118,8 @@ def fly_segment(samples, x, Mt, dMt, theta, wind, s_plant, inv_v, q, k0, times, 
         The samples to fly; each starts at ``resume[i]`` (0 for a fresh segment).
     x : (N, 2, n)
         States at that step, overwritten with the states at the segment's end.
-    Mt, dMt : (N, n + 2, n + r)
-        Transposed step matrix at the segment's start and its change over the segment.
+    Mt, dMt : (N, n + 2, P)
+        Transposed step matrix at the segment's start and its change over the segment (padded).
     theta : (steps,)
         Interpolation fraction of each step (constant over each group of ``SUBSTEPS``).
     wind : tuple
@@ -81,7 +143,7 @@ def fly_segment(samples, x, Mt, dMt, theta, wind, s_plant, inv_v, q, k0, times, 
     lim, alive : float
         Engine limit and divergence angle [rad].
     st : tuple of (steps + 1, S) arrays
-        Station coefficients A, B, C_y, C_psi and allowables.
+        Station coefficients A, B, C_y, C_psi and 1 / allowable^2.
     inertial : bool
         Whether the rows carry the accelerations of the inertial bending-moment terms.
     last : bool
@@ -90,7 +152,8 @@ def fly_segment(samples, x, Mt, dMt, theta, wind, s_plant, inv_v, q, k0, times, 
         The limited steps (module notes); ``pool`` is (Phi^T, dPhi^T, G, dG), ``G`` (P, 3, n)
         holding the wind input at the step's start and end and the engine's limit input.
     fpk, qa_k, bm, bm_k, flags, div_time, drift_div
-        Running peaks (N, 9), (N,), (N, S), (N, S); flags (N, 3): engine limited, integrator
+        Running peaks (N, 9), (N,), (N, S), (N, S): the combined ones (``QA``, ``ALPHA``, ``XI``)
+        and the bending-moment ratios ``bm`` as squares; flags (N, 3): engine limited, integrator
         limited, divergent; divergence time (N,) and drift at divergence (N, 2).
     hist_slot, hist
         Row of sample i in the kept histories (H, K + 1, 15 + S), -1 if not kept.
@@ -100,10 +163,12 @@ def fly_segment(samples, x, Mt, dMt, theta, wind, s_plant, inv_v, q, k0, times, 
     w_in, w_out = Mt.shape[1], Mt.shape[2]
     steps = theta.size
     S = bm.shape[1]
-    st_A, st_B, st_Cy, st_Cpsi, st_allowable = st
+    st_A, st_B, st_Cy, st_Cpsi, st_inv2 = st
     Mk = np.empty((w_in, w_out))
     y = np.empty((2, w_out))
     xin = np.empty((2, w_in))
+    pM, px, py = Mk.ctypes.data, xin.ctypes.data, y.ctypes.data
+    blocks = w_out // BLOCK
     u = np.empty((2, 2))
     Lt, dLt, LG, dLG = pool
     along, cross, level, fraction, sin_gamma, altitude, g_base, g_amp, g_half, g_yaw = wind
@@ -156,14 +221,7 @@ def fly_segment(samples, x, Mt, dMt, theta, wind, s_plant, inv_v, q, k0, times, 
                 for c in range(n):
                     xin[p, c] = x[i, p, c]
                 xin[p, n], xin[p, n + 1] = u[p, 0], u[p, 1]
-            for o in range(w_out):
-                y[0, o] = 0.0
-                y[1, o] = 0.0
-            for c in range(w_in):
-                a0, a1 = xin[0, c], xin[1, c]
-                for o in range(w_out):
-                    y[0, o] += Mk[c, o] * a0
-                    y[1, o] += Mk[c, o] * a1
+            matvec2(pM, px, px + 8 * w_in, py, py + 8 * w_out, w_in, blocks)
             # eq 1: alpha = psi - v/V + w_n/V; the vehicle's own angle leaves the wind's out
             wa0, wa1 = wn[0, 0] * inv_v[j], wn[1, 0] * inv_v[j]
             alpha0, alpha1 = x[i, 0, ipsi] + wa0, x[i, 1, ipsi] + wa1
@@ -177,21 +235,22 @@ def fly_segment(samples, x, Mt, dMt, theta, wind, s_plant, inv_v, q, k0, times, 
                 if iy >= 0:
                     drift_div[i, 0], drift_div[i, 1] = x[i, 0, iy], x[i, 1, iy]
                 break
-            # the peaks of this step (global step k)
+            # the peaks of this step (global step k); the combined ones, the bending moments included,
+            # as squares: the square root is taken once, of the peak, not at every step
             k = k0 + j
             qj = q[j]
-            total = np.sqrt(alpha0 * alpha0 + alpha1 * alpha1)
-            qa = qj * total
-            if qa > fpk[i, QA]:
-                fpk[i, QA] = qa
+            a2 = alpha0 * alpha0 + alpha1 * alpha1
+            qa2 = qj * qj * a2
+            if qa2 > fpk[i, QA]:
+                fpk[i, QA] = qa2
                 qa_k[i] = k
             fpk[i, QA_PITCH] = max(fpk[i, QA_PITCH], qj * abs(alpha0))
             fpk[i, QA_YAW] = max(fpk[i, QA_YAW], qj * abs(alpha1))
-            fpk[i, ALPHA] = max(fpk[i, ALPHA], total)
+            fpk[i, ALPHA] = max(fpk[i, ALPHA], a2)
             fpk[i, ALPHA_PITCH] = max(fpk[i, ALPHA_PITCH], abs(alpha0))
             fpk[i, ALPHA_YAW] = max(fpk[i, ALPHA_YAW], abs(alpha1))
             xi0, xi1 = x[i, 0, ix], x[i, 1, ix]
-            fpk[i, XI] = max(fpk[i, XI], np.sqrt(xi0 * xi0 + xi1 * xi1))
+            fpk[i, XI] = max(fpk[i, XI], xi0 * xi0 + xi1 * xi1)
             fpk[i, XI_PITCH] = max(fpk[i, XI_PITCH], abs(xi0))
             fpk[i, XI_YAW] = max(fpk[i, XI_YAW], abs(xi1))
             for s in range(S):
@@ -200,14 +259,14 @@ def fly_segment(samples, x, Mt, dMt, theta, wind, s_plant, inv_v, q, k0, times, 
                 if inertial:
                     m0 -= st_Cy[j, s] * y[0, n + 2] + st_Cpsi[j, s] * y[0, n + 3]
                     m1 -= st_Cy[j, s] * y[1, n + 2] + st_Cpsi[j, s] * y[1, n + 3]
-                ratio = np.sqrt(m0 * m0 + m1 * m1) / st_allowable[j, s]
-                if ratio > bm[i, s]:
-                    bm[i, s] = ratio
+                r2 = (m0 * m0 + m1 * m1) * st_inv2[j, s]
+                if r2 > bm[i, s]:
+                    bm[i, s] = r2
                     bm_k[i, s] = k
                 if h >= 0:
-                    hist[h, k, HISTORY_STATIONS + s] = ratio
+                    hist[h, k, HISTORY_STATIONS + s] = np.sqrt(r2)
             if h >= 0:
-                _keep_history(hist, h, k, alpha0, alpha1, xi0, xi1, qa, y, n, x[i], ipsi, iz, wa0, wa1)
+                _keep_history(hist, h, k, alpha0, alpha1, xi0, xi1, qj * np.sqrt(a2), y, n, x[i], ipsi, iz, wa0, wa1)
             if final:
                 break
             stop = False

@@ -215,3 +215,30 @@ def test_gusts_add_up_and_stay_with_their_samples(full_constant):
     assert_allclose(r.max_q_alpha_plane, ref.max_q_alpha_plane, rtol=1e-4)
     one = fly_through(a, c, winds.take([1]))
     assert_array_equal(one.max_q_alpha, r.max_q_alpha[1:])
+
+
+def test_vector_product_of_the_step_loop_matches_numpy():
+    """kernel.matvec2, the step's product in explicit vector instructions, against numpy's for the
+    shapes a step has (15 + 2 inputs, one block of outputs) and for a wider model (two blocks, an
+    odd number of inputs): the same sums, so agreement to rounding (1e-15 of the terms' size; the
+    kernel fuses each multiply-add)."""
+    import numba
+
+    from dispersion.loads.kernel import BLOCK, matvec2, padded_width
+
+    @numba.njit
+    def product(M, X, Y):
+        matvec2(M.ctypes.data, X.ctypes.data, X.ctypes.data + 8 * X.shape[1], Y.ctypes.data,
+                Y.ctypes.data + 8 * Y.shape[1], M.shape[0], M.shape[1] // BLOCK)
+
+    assert (padded_width(17), padded_width(24), padded_width(25)) == (24, 24, 48)
+    rng = np.random.default_rng(5)
+    for rows, outputs in ((17, 17), (31, 40), (1, 3)):
+        M = np.zeros((rows, padded_width(outputs)))
+        M[:, :outputs] = rng.standard_normal((rows, outputs))
+        X = rng.standard_normal((2, rows))
+        Y = np.full((2, M.shape[1]), np.nan)
+        product(M, X, Y)
+        scale = np.abs(X) @ np.abs(M)
+        assert np.all(np.abs(Y - X @ M) <= 1e-15 * rows * scale)
+        assert np.all(Y[:, outputs:] == 0.0)

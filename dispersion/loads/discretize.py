@@ -15,9 +15,13 @@ one matrix exponential of the augmented matrix (Van Loan's method):
 
 The exponential is the degree-16 Taylor polynomial (Paterson-Stockmeyer:
 six matrix products) after scaling by a power of two chosen per sample,
-then squaring. (Balancing first, as LAPACK's gebal, would take a step's
-1-norm from 3-9 to about 2 and save a squaring or two, but costs more than
-it saves and does not change the accuracy.) Each sample's exponential is
+then squaring. The scaling follows Al-Mohy and Higham (2009, Theorem 4.2):
+the remainder of the series from degree 17 on is bounded through
+``alpha = max(||X^3||^(1/3), ||X^4||^(1/4))``, the powers the polynomial
+needs anyway, and for a step's matrices alpha is far below the 1-norm (1.6
+against 4.3, the median over a fly-through), so one squaring is left of
+the 2.7 the 1-norm asks for. (Balancing, as LAPACK's gebal, would bring the
+1-norm down too, but costs more than it saves.) Each sample's exponential is
 computed on its own, compiled, its products by BLAS into arrays that stay in
 the first-level cache: its numbers never depend on the other samples in its
 batch.
@@ -27,7 +31,7 @@ from math import factorial
 import numba
 import numpy as np
 
-#: after scaling, ||M||_1 <= THETA = 1, where the degree-16 remainder is below 1/17! = 2.8e-15
+#: after scaling, alpha <= THETA = 1 (module notes), where the degree-16 remainder is below 1/17! = 2.8e-15
 THETA = 1.0
 COEFFICIENTS = np.array([1.0 / factorial(k) for k in range(17)])
 #: a bound that only a non-finite matrix reaches (its exponential is then non-finite, never a hang)
@@ -48,12 +52,9 @@ def _expm_stack(M, out, C):
     X, X2, X3 = np.empty((m, m)), np.empty((m, m)), np.empty((m, m))
     X4, E, T = np.empty((m, m)), np.empty((m, m)), np.empty((m, m))
     for n in range(N):
-        norm = 0.0
-        for j in range(m):
-            col = 0.0
-            for i in range(m):
-                col += abs(M[n, i, j])
-            norm = max(norm, col)
+        norm = _norm1(M[n])
+        # scale by the 1-norm first (the powers cannot overflow), then undo as much of it as
+        # alpha allows: a power of two, so the powers rescale exactly
         squarings = 0
         while norm > THETA and squarings < MAX_SQUARINGS:
             norm /= 2.0
@@ -65,6 +66,20 @@ def _expm_stack(M, out, C):
         np.dot(X, X, X2)                 # BLAS into preallocated arrays: no allocation per product
         np.dot(X2, X, X3)
         np.dot(X2, X2, X4)
+        alpha = max(_norm1(X3) ** (1 / 3), _norm1(X4) ** 0.25)
+        back = 0
+        while back < squarings and 2.0 * alpha <= THETA:
+            alpha *= 2.0
+            back += 1
+        if back:
+            squarings -= back
+            g = 2.0 ** back
+            for i in range(m):
+                for j in range(m):
+                    X[i, j] *= g
+                    X2[i, j] *= g * g
+                    X3[i, j] *= g * g * g
+                    X4[i, j] *= (g * g) * (g * g)
         # Paterson-Stockmeyer: E = c16 X^4 + chunk_3, then E = X^4 E + chunk_j for j = 2, 1, 0, with
         # chunk_j = c_4j I + c_4j+1 X + c_4j+2 X^2 + c_4j+3 X^3
         for i in range(m):
@@ -85,6 +100,17 @@ def _expm_stack(M, out, C):
         for i in range(m):
             for j in range(m):
                 out[n, i, j] = E[i, j]
+
+
+@numba.njit(cache=True)
+def _norm1(X):
+    norm = 0.0
+    for j in range(X.shape[1]):
+        col = 0.0
+        for i in range(X.shape[0]):
+            col += abs(X[i, j])
+        norm = max(norm, col)
+    return norm
 
 
 def discretize(A, B_w, B_d, h):

@@ -105,7 +105,8 @@ def flythrough_system(structure, p):
     A = np.zeros((N, n, n))
     A[:, :n_p, :n_p] = Ap
     A[:, n_p:n_p + m, n_p:n_p + m] = k.A
-    A += Bp_full[:, :, None] * Cu[:, None, :] + Bk_full[:, :, None] * Ce[:, None, :]
+    A[:, :n_p] += Bp[:, :, None] * Cu[:, None, :]                 # the plant's input u, the controller's e
+    A[:, n_p:n_p + m] += k.B[:, :, None] * Ce[:, None, :]
     names = desc.layout.names + tuple(f"{lab}_{i}" for i, lab in enumerate(k.labels)) + ("y",) * drift
     if drift:
         A[:, n - 1, desc.layout.index("v")] = 1.0

@@ -120,6 +120,8 @@ def discretize(A, B_w, B_d, h):
     ----------
     A : ndarray, (N, n, n)
     B_w, B_d : ndarray, (N, n)
+        ``B_d`` None: no held input (the augmented matrix is one row and column smaller, and
+        ``G_d`` is None).
     h : float
 
     Returns
@@ -128,11 +130,13 @@ def discretize(A, B_w, B_d, h):
     G0, G1, G_d : ndarray, (N, n)
     """
     N, n = A.shape[:2]
-    M = np.zeros((N, n + 3, n + 3))
+    size = n + 2 if B_d is None else n + 3
+    M = np.zeros((N, size, size))
     M[:, :n, :n] = A * h
     M[:, :n, n] = B_w * h
     M[:, n, n + 1] = 1.0
-    M[:, :n, n + 2] = B_d * h
+    if B_d is not None:
+        M[:, :n, n + 2] = B_d * h
     E = expm_batch(M)
     P0, P1 = E[:, :n, n], E[:, :n, n + 1]
-    return E[:, :n, :n], P0 - P1, P1, E[:, :n, n + 2]
+    return E[:, :n, :n], P0 - P1, P1, None if B_d is None else E[:, :n, n + 2]

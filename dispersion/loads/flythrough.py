@@ -253,7 +253,7 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
         last = (t_b, structure.filter_zpk, ends[1])
         (p_a, sysm, M_a), (p_b, _, M_b) = ends
         if x is None:
-            x = np.zeros((N, 2, sysm.A.shape[-1]))
+            x = np.zeros((N, 2, sysm.A.shape[-1] + 2))        # the states, then the step's wind inputs
         elif structure.filter_zpk != zpk_prev:
             _carry_filter_state(x, sysm, zpk_prev, structure.filter_zpk)
         zpk_prev = structure.filter_zpk
@@ -349,7 +349,7 @@ def _output_rows(inertial):
 
 def _step_matrix(sysm, rows, h):
     """Transposed step matrix ``[[Phi, G0, G1], [C, D_w, 0]]^T`` (N, n + 2, P) at one time (kernel notes)."""
-    Phi, G0, G1, _ = discretize(sysm.A, sysm.B_w, sysm.B_d, h)
+    Phi, G0, G1, _ = discretize(sysm.A, sysm.B_w, None, h)     # the free loop: no engine-limit input
     N, n = G0.shape
     Mt = np.zeros((N, n + 2, padded_width(n + len(rows))))
     Mt[:, :n, :n] = Phi.transpose(0, 2, 1)

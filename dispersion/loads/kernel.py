@@ -8,7 +8,8 @@ because a step is a few hundred multiply-adds, far too little work for one numpy
 
 Layouts (N samples, n states, r output rows, planes ordered pitch, yaw):
 
-* state ``x`` (N, 2, n);
+* state ``x`` (N, 2, n + 2): the n states, then the step's two wind inputs, so that a plane's row
+  is the input of the step's product as it stands;
 * step matrix, transposed so a step is a sum of columns: ``Mt`` (N, n + 2, P), input ``j``
   (a state, then the wind input at the step's start and end) to output ``o`` (the next state,
   then the rows ``command``, ``error`` and optionally the two accelerations), the columns padded
@@ -116,8 +117,9 @@ def fly_segment(samples, x, Mt, dMt, theta, wind, s_plant, inv_v, q, k0, times, 
     ----------
     samples : int array
         The samples to fly; each starts at ``resume[i]`` (0 for a fresh segment).
-    x : (N, 2, n)
-        States at that step, overwritten with the states at the segment's end.
+    x : (N, 2, n + 2)
+        States at that step (and room for the wind inputs), overwritten with the states at the
+        segment's end.
     Mt, dMt : (N, n + 2, P)
         Transposed step matrix at the segment's start and its change over the segment (padded).
     theta : (steps,)
@@ -159,15 +161,16 @@ def fly_segment(samples, x, Mt, dMt, theta, wind, s_plant, inv_v, q, k0, times, 
         Row of sample i in the kept histories (H, K + 1, 15 + S), -1 if not kept.
     """
     ipsi, iv, ix, ixd, iz, iy = index
-    n = x.shape[2]
     w_in, w_out = Mt.shape[1], Mt.shape[2]
+    n = w_in - 2
+    if x.shape[2] != w_in or x.strides[2] != 8 or x.strides[1] != 8 * w_in or w_out % BLOCK:
+        raise ValueError("fly_segment: x must be C-contiguous (N, 2, n + 2) and Mt padded to whole blocks")
     steps = theta.size
     S = bm.shape[1]
     st_A, st_B, st_Cy, st_Cpsi, st_inv2 = st
     Mk = np.empty((w_in, w_out))
     y = np.empty((2, w_out))
-    xin = np.empty((2, w_in))
-    pM, px, py = Mk.ctypes.data, xin.ctypes.data, y.ctypes.data
+    pM, py = Mk.ctypes.data, y.ctypes.data
     blocks = w_out // BLOCK
     u = np.empty((2, 2))
     Lt, dLt, LG, dLG = pool
@@ -182,6 +185,11 @@ def fly_segment(samples, x, Mt, dMt, theta, wind, s_plant, inv_v, q, k0, times, 
         j0 = resume[i]
         need[i] = -1
         h = hist_slot[i]
+        px = x.ctypes.data + x.strides[0] * i
+        # the peaks in locals through the step loop (LLVM cannot keep array elements in registers)
+        qa2_pk, qa_pitch, qa_yaw, qk = fpk[i, QA], fpk[i, QA_PITCH], fpk[i, QA_YAW], qa_k[i]
+        a2_pk, a_pitch, a_yaw = fpk[i, ALPHA], fpk[i, ALPHA_PITCH], fpk[i, ALPHA_YAW]
+        xi2_pk, xi_pitch, xi_yaw = fpk[i, XI], fpk[i, XI_PITCH], fpk[i, XI_YAW]
         for j in range(j0, steps + (1 if last else 0)):
             final = j == steps
             if final or j == j0 or j % SUBSTEPS == 0:
@@ -218,9 +226,7 @@ def fly_segment(samples, x, Mt, dMt, theta, wind, s_plant, inv_v, q, k0, times, 
                     u[p, 1] = wn[p, 1] * s_plant[j]
             # y = [x; u0; u1] @ Mk: the next state, then the output rows at this step
             for p in range(2):
-                for c in range(n):
-                    xin[p, c] = x[i, p, c]
-                xin[p, n], xin[p, n + 1] = u[p, 0], u[p, 1]
+                x[i, p, n], x[i, p, n + 1] = u[p, 0], u[p, 1]
             matvec2(pM, px, px + 8 * w_in, py, py + 8 * w_out, w_in, blocks)
             # eq 1: alpha = psi - v/V + w_n/V; the vehicle's own angle leaves the wind's out
             wa0, wa1 = wn[0, 0] * inv_v[j], wn[1, 0] * inv_v[j]
@@ -241,18 +247,17 @@ def fly_segment(samples, x, Mt, dMt, theta, wind, s_plant, inv_v, q, k0, times, 
             qj = q[j]
             a2 = alpha0 * alpha0 + alpha1 * alpha1
             qa2 = qj * qj * a2
-            if qa2 > fpk[i, QA]:
-                fpk[i, QA] = qa2
-                qa_k[i] = k
-            fpk[i, QA_PITCH] = max(fpk[i, QA_PITCH], qj * abs(alpha0))
-            fpk[i, QA_YAW] = max(fpk[i, QA_YAW], qj * abs(alpha1))
-            fpk[i, ALPHA] = max(fpk[i, ALPHA], a2)
-            fpk[i, ALPHA_PITCH] = max(fpk[i, ALPHA_PITCH], abs(alpha0))
-            fpk[i, ALPHA_YAW] = max(fpk[i, ALPHA_YAW], abs(alpha1))
+            if qa2 > qa2_pk:
+                qa2_pk, qk = qa2, k
+            qa_pitch = max(qa_pitch, qj * abs(alpha0))
+            qa_yaw = max(qa_yaw, qj * abs(alpha1))
+            a2_pk = max(a2_pk, a2)
+            a_pitch = max(a_pitch, abs(alpha0))
+            a_yaw = max(a_yaw, abs(alpha1))
             xi0, xi1 = x[i, 0, ix], x[i, 1, ix]
-            fpk[i, XI] = max(fpk[i, XI], xi0 * xi0 + xi1 * xi1)
-            fpk[i, XI_PITCH] = max(fpk[i, XI_PITCH], abs(xi0))
-            fpk[i, XI_YAW] = max(fpk[i, XI_YAW], abs(xi1))
+            xi2_pk = max(xi2_pk, xi0 * xi0 + xi1 * xi1)
+            xi_pitch = max(xi_pitch, abs(xi0))
+            xi_yaw = max(xi_yaw, abs(xi1))
             for s in range(S):
                 m0 = st_A[j, s] * qj * alpha0 + st_B[j, s] * xi0
                 m1 = st_A[j, s] * qj * alpha1 + st_B[j, s] * xi1
@@ -307,5 +312,8 @@ def fly_segment(samples, x, Mt, dMt, theta, wind, s_plant, inv_v, q, k0, times, 
                     flags[i, 1] = True
                 for o in range(n):
                     x[i, p, o] = y[p, o]
+        fpk[i, QA], fpk[i, QA_PITCH], fpk[i, QA_YAW], qa_k[i] = qa2_pk, qa_pitch, qa_yaw, qk
+        fpk[i, ALPHA], fpk[i, ALPHA_PITCH], fpk[i, ALPHA_YAW] = a2_pk, a_pitch, a_yaw
+        fpk[i, XI], fpk[i, XI_PITCH], fpk[i, XI_YAW] = xi2_pk, xi_pitch, xi_yaw
         if need[i] < 0:
             resume[i] = 0

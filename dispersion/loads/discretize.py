@@ -49,8 +49,12 @@ def expm_batch(M):
 @numba.njit(cache=True)
 def _expm_stack(M, out, C):
     N, m = M.shape[0], M.shape[1]
+    mm = m * m
     X, X2, X3 = np.empty((m, m)), np.empty((m, m)), np.empty((m, m))
     X4, E, T = np.empty((m, m)), np.empty((m, m)), np.empty((m, m))
+    # the elementwise work on flat views, loops the compiler vectorises
+    Mf, outf = M.reshape(N * mm), out.reshape(N * mm)
+    Xf, X2f, X3f, X4f, Ef, Tf = X.reshape(mm), X2.reshape(mm), X3.reshape(mm), X4.reshape(mm), E.reshape(mm), T.reshape(mm)
     for n in range(N):
         norm = _norm1(M[n])
         # scale by the 1-norm first (the powers cannot overflow), then undo as much of it as
@@ -60,9 +64,8 @@ def _expm_stack(M, out, C):
             norm /= 2.0
             squarings += 1
         f = 2.0 ** -squarings
-        for i in range(m):
-            for j in range(m):
-                X[i, j] = M[n, i, j] * f
+        for k in range(mm):
+            Xf[k] = Mf[n * mm + k] * f
         np.dot(X, X, X2)                 # BLAS into preallocated arrays: no allocation per product
         np.dot(X2, X, X3)
         np.dot(X2, X2, X4)
@@ -74,32 +77,33 @@ def _expm_stack(M, out, C):
         if back:
             squarings -= back
             g = 2.0 ** back
-            for i in range(m):
-                for j in range(m):
-                    X[i, j] *= g
-                    X2[i, j] *= g * g
-                    X3[i, j] *= g * g * g
-                    X4[i, j] *= (g * g) * (g * g)
+            g2 = g * g
+            g3, g4 = g2 * g, g2 * g2
+            for k in range(mm):
+                Xf[k] *= g
+                X2f[k] *= g2
+                X3f[k] *= g3
+                X4f[k] *= g4
         # Paterson-Stockmeyer: E = c16 X^4 + chunk_3, then E = X^4 E + chunk_j for j = 2, 1, 0, with
         # chunk_j = c_4j I + c_4j+1 X + c_4j+2 X^2 + c_4j+3 X^3
+        c1, c2, c3, c4 = C[13], C[14], C[15], C[16]
+        for k in range(mm):
+            Ef[k] = c4 * X4f[k] + c1 * Xf[k] + c2 * X2f[k] + c3 * X3f[k]
         for i in range(m):
-            for j in range(m):
-                E[i, j] = C[16] * X4[i, j] + C[13] * X[i, j] + C[14] * X2[i, j] + C[15] * X3[i, j]
             E[i, i] += C[12]
         for c in (8, 4, 0):
             np.dot(X4, E, T)
+            c1, c2, c3 = C[c + 1], C[c + 2], C[c + 3]
+            for k in range(mm):
+                Ef[k] = Tf[k] + c1 * Xf[k] + c2 * X2f[k] + c3 * X3f[k]
             for i in range(m):
-                for j in range(m):
-                    E[i, j] = T[i, j] + C[c + 1] * X[i, j] + C[c + 2] * X2[i, j] + C[c + 3] * X3[i, j]
                 E[i, i] += C[c]
         for _ in range(squarings):
             np.dot(E, E, T)
-            for i in range(m):
-                for j in range(m):
-                    E[i, j] = T[i, j]
-        for i in range(m):
-            for j in range(m):
-                out[n, i, j] = E[i, j]
+            for k in range(mm):
+                Ef[k] = Tf[k]
+        for k in range(mm):
+            outf[n * mm + k] = Ef[k]
 
 
 @numba.njit(cache=True)

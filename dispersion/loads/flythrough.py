@@ -273,7 +273,7 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
         limited = _LimitedSteps((ends[0][1], ends[1][1]), h, N)
         samples = np.arange(N)
         while samples.size:              # again for the samples that stopped for their limited step matrices
-            fly_segment(samples, x, M_a, M_b - M_a, theta, aw.window(a, b + 1), s_plant, inv_v,
+            fly_segment(samples, x, M_a, M_b, theta, aw.window(a, b + 1), s_plant, inv_v,
                         path["dynamic_pressure"][a:b + 1], a, times, _kernel_index(sysm), zmax,
                         ascent.engine_limit, ascent.divergence_alpha, st.window(a, b + 1), st.inertial, b == K,
                         limited.slot, limited.pool, peaks.need, peaks.resume, peaks.fpk, peaks.qa_k,

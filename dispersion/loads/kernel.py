@@ -108,7 +108,7 @@ def _keep_history(hist, h, k, alpha0, alpha1, xi0, xi1, qa, y, n, x, ipsi, iz, w
 
 
 @numba.njit(cache=True)
-def fly_segment(samples, x, Mt, dMt, theta, wind, s_plant, inv_v, q, k0, times, index, zmax, lim, alive,
+def fly_segment(samples, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, times, index, zmax, lim, alive,
                 st, inertial, last, slot, pool, need, resume, fpk, qa_k, bm, bm_k, flags, div_time, drift_div,
                 hist_slot, hist):
     """Fly ``samples`` from their ``resume`` step through the segment's ``theta.size`` steps.
@@ -120,8 +120,9 @@ def fly_segment(samples, x, Mt, dMt, theta, wind, s_plant, inv_v, q, k0, times, 
     x : (N, 2, n + 2)
         States at that step (and room for the wind inputs), overwritten with the states at the
         segment's end.
-    Mt, dMt : (N, n + 2, P)
-        Transposed step matrix at the segment's start and its change over the segment (padded).
+    Mt, Mt_end : (N, n + 2, P)
+        Transposed step matrices at the segment's start and end (padded), interpolated here
+        (``Mt + theta (Mt_end - Mt)``, element by element: no third array for the difference).
     theta : (steps,)
         Interpolation fraction of each step (constant over each group of ``SUBSTEPS``).
     wind : tuple
@@ -196,7 +197,7 @@ def fly_segment(samples, x, Mt, dMt, theta, wind, s_plant, inv_v, q, k0, times, 
                 th = 1.0 if final else theta[j]
                 for c in range(w_in):
                     for o in range(w_out):
-                        Mk[c, o] = Mt[i, c, o] + th * dMt[i, c, o]
+                        Mk[c, o] = Mt[i, c, o] + th * (Mt_end[i, c, o] - Mt[i, c, o])
             # the wind normal to the flight path at steps j and j + 1 (pitch: its along-track part);
             # step j's is the previous step's j + 1
             first = 0

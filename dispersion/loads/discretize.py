@@ -24,7 +24,8 @@ the 2.7 the 1-norm asks for. (Balancing, as LAPACK's gebal, would bring the
 1-norm down too, but costs more than it saves.) Each sample's exponential is
 computed on its own, compiled, its products by BLAS into arrays that stay in
 the first-level cache: its numbers never depend on the other samples in its
-batch.
+batch. :func:`free_step_matrices` does the same for the fly-through's free
+loop (no held input), written straight into the kernel's transposed layout.
 """
 from math import factorial
 
@@ -49,61 +50,98 @@ def expm_batch(M):
 @numba.njit(cache=True)
 def _expm_stack(M, out, C):
     N, m = M.shape[0], M.shape[1]
-    mm = m * m
-    X, X2, X3 = np.empty((m, m)), np.empty((m, m)), np.empty((m, m))
-    X4, E, T = np.empty((m, m)), np.empty((m, m)), np.empty((m, m))
-    # the elementwise work on flat views, loops the compiler vectorises
-    Mf, outf = M.reshape(N * mm), out.reshape(N * mm)
-    Xf, X2f, X3f, X4f, Ef, Tf = X.reshape(mm), X2.reshape(mm), X3.reshape(mm), X4.reshape(mm), E.reshape(mm), T.reshape(mm)
+    work = np.empty((6, m, m))
     for n in range(N):
-        norm = _norm1(M[n])
-        # scale by the 1-norm first (the powers cannot overflow), then undo as much of it as
-        # alpha allows: a power of two, so the powers rescale exactly
-        squarings = 0
-        while norm > THETA and squarings < MAX_SQUARINGS:
-            norm /= 2.0
-            squarings += 1
-        f = 2.0 ** -squarings
+        _expm_into(M[n], out[n], work, C)
+
+
+@numba.njit(cache=True)
+def _expm_into(M, E, work, C):
+    """``E = expm(M)`` for one (m, m) matrix (module notes); ``work`` (6, m, m) is scratch."""
+    m = M.shape[0]
+    mm = m * m
+    X, X2, X3, X4, T = work[0], work[1], work[2], work[3], work[4]
+    # the elementwise work on flat views, loops the compiler vectorises
+    Mf, Xf, X2f, X3f, X4f = M.reshape(mm), X.reshape(mm), X2.reshape(mm), X3.reshape(mm), X4.reshape(mm)
+    Ef, Tf = E.reshape(mm), T.reshape(mm)
+    norm = _norm1(M)
+    # scale by the 1-norm first (the powers cannot overflow), then undo as much of it as
+    # alpha allows: a power of two, so the powers rescale exactly
+    squarings = 0
+    while norm > THETA and squarings < MAX_SQUARINGS:
+        norm /= 2.0
+        squarings += 1
+    f = 2.0 ** -squarings
+    for k in range(mm):
+        Xf[k] = Mf[k] * f
+    np.dot(X, X, X2)                 # BLAS into preallocated arrays: no allocation per product
+    np.dot(X2, X, X3)
+    np.dot(X2, X2, X4)
+    alpha = max(_norm1(X3) ** (1 / 3), _norm1(X4) ** 0.25)
+    back = 0
+    while back < squarings and 2.0 * alpha <= THETA:
+        alpha *= 2.0
+        back += 1
+    if back:
+        squarings -= back
+        g = 2.0 ** back
+        g2 = g * g
+        g3, g4 = g2 * g, g2 * g2
         for k in range(mm):
-            Xf[k] = Mf[n * mm + k] * f
-        np.dot(X, X, X2)                 # BLAS into preallocated arrays: no allocation per product
-        np.dot(X2, X, X3)
-        np.dot(X2, X2, X4)
-        alpha = max(_norm1(X3) ** (1 / 3), _norm1(X4) ** 0.25)
-        back = 0
-        while back < squarings and 2.0 * alpha <= THETA:
-            alpha *= 2.0
-            back += 1
-        if back:
-            squarings -= back
-            g = 2.0 ** back
-            g2 = g * g
-            g3, g4 = g2 * g, g2 * g2
-            for k in range(mm):
-                Xf[k] *= g
-                X2f[k] *= g2
-                X3f[k] *= g3
-                X4f[k] *= g4
-        # Paterson-Stockmeyer: E = c16 X^4 + chunk_3, then E = X^4 E + chunk_j for j = 2, 1, 0, with
-        # chunk_j = c_4j I + c_4j+1 X + c_4j+2 X^2 + c_4j+3 X^3
-        c1, c2, c3, c4 = C[13], C[14], C[15], C[16]
+            Xf[k] *= g
+            X2f[k] *= g2
+            X3f[k] *= g3
+            X4f[k] *= g4
+    # Paterson-Stockmeyer: E = c16 X^4 + chunk_3, then E = X^4 E + chunk_j for j = 2, 1, 0, with
+    # chunk_j = c_4j I + c_4j+1 X + c_4j+2 X^2 + c_4j+3 X^3
+    c1, c2, c3, c4 = C[13], C[14], C[15], C[16]
+    for k in range(mm):
+        Ef[k] = c4 * X4f[k] + c1 * Xf[k] + c2 * X2f[k] + c3 * X3f[k]
+    for i in range(m):
+        E[i, i] += C[12]
+    for c in (8, 4, 0):
+        np.dot(X4, E, T)
+        c1, c2, c3 = C[c + 1], C[c + 2], C[c + 3]
         for k in range(mm):
-            Ef[k] = c4 * X4f[k] + c1 * Xf[k] + c2 * X2f[k] + c3 * X3f[k]
+            Ef[k] = Tf[k] + c1 * Xf[k] + c2 * X2f[k] + c3 * X3f[k]
         for i in range(m):
-            E[i, i] += C[12]
-        for c in (8, 4, 0):
-            np.dot(X4, E, T)
-            c1, c2, c3 = C[c + 1], C[c + 2], C[c + 3]
-            for k in range(mm):
-                Ef[k] = Tf[k] + c1 * Xf[k] + c2 * X2f[k] + c3 * X3f[k]
-            for i in range(m):
-                E[i, i] += C[c]
-        for _ in range(squarings):
-            np.dot(E, E, T)
-            for k in range(mm):
-                Ef[k] = Tf[k]
+            E[i, i] += C[c]
+    for _ in range(squarings):
+        np.dot(E, E, T)
         for k in range(mm):
-            outf[n * mm + k] = Ef[k]
+            Ef[k] = Tf[k]
+
+
+def free_step_matrices(A, B_w, h, out):
+    """:func:`discretize` without the held input, written transposed into ``out[:, :n + 2, :n]``.
+
+    Row ``j < n`` of ``out[i]`` is column ``j`` of Phi, then rows G0 and G1: the fly-through
+    kernel's layout (:mod:`dispersion.loads.kernel`), built per sample with its augmented matrix
+    in the first-level cache instead of stacks of (N, n + 2, n + 2) arrays. The same numbers as
+    :func:`discretize` bit for bit.
+    """
+    _free_step_stack(np.ascontiguousarray(A, dtype=float), np.ascontiguousarray(B_w, dtype=float), float(h), out,
+                     COEFFICIENTS)
+
+
+@numba.njit(cache=True)
+def _free_step_stack(A, B_w, h, out, C):
+    N, n = A.shape[0], A.shape[1]
+    m = n + 2
+    M, E, work = np.zeros((m, m)), np.empty((m, m)), np.empty((6, m, m))
+    M[n, n + 1] = 1.0
+    for s in range(N):
+        for i in range(n):
+            for j in range(n):
+                M[i, j] = A[s, i, j] * h
+            M[i, n] = B_w[s, i] * h
+        _expm_into(M, E, work, C)
+        for j in range(n):
+            for o in range(n):
+                out[s, j, o] = E[o, j]
+        for o in range(n):
+            out[s, n, o] = E[o, n] - E[o, n + 1]
+            out[s, n + 1, o] = E[o, n + 1]
 
 
 @numba.njit(cache=True)
@@ -124,8 +162,6 @@ def discretize(A, B_w, B_d, h):
     ----------
     A : ndarray, (N, n, n)
     B_w, B_d : ndarray, (N, n)
-        ``B_d`` None: no held input (the augmented matrix is one row and column smaller, and
-        ``G_d`` is None).
     h : float
 
     Returns
@@ -134,13 +170,11 @@ def discretize(A, B_w, B_d, h):
     G0, G1, G_d : ndarray, (N, n)
     """
     N, n = A.shape[:2]
-    size = n + 2 if B_d is None else n + 3
-    M = np.zeros((N, size, size))
+    M = np.zeros((N, n + 3, n + 3))
     M[:, :n, :n] = A * h
     M[:, :n, n] = B_w * h
     M[:, n, n + 1] = 1.0
-    if B_d is not None:
-        M[:, :n, n + 2] = B_d * h
+    M[:, :n, n + 2] = B_d * h
     E = expm_batch(M)
     P0, P1 = E[:, :n, n], E[:, :n, n + 1]
-    return E[:, :n, :n], P0 - P1, P1, None if B_d is None else E[:, :n, n + 2]
+    return E[:, :n, :n], P0 - P1, P1, E[:, :n, n + 2]

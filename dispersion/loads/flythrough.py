@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dispersion.errors import ModelError
-from dispersion.loads.discretize import discretize
+from dispersion.loads.discretize import discretize, free_step_matrices
 from dispersion.loads.kernel import (
     ALPHA, ALPHA_PITCH, ALPHA_YAW, HISTORY_COLUMNS, HISTORY_STATIONS, QA, QA_PITCH, QA_YAW, SUBSTEPS, XI, XI_PITCH,
     XI_YAW, fly_segment, padded_width,
@@ -349,12 +349,9 @@ def _output_rows(inertial):
 
 def _step_matrix(sysm, rows, h):
     """Transposed step matrix ``[[Phi, G0, G1], [C, D_w, 0]]^T`` (N, n + 2, P) at one time (kernel notes)."""
-    Phi, G0, G1, _ = discretize(sysm.A, sysm.B_w, None, h)     # the free loop: no engine-limit input
-    N, n = G0.shape
+    N, n = sysm.B_w.shape
     Mt = np.zeros((N, n + 2, padded_width(n + len(rows))))
-    Mt[:, :n, :n] = Phi.transpose(0, 2, 1)
-    Mt[:, n, :n] = G0
-    Mt[:, n + 1, :n] = G1
+    free_step_matrices(sysm.A, sysm.B_w, h, Mt)                  # the free loop: no engine-limit input
     for i, r in enumerate(rows):
         C, D_w = sysm.outputs[r]
         Mt[:, :n, n + i] = C

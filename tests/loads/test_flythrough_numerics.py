@@ -242,3 +242,21 @@ def test_vector_product_of_the_step_loop_matches_numpy():
         scale = np.abs(X) @ np.abs(M)
         assert np.all(np.abs(Y - X @ M) <= 1e-15 * rows * scale)
         assert np.all(Y[:, outputs:] == 0.0)
+
+
+def test_free_step_matrices_are_discretize_transposed():
+    """The kernel's step matrices, built per sample in one compiled pass, hold Phi^T, G0 and G1 of
+    the stacked discretisation bit for bit (the same arithmetic: the engine-limit column of the
+    augmented matrix enters no other entry, and here is too small to change the scaling) and
+    leave the rest of the array alone."""
+    from dispersion.loads.discretize import discretize, free_step_matrices
+    rng = np.random.default_rng(11)
+    A = rng.standard_normal((9, 6, 6)) * 20.0
+    B_w, B_d = rng.standard_normal((9, 6)), rng.standard_normal((9, 6))
+    Phi, G0, G1, _ = discretize(A, B_w, B_d, 0.025)
+    out = np.full((9, 8, 24), 7.0)
+    free_step_matrices(A, B_w, 0.025, out)
+    assert_array_equal(out[:, :6, :6], Phi.transpose(0, 2, 1))
+    assert_array_equal(out[:, 6, :6], G0)
+    assert_array_equal(out[:, 7, :6], G1)
+    assert np.all(out[:, :, 6:] == 7.0)

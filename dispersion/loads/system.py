@@ -105,7 +105,8 @@ def flythrough_system(structure, p):
     A = np.zeros((N, n, n))
     A[:, :n_p, :n_p] = Ap
     A[:, n_p:n_p + m, n_p:n_p + m] = k.A
-    A[:, :n_p] += Bp[:, :, None] * Cu[:, None, :]                 # the plant's input u, the controller's e
+    drive = np.flatnonzero(np.any(Bp != 0, axis=0))              # the engine command drives the actuator's rows
+    A[:, drive] += Bp[:, drive, None] * Cu[:, None, :]           # the plant's input u, the controller's e
     A[:, n_p:n_p + m] += k.B[:, :, None] * Ce[:, None, :]
     names = desc.layout.names + tuple(f"{lab}_{i}" for i, lab in enumerate(k.labels)) + ("y",) * drift
     if drift:

@@ -82,13 +82,14 @@ def nominal_parameters(ascent, condition, t):
         with F_alpha (when C_N_alpha is scheduled), mu_alpha and mu_c derived.
     """
     p = dict(condition.params)
-    for key in ascent.parameter_columns():
-        if key in p:
-            p[key] = float(interpolate_rows(ascent.time, ascent.columns[key], np.array([t]))[0])
-    q = float(interpolate_rows(ascent.time, ascent.columns["dynamic_pressure"], np.array([t]))[0])
-    if "C_N_alpha" in ascent.columns:
-        cn = float(interpolate_rows(ascent.time, ascent.columns["C_N_alpha"], np.array([t]))[0])
-        p["rigid_body.F_alpha"] = q * ascent.reference_area * cn
+    scheduled = [k for k in ascent.parameter_columns() if k in p]
+    keys = scheduled + ["dynamic_pressure"] + (["C_N_alpha"] if "C_N_alpha" in ascent.columns else [])
+    # every column in one interpolation: the row and fraction are found once
+    row = interpolate_rows(ascent.time, np.stack([ascent.columns[k] for k in keys], axis=1), np.array([t]))[0]
+    at = dict(zip(keys, map(float, row)))
+    p.update({k: at[k] for k in scheduled})
+    if "C_N_alpha" in at:
+        p["rigid_body.F_alpha"] = at["dynamic_pressure"] * ascent.reference_area * at["C_N_alpha"]
     p.pop("rigid_body.mu_alpha", None)
     p.pop("rigid_body.mu_c", None)
     rb = rigid_body_coefficients({k: np.asarray(v) for k, v in p.items()})

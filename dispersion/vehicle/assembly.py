@@ -156,11 +156,13 @@ def _eliminate(E, R, out):
                     for j in range(m):
                         b[i, j] -= f * b[c, j]
         for c in range(n - 1, -1, -1):
+            for i in range(c + 1, n):
+                f = a[c, i]
+                if f != 0:                      # the same sums in the same order, without the zero terms
+                    for j in range(m):
+                        b[c, j] -= f * b[i, j]
             for j in range(m):
-                s = b[c, j]
-                for i in range(c + 1, n):
-                    s -= a[c, i] * b[i, j]
-                b[c, j] = s / a[c, c]
+                b[c, j] /= a[c, c]
         out[k] = b
     return True
 

@@ -169,7 +169,7 @@ def flops_per_flythrough(result, n_state, rows, segments_per_flight):
     width = n_state + max(2, rows)
     steps = (result.end_time - result.start_time) / result.step
     per_step = 2 * width * width * 2                       # (width x width) @ (width x 2)
-    per_segment = 7.5 * 2 * (n_state + 3) ** 3            # 6 Taylor products + 1-2 squarings, Van Loan size
+    per_segment = 7.3 * 2 * (n_state + 2) ** 3            # 6 Taylor products + 1.3 squarings (mean), Van Loan size
     return steps * per_step + segments_per_flight * per_segment
 
 

@@ -20,8 +20,11 @@ the remainder of the series from degree 17 on is bounded through
 ``alpha = max(||X^3||^(1/3), ||X^4||^(1/4))``, the powers the polynomial
 needs anyway, and for a step's matrices alpha is far below the 1-norm (1.6
 against 4.3, the median over a fly-through), so one squaring is left of
-the 2.7 the 1-norm asks for. (Balancing, as LAPACK's gebal, would bring the
-1-norm down too, but costs more than it saves.) Each sample's exponential is
+the 2.7 the 1-norm asks for. Their correction for highly non-normal
+matrices of large norm (the ell term of their Algorithm 5.1, which adds
+squarings back) is not applied: a step's matrices have 1-norms of 3-9.
+(Balancing, as LAPACK's gebal, would bring the 1-norm down too, but costs
+more than it saves.) Each sample's exponential is
 computed on its own, compiled, its products by BLAS into arrays that stay in
 the first-level cache: its numbers never depend on the other samples in its
 batch. :func:`free_step_matrices` does the same for the fly-through's free
@@ -32,7 +35,7 @@ from math import factorial
 import numba
 import numpy as np
 
-#: after scaling, alpha <= THETA = 1 (module notes), where the degree-16 remainder is below 1/17! = 2.8e-15
+#: after scaling, alpha <= THETA = 1 (module notes), where the degree-16 remainder is at most 1.06/17! = 3e-15
 THETA = 1.0
 COEFFICIENTS = np.array([1.0 / factorial(k) for k in range(17)])
 #: a bound that only a non-finite matrix reaches (its exponential is then non-finite, never a hang)
@@ -118,7 +121,7 @@ def free_step_matrices(A, B_w, h, out):
     Row ``j < n`` of ``out[i]`` is column ``j`` of Phi, then rows G0 and G1: the fly-through
     kernel's layout (:mod:`dispersion.loads.kernel`), built per sample with its augmented matrix
     in the first-level cache instead of stacks of (N, n + 2, n + 2) arrays. The same numbers as
-    :func:`discretize` bit for bit.
+    :func:`discretize` bit for bit unless ``B_d h`` is large enough to change the scaling there.
     """
     _free_step_stack(np.ascontiguousarray(A, dtype=float), np.ascontiguousarray(B_w, dtype=float), float(h), out,
                      COEFFICIENTS)

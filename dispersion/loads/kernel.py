@@ -20,6 +20,8 @@ Layouts (N samples, n states, r output rows, planes ordered pitch, yaw):
   yet computed; then the sample stops with ``need[i] = mode`` at step ``resume[i]``, to go on from
   there once the caller has filled its slot.
 """
+import ctypes
+
 import numba
 import numpy as np
 from llvmlite import ir
@@ -46,7 +48,7 @@ def padded_width(outputs):
 
 
 @intrinsic
-def matvec2(typingctx, m_ptr, x0_ptr, x1_ptr, y0_ptr, y1_ptr, rows, blocks):
+def _vector_matvec2(typingctx, m_ptr, x0_ptr, x1_ptr, y0_ptr, y1_ptr, rows, blocks):
     """``y_p = x_p @ M`` for the two planes p, ``M`` (rows, BLOCK * blocks) row-major; raw pointers.
 
     Written as vector instructions because numba cannot vectorise it: its arrays may alias, so
@@ -92,6 +94,18 @@ def matvec2(typingctx, m_ptr, x0_ptr, x1_ptr, y0_ptr, y1_ptr, rows, blocks):
                     builder.store(builder.load(acc[p][k]), at(yp, builder.add(first, const(k * LANES))), align=8)
         return context.get_dummy_value()
     return sig, codegen
+
+
+def _python_matvec2(m_ptr, x0_ptr, x1_ptr, y0_ptr, y1_ptr, rows, blocks):
+    """:func:`_vector_matvec2` in Python, for debugging with numba's compiler off."""
+    view = lambda ptr, size: np.ctypeslib.as_array(ctypes.cast(int(ptr), ctypes.POINTER(ctypes.c_double)), (size,))
+    M = view(m_ptr, rows * BLOCK * blocks).reshape(rows, -1)
+    for x_ptr, y_ptr in ((x0_ptr, y0_ptr), (x1_ptr, y1_ptr)):
+        view(y_ptr, M.shape[1])[:] = view(x_ptr, rows) @ M
+
+
+#: the step's product: vector instructions, or their Python twin with NUMBA_DISABLE_JIT=1
+matvec2 = _python_matvec2 if numba.config.DISABLE_JIT else _vector_matvec2
 
 
 @numba.njit(cache=True)
@@ -164,8 +178,9 @@ def fly_segment(samples, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, time
     ipsi, iv, ix, ixd, iz, iy = index
     w_in, w_out = Mt.shape[1], Mt.shape[2]
     n = w_in - 2
-    if x.shape[2] != w_in or x.strides[2] != 8 or x.strides[1] != 8 * w_in or w_out % BLOCK:
-        raise ValueError("fly_segment: x must be C-contiguous (N, 2, n + 2) and Mt padded to whole blocks")
+    if x.shape[2] != w_in or x.strides[2] != 8 or x.strides[1] != 8 * w_in or w_out % BLOCK \
+            or Mt_end.shape != Mt.shape:
+        raise ValueError("fly_segment: x must be C-contiguous (N, 2, n + 2), Mt and Mt_end alike, padded to whole blocks")
     steps = theta.size
     S = bm.shape[1]
     st_A, st_B, st_Cy, st_Cpsi, st_inv2 = st

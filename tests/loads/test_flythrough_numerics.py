@@ -260,3 +260,23 @@ def test_free_step_matrices_are_discretize_transposed():
     assert_array_equal(out[:, 6, :6], G0)
     assert_array_equal(out[:, 7, :6], G1)
     assert np.all(out[:, :, 6:] == 7.0)
+
+
+def test_vector_product_has_a_python_twin_without_the_compiler():
+    """With NUMBA_DISABLE_JIT=1 (debugging) the kernel runs as Python, and matvec2 with it: its
+    Python twin gives numpy's product of the same raw pointers (to rounding: numpy's own product,
+    a matrix-vector call where the reference is a matrix-matrix one)."""
+    import subprocess
+    import sys
+    code = """
+import numpy as np
+from dispersion.loads.kernel import matvec2, padded_width
+M = np.zeros((17, padded_width(17))); M[:, :17] = np.arange(17 * 17.0).reshape(17, 17) / 7
+X, Y = np.ones((2, 17)) * [[1.0], [-2.0]], np.zeros((2, M.shape[1]))
+matvec2(M.ctypes.data, X.ctypes.data, X.ctypes.data + 136, Y.ctypes.data, Y.ctypes.data + 8 * M.shape[1], 17, 1)
+assert np.allclose(Y, X @ M, rtol=1e-14, atol=0), (Y, X @ M)
+print("ok")
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env={**__import__("os").environ, "NUMBA_DISABLE_JIT": "1"}, timeout=120)
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr

@@ -53,14 +53,14 @@ def expm_batch(M):
 @numba.njit(cache=True)
 def _expm_stack(M, out, C):
     N, m = M.shape[0], M.shape[1]
-    work = np.empty((6, m, m))
+    work = np.empty((5, m, m))
     for n in range(N):
         _expm_into(M[n], out[n], work, C)
 
 
 @numba.njit(cache=True)
 def _expm_into(M, E, work, C):
-    """``E = expm(M)`` for one (m, m) matrix (module notes); ``work`` (6, m, m) is scratch."""
+    """``E = expm(M)`` for one (m, m) matrix (module notes); ``work`` (5, m, m) is scratch."""
     m = M.shape[0]
     mm = m * m
     X, X2, X3, X4, T = work[0], work[1], work[2], work[3], work[4]
@@ -131,7 +131,7 @@ def free_step_matrices(A, B_w, h, out):
 def _free_step_stack(A, B_w, h, out, C):
     N, n = A.shape[0], A.shape[1]
     m = n + 2
-    M, E, work = np.zeros((m, m)), np.empty((m, m)), np.empty((6, m, m))
+    M, E, work = np.zeros((m, m)), np.empty((m, m)), np.empty((5, m, m))
     M[n, n + 1] = 1.0
     for s in range(N):
         for i in range(n):

@@ -442,19 +442,20 @@ class _WindInput:
 
 
 class _StationCoefficients:
-    """Load-indicator coefficients and allowables at each step, (K + 1, S)."""
+    """Load-indicator coefficients and 1 / allowable^2 at each step, (K + 1, S)."""
 
     def __init__(self, ascent, times):
         s = ascent.stations
         col = lambda key: (np.stack([interpolate_rows(ascent.time, getattr(x, key), times) for x in s], axis=1)
                            if s else np.zeros((len(times), 0)))
-        self.A, self.B, self.C_y, self.C_psi, self.allowable = (col(k) for k in ("A", "B", "C_y", "C_psi", "allowable"))
+        self.A, self.B, self.C_y, self.C_psi = (col(k) for k in ("A", "B", "C_y", "C_psi"))
+        self.inverse_square_allowable = col("allowable") ** -2.0     # the kernel compares squared ratios
         self.inertial = bool(s) and bool(np.any(self.C_y) or np.any(self.C_psi))
 
     def window(self, a, b):
-        """The coefficients at steps a..b-1, as the kernel takes them (1 / allowable^2 last)."""
+        """The coefficients at steps a..b-1, as the kernel takes them."""
         return tuple(np.ascontiguousarray(c[a:b]) for c in (self.A, self.B, self.C_y, self.C_psi,
-                                                             self.allowable ** -2.0))
+                                                             self.inverse_square_allowable))
 
 
 class _Peaks:

@@ -28,6 +28,8 @@ from llvmlite import ir
 from numba.core import cgutils, types
 from numba.extending import intrinsic
 
+from dispersion.winds.gusts import gust_speed
+
 #: steps between refreshes of the interpolated step matrices (0.2 s at the largest step)
 SUBSTEPS = 8
 
@@ -223,14 +225,12 @@ def fly_segment(samples, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, time
                 g, f = level[j + e], fraction[j + e]
                 wa = along[i, g] * (1 - f) + along[i, g + 1] * f
                 wc = cross[i, g] * (1 - f) + cross[i, g + 1] * f
-                for m in range(g_base.shape[1]):          # eq 20, as dispersion.winds.gusts.discrete_gust
-                    xg = (altitude[j + e] - g_base[i, m]) / g_half[i, m]
-                    if 0.0 <= xg <= 2.0:
-                        gust = 0.5 * g_amp[i, m] * (1.0 - np.cos(np.pi * xg))
-                        if g_yaw[i, m]:
-                            wc += gust
-                        else:
-                            wa += gust
+                for m in range(g_base.shape[1]):
+                    gust = gust_speed(altitude[j + e], g_base[i, m], g_amp[i, m], g_half[i, m])
+                    if g_yaw[i, m]:
+                        wc += gust
+                    else:
+                        wa += gust
                 wn[0, e] = wa * sin_gamma[j + e]
                 wn[1, e] = wc
             if final:

@@ -13,6 +13,7 @@ are parameters the sampler disperses.
 """
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 #: Leahy (2008): discrete gust amplitude [m/s] and half-wavelength range [m]
@@ -26,9 +27,17 @@ def discrete_gust(altitude_m, base_m, amplitude_ms=GUST_AMPLITUDE_MS, half_wavel
     Parameters broadcast: a batch of gusts is ``base_m[:, None]`` against an
     altitude grid ``altitude_m[None, :]``.
     """
-    x = (np.asarray(altitude_m, float) - base_m) / half_wavelength_m
-    inside = (x >= 0.0) & (x <= 2.0)
-    return np.where(inside, 0.5 * amplitude_ms * (1.0 - np.cos(np.pi * x)), 0.0)
+    return gust_speed(np.asarray(altitude_m, float), base_m, amplitude_ms, half_wavelength_m)
+
+
+@numba.vectorize(["float64(float64, float64, float64, float64)"], cache=True)
+def gust_speed(altitude_m, base_m, amplitude_ms, half_wavelength_m):
+    """Eq 20 at one altitude [m/s]: a ufunc for arrays, and a scalar function inside compiled code
+    (the fly-through kernel evaluates each sample's gusts with it at every step)."""
+    x = (altitude_m - base_m) / half_wavelength_m
+    if 0.0 <= x <= 2.0:
+        return 0.5 * amplitude_ms * (1.0 - np.cos(np.pi * x))
+    return 0.0
 
 
 def in_plane_components(u_ms, v_ms, azimuth_deg):

@@ -266,6 +266,7 @@ def test_vector_product_has_a_python_twin_without_the_compiler():
     """With NUMBA_DISABLE_JIT=1 (debugging) the kernel runs as Python, and matvec2 with it: its
     Python twin gives numpy's product of the same raw pointers (to rounding: numpy's own product,
     a matrix-vector call where the reference is a matrix-matrix one)."""
+    import os
     import subprocess
     import sys
     code = """
@@ -278,5 +279,5 @@ assert np.allclose(Y, X @ M, rtol=1e-14, atol=0), (Y, X @ M)
 print("ok")
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         env={**__import__("os").environ, "NUMBA_DISABLE_JIT": "1"}, timeout=120)
+                         env={**os.environ, "NUMBA_DISABLE_JIT": "1"}, timeout=120)
     assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr

@@ -238,6 +238,7 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
     rows = _output_rows(st.inertial)
     peaks = _Peaks(N, len(ascent.stations), histories, K + 1)
     x = zpk_prev = last = None
+    spare = []                            # a flown segment's start matrices, to be written over
 
     def end(t, structure):
         """Parameters, closed loop and step matrix at schedule time t (the previous segment's end is reused)."""
@@ -245,7 +246,7 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
             return last[2]
         p = apply_dispersion(nominal_parameters(ascent, condition, t), factors, N)
         sysm = flythrough_system(structure, p)
-        return p, sysm, _step_matrix(sysm, rows, h)
+        return p, sysm, _step_matrix(sysm, rows, h, spare.pop() if spare else None)
 
     for (a, _, t_a), (b, t_b, _) in zip(edges[:-1], edges[1:]):
         structure = _structure(ascent, condition, 0.5 * (t_a + t_b))
@@ -281,6 +282,7 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
                         peaks.hist_slot, peaks.hist)
             samples = np.flatnonzero(peaks.need >= 0)
             limited.add(samples, peaks.need[samples])
+        spare.append(M_a)
     return peaks.result(ascent, times, path, h, len(edges) - 1, x, sysm)
 
 
@@ -341,16 +343,19 @@ def _structure(ascent, condition, t):
 
 
 def _output_rows(inertial):
-    rows = ["command", "error"]
-    if inertial:
-        rows += ["lateral_acceleration", "angular_acceleration"]
-    return rows
+    """The output rows of the kernel's step matrices, in its order (kernel notes)."""
+    return ["command"] + (["lateral_acceleration", "angular_acceleration"] if inertial else []) + ["error"]
 
 
-def _step_matrix(sysm, rows, h):
-    """Transposed step matrix ``[[Phi, G0, G1], [C, D_w, 0]]^T`` (N, n + 2, P) at one time (kernel notes)."""
+def _step_matrix(sysm, rows, h, out=None):
+    """Transposed step matrix ``[[Phi, G0, G1], [C, D_w, 0]]^T`` (N, n + 2, P) at one time (kernel notes).
+
+    ``out``, if given, is an earlier result of the same shape: every call writes the same
+    entries, so its zeros are still in place.
+    """
     N, n = sysm.B_w.shape
-    Mt = np.zeros((N, n + 2, padded_width(n + len(rows))))
+    shape = (N, n + 2, padded_width(n + len(rows)))
+    Mt = out if out is not None and out.shape == shape else np.zeros(shape)
     free_step_matrices(sysm.A, sysm.B_w, h, Mt)                  # the free loop: no engine-limit input
     for i, r in enumerate(rows):
         C, D_w = sysm.outputs[r]

@@ -11,10 +11,12 @@ Layouts (N samples, n states, r output rows, planes ordered pitch, yaw):
 * state ``x`` (N, 2, n + 2): the n states, then the step's two wind inputs, so that a plane's row
   is the input of the step's product as it stands;
 * step matrix, transposed so a step is a sum of columns: ``Mt`` (N, n + 2, P), input ``j``
-  (a state, then the wind input at the step's start and end) to output ``o`` (the next state,
-  then the rows ``command``, ``error`` and optionally the two accelerations), the columns padded
-  with zeros to ``P``, a multiple of :data:`BLOCK` (:func:`padded_width`), for the vector product
-  :func:`matvec2`;
+  (a state, then the wind input at the step's start and end) to output ``o``: the next state,
+  the row ``command``, optionally the two accelerations, then the row ``error``, the columns
+  padded with zeros to ``P``, a multiple of :data:`BLOCK` (:func:`padded_width`). The vector
+  product :func:`matvec2` computes the whole blocks before ``error``; the error is needed only
+  while the integrator is at its limit (and for kept histories), and is then summed on its own,
+  so that the usual loop (15 states and the command) is one block, not two;
 * engine- or integrator-limited step matrices in a pool: ``slot[i, mode]`` is the row of sample
   ``i``'s matrices for ``mode`` (0 engine at its limit, 1 integrator held, 2 both), -1 while not
   yet computed; then the sample stops with ``need[i] = mode`` at step ``resume[i]``, to go on from
@@ -40,8 +42,10 @@ HISTORY_COLUMNS = {"alpha": (0, 2), "engine_deflection": (2, 4), "q_alpha": (4, 
                    "error": (7, 9), "psi": (9, 11), "wind_angle_of_attack": (11, 13), "integrator": (13, 15)}
 HISTORY_STATIONS = 15
 
-#: outputs per block of the vector product: six 4-double vectors a plane, twelve accumulators in all
-BLOCK, LANES = 24, 4
+#: outputs per block of the vector product: two 8-double vectors a plane; each input row adds
+#: to one of SPLIT sets of accumulators in turn, so that no chain of dependent multiply-adds is
+#: longer than rows / SPLIT
+BLOCK, LANES, SPLIT = 16, 8, 2
 
 
 def padded_width(outputs):
@@ -50,58 +54,71 @@ def padded_width(outputs):
 
 
 @intrinsic
-def _vector_matvec2(typingctx, m_ptr, x0_ptr, x1_ptr, y0_ptr, y1_ptr, rows, blocks):
-    """``y_p = x_p @ M`` for the two planes p, ``M`` (rows, BLOCK * blocks) row-major; raw pointers.
+def _vector_matvec2(typingctx, m_ptr, x0_ptr, x1_ptr, y0_ptr, y1_ptr, rows, blocks, row_stride):
+    """``y_p = x_p @ M[:, :BLOCK * blocks]`` for the two planes p, ``M`` (rows, row_stride) row-major; raw pointers.
 
     Written as vector instructions because numba cannot vectorise it: its arrays may alias, so
     LLVM keeps the accumulators in memory and reloads them for every input (or runs the loop as
-    scalars). Here a block's twelve accumulators are stack values, which LLVM keeps in registers,
-    and each input adds one fused multiply-add per vector (``llvm.fma``: correctly rounded, so the
-    numbers are the same on every machine, with or without FMA hardware). Raw pointers, not
-    arrays, so that numba counts no references inside the step loop (module notes).
+    scalars). Here a block's accumulators are stack values, which LLVM keeps in registers, and
+    each input adds one fused multiply-add per vector (``llvm.fma``: correctly rounded, so the
+    numbers are the same on every machine, with or without FMA hardware; without 8-double
+    vectors LLVM splits them). The inputs alternate between SPLIT sets of accumulators, summed
+    at the end: one long chain of dependent multiply-adds would leave the machine waiting on
+    each. Raw pointers, not arrays, so that numba counts no references inside the step loop
+    (module notes).
     """
-    sig = types.void(types.uintp, types.uintp, types.uintp, types.uintp, types.uintp, types.intp, types.intp)
+    sig = types.void(types.uintp, types.uintp, types.uintp, types.uintp, types.uintp, types.intp, types.intp,
+                     types.intp)
 
     def codegen(context, builder, signature, args):
         dbl = ir.DoubleType()
         vec, idx = ir.VectorType(dbl, LANES), ir.IntType(32)
         m, x0, x1, y0, y1 = (builder.inttoptr(a, dbl.as_pointer()) for a in args[:5])
-        rows, blocks = args[5], args[6]
+        rows, blocks, stride = args[5:]
         const = lambda k: ir.Constant(rows.type, k)
         fma = cgutils.get_or_insert_function(builder.module, ir.FunctionType(vec, [vec] * 3), f"llvm.fma.v{LANES}f64")
         per = BLOCK // LANES
-        stride = builder.mul(blocks, const(BLOCK))
+        whole = builder.sdiv(rows, const(SPLIT))
 
         def at(ptr, offset):
             return builder.bitcast(builder.gep(ptr, [offset]), vec.as_pointer())
 
+        def add_row(row, first, acc):
+            base = builder.add(builder.mul(row, stride), first)
+            xs = []
+            for xp in (x0, x1):
+                one = builder.insert_element(ir.Constant(vec, ir.Undefined),
+                                             builder.load(builder.gep(xp, [row])), ir.Constant(idx, 0))
+                xs.append(builder.shuffle_vector(one, ir.Constant(vec, ir.Undefined),
+                                                 ir.Constant(ir.VectorType(idx, LANES), [0] * LANES)))
+            for k in range(per):
+                mk = builder.load(at(m, builder.add(base, const(k * LANES))), align=8)
+                for p in range(2):
+                    builder.store(builder.call(fma, [mk, xs[p], builder.load(acc[p][k])]), acc[p][k])
+
         with cgutils.for_range(builder, blocks) as block:
             first = builder.mul(block.index, const(BLOCK))
-            acc = [[cgutils.alloca_once_value(builder, ir.Constant(vec, [0.0] * LANES)) for _ in range(per)]
-                   for _ in range(2)]
-            with cgutils.for_range(builder, rows) as row:
-                base = builder.add(builder.mul(row.index, stride), first)
-                xs = []
-                for xp in (x0, x1):
-                    one = builder.insert_element(ir.Constant(vec, ir.Undefined),
-                                                 builder.load(builder.gep(xp, [row.index])), ir.Constant(idx, 0))
-                    xs.append(builder.shuffle_vector(one, ir.Constant(vec, ir.Undefined),
-                                                     ir.Constant(ir.VectorType(idx, LANES), [0] * LANES)))
-                for k in range(per):
-                    mk = builder.load(at(m, builder.add(base, const(k * LANES))), align=8)
-                    for p in range(2):
-                        builder.store(builder.call(fma, [mk, xs[p], builder.load(acc[p][k])]), acc[p][k])
+            acc = [[[cgutils.alloca_once_value(builder, ir.Constant(vec, [0.0] * LANES)) for _ in range(per)]
+                    for _ in range(2)] for _ in range(SPLIT)]
+            with cgutils.for_range(builder, whole) as group:
+                for h in range(SPLIT):
+                    add_row(builder.add(builder.mul(group.index, const(SPLIT)), const(h)), first, acc[h])
+            with cgutils.for_range(builder, builder.sub(rows, builder.mul(whole, const(SPLIT)))) as rest:
+                add_row(builder.add(builder.mul(whole, const(SPLIT)), rest.index), first, acc[0])
             for p, yp in enumerate((y0, y1)):
                 for k in range(per):
-                    builder.store(builder.load(acc[p][k]), at(yp, builder.add(first, const(k * LANES))), align=8)
+                    total = builder.load(acc[0][p][k])
+                    for h in range(1, SPLIT):
+                        total = builder.fadd(total, builder.load(acc[h][p][k]))
+                    builder.store(total, at(yp, builder.add(first, const(k * LANES))), align=8)
         return context.get_dummy_value()
     return sig, codegen
 
 
-def _python_matvec2(m_ptr, x0_ptr, x1_ptr, y0_ptr, y1_ptr, rows, blocks):
+def _python_matvec2(m_ptr, x0_ptr, x1_ptr, y0_ptr, y1_ptr, rows, blocks, row_stride):
     """:func:`_vector_matvec2` in Python, for debugging with numba's compiler off."""
     view = lambda ptr, size: np.ctypeslib.as_array(ctypes.cast(int(ptr), ctypes.POINTER(ctypes.c_double)), (size,))
-    M = view(m_ptr, rows * BLOCK * blocks).reshape(rows, -1)
+    M = view(m_ptr, rows * row_stride).reshape(rows, row_stride)[:, :BLOCK * blocks]
     for x_ptr, y_ptr in ((x0_ptr, y0_ptr), (x1_ptr, y1_ptr)):
         view(y_ptr, M.shape[1])[:] = view(x_ptr, rows) @ M
 
@@ -111,11 +128,11 @@ matvec2 = _python_matvec2 if numba.config.DISABLE_JIT else _vector_matvec2
 
 
 @numba.njit(cache=True)
-def _keep_history(hist, h, k, alpha0, alpha1, xi0, xi1, qa, y, n, x, ipsi, iz, wind0, wind1):
+def _keep_history(hist, h, k, alpha0, alpha1, xi0, xi1, qa, y, n, x, ipsi, iz, wind0, wind1, error):
     """Row k of kept history h (called only for the few kept samples)."""
     row = hist[h, k]
     row[0], row[1], row[2], row[3], row[4] = alpha0, alpha1, xi0, xi1, qa
-    row[5], row[6], row[7], row[8] = y[0, n], y[1, n], y[0, n + 1], y[1, n + 1]
+    row[5], row[6], row[7], row[8] = y[0, n], y[1, n], error[0], error[1]
     row[11], row[12] = wind0, wind1
     for p in range(2):
         row[9 + p] = x[p, ipsi]
@@ -180,7 +197,8 @@ def fly_segment(samples, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, time
     ipsi, iv, ix, ixd, iz, iy = index
     w_in, w_out = Mt.shape[1], Mt.shape[2]
     n = w_in - 2
-    if x.shape[2] != w_in or x.strides[2] != 8 or x.strides[1] != 8 * w_in or w_out % BLOCK \
+    ie = n + 3 if inertial else n + 1                # the error's column; the product's outputs before it
+    if x.shape[2] != w_in or x.strides[2] != 8 or x.strides[1] != 8 * w_in or w_out % BLOCK or ie >= w_out \
             or Mt_end.shape != Mt.shape:
         raise ValueError("fly_segment: x must be C-contiguous (N, 2, n + 2), Mt and Mt_end alike, padded to whole blocks")
     steps = theta.size
@@ -189,8 +207,9 @@ def fly_segment(samples, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, time
     Mk = np.empty((w_in, w_out))
     y = np.empty((2, w_out))
     pM, py = Mk.ctypes.data, y.ctypes.data
-    blocks = w_out // BLOCK
+    blocks = -(-ie // BLOCK)
     u = np.empty((2, 2))
+    error = np.empty(2)
     Lt, dLt, LG, dLG = pool
     along, cross, level, fraction, sin_gamma, altitude, g_base, g_amp, g_half, g_yaw = wind
     wn = np.empty((2, 2))               # [plane, this step / the next]
@@ -213,7 +232,7 @@ def fly_segment(samples, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, time
             if final or j == j0 or j % SUBSTEPS == 0:
                 th = 1.0 if final else theta[j]
                 for c in range(w_in):
-                    for o in range(w_out):
+                    for o in range(ie + 1):
                         Mk[c, o] = Mt[i, c, o] + th * (Mt_end[i, c, o] - Mt[i, c, o])
             # the wind normal to the flight path at steps j and j + 1 (pitch: its along-track part);
             # step j's is the previous step's j + 1
@@ -243,7 +262,7 @@ def fly_segment(samples, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, time
             # y = [x; u0; u1] @ Mk: the next state, then the output rows at this step
             for p in range(2):
                 x[i, p, n], x[i, p, n + 1] = u[p, 0], u[p, 1]
-            matvec2(pM, px, px + 8 * w_in, py, py + 8 * w_out, w_in, blocks)
+            matvec2(pM, px, px + 8 * w_in, py, py + 8 * w_out, w_in, blocks, w_out)
             # eq 1: alpha = psi - v/V + w_n/V; the vehicle's own angle leaves the wind's out
             wa0, wa1 = wn[0, 0] * inv_v[j], wn[1, 0] * inv_v[j]
             alpha0, alpha1 = x[i, 0, ipsi] + wa0, x[i, 1, ipsi] + wa1
@@ -278,8 +297,8 @@ def fly_segment(samples, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, time
                 m0 = st_A[j, s] * qj * alpha0 + st_B[j, s] * xi0
                 m1 = st_A[j, s] * qj * alpha1 + st_B[j, s] * xi1
                 if inertial:
-                    m0 -= st_Cy[j, s] * y[0, n + 2] + st_Cpsi[j, s] * y[0, n + 3]
-                    m1 -= st_Cy[j, s] * y[1, n + 2] + st_Cpsi[j, s] * y[1, n + 3]
+                    m0 -= st_Cy[j, s] * y[0, n + 1] + st_Cpsi[j, s] * y[0, n + 2]
+                    m1 -= st_Cy[j, s] * y[1, n + 1] + st_Cpsi[j, s] * y[1, n + 2]
                 r2 = (m0 * m0 + m1 * m1) * st_inv2[j, s]
                 if r2 > bm[i, s]:
                     bm[i, s] = r2
@@ -287,14 +306,24 @@ def fly_segment(samples, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, time
                 if h >= 0:
                     hist[h, k, HISTORY_STATIONS + s] = np.sqrt(r2)
             if h >= 0:
-                _keep_history(hist, h, k, alpha0, alpha1, xi0, xi1, qj * np.sqrt(a2), y, n, x[i], ipsi, iz, wa0, wa1)
+                for p in range(2):
+                    error[p] = 0.0
+                    for c in range(w_in):
+                        error[p] += x[i, p, c] * Mk[c, ie]
+                _keep_history(hist, h, k, alpha0, alpha1, xi0, xi1, qj * np.sqrt(a2), y, n, x[i], ipsi, iz, wa0, wa1,
+                              error)
             if final:
                 break
             stop = False
             for p in range(2):
-                cmd, err = y[p, n], y[p, n + 1]
+                cmd = y[p, n]
                 over = abs(cmd) > lim
-                clamped = iz >= 0 and abs(x[i, p, iz]) >= zmax[i] * (1 - 1e-12) and x[i, p, iz] * err > 0
+                clamped = False
+                if iz >= 0 and abs(x[i, p, iz]) >= zmax[i] * (1 - 1e-12):      # pushed outward?
+                    err = 0.0
+                    for c in range(w_in):
+                        err += x[i, p, c] * Mk[c, ie]
+                    clamped = x[i, p, iz] * err > 0
                 if not (over or clamped):
                     continue
                 mode = 2 if over and clamped else (0 if over else 1)

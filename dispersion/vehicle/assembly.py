@@ -25,6 +25,7 @@ With ``infinite_velocity`` the lateral velocity ``v`` is dropped and
 ``alpha = psi + alpha_w`` (eq 4). These reproduce eq 2 (drift), eq 111
 (accelerometer feedback), eq 158 (pendulums) and eq 129 (bending).
 """
+import functools
 from dataclasses import dataclass
 
 import numba
@@ -402,8 +403,15 @@ def filter_realization(zeros, poles, gain):
     The controllable canonical form of ``zpk2ss`` puts the whole gain in one
     entry of c (7840 for eq 146); a diagonal similarity balances a, then b
     and c are brought to the same size, so eigenvalues and frequency
-    responses of the loop do not lose digits to scaling.
+    responses of the loop do not lose digits to scaling. Computed once per
+    filter (a fly-through assembles its loop at every segment end): the arrays
+    are shared and read-only.
     """
+    return _filter_realization(tuple(zeros), tuple(poles), gain)
+
+
+@functools.lru_cache(maxsize=64)
+def _filter_realization(zeros, poles, gain):
     if not poles:
         return np.zeros((0, 0)), np.zeros(0), np.zeros(0), float(gain)
     a, b, c, d = (np.real_if_close(x) for x in scipy.signal.zpk2ss(list(zeros), list(poles), gain))
@@ -412,7 +420,10 @@ def filter_realization(zeros, poles, gain):
     a = a * scale[None, :] / scale[:, None]
     b, c = b / scale, c * scale
     k = np.sqrt(np.linalg.norm(c) / np.linalg.norm(b)) if np.any(b) and np.any(c) else 1.0
-    return a, b * k, c / k, d
+    arrays = a, b * k, c / k
+    for x in arrays:
+        x.flags.writeable = False
+    return (*arrays, d)
 
 
 def autopilot_controller(structure, p):

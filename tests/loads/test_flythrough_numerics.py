@@ -219,29 +219,32 @@ def test_gusts_add_up_and_stay_with_their_samples(full_constant):
 
 def test_vector_product_of_the_step_loop_matches_numpy():
     """kernel.matvec2, the step's product in explicit vector instructions, against numpy's for the
-    shapes a step has (15 + 2 inputs, one block of outputs) and for a wider model (two blocks, an
-    odd number of inputs): the same sums, so agreement to rounding (1e-15 of the terms' size; the
-    kernel fuses each multiply-add)."""
+    shapes a step has (15 + 2 inputs, the 16 outputs before the error: one block of a 32-column
+    matrix), for a wider model (three blocks, an odd number of inputs) and for one input row:
+    the same sums in another order (two interleaved partial sums, each multiply-add fused), so
+    agreement to rounding, 1e-15 of the terms' size per input; the columns after the blocks it
+    is given are left alone."""
     import numba
 
     from dispersion.loads.kernel import BLOCK, matvec2, padded_width
 
     @numba.njit
-    def product(M, X, Y):
+    def product(M, X, Y, blocks):
         matvec2(M.ctypes.data, X.ctypes.data, X.ctypes.data + 8 * X.shape[1], Y.ctypes.data,
-                Y.ctypes.data + 8 * Y.shape[1], M.shape[0], M.shape[1] // BLOCK)
+                Y.ctypes.data + 8 * Y.shape[1], M.shape[0], blocks, M.shape[1])
 
-    assert (padded_width(17), padded_width(24), padded_width(25)) == (24, 24, 48)
+    assert BLOCK == 16 and (padded_width(17), padded_width(32), padded_width(33)) == (32, 32, 48)
     rng = np.random.default_rng(5)
-    for rows, outputs in ((17, 17), (31, 40), (1, 3)):
+    for rows, outputs, blocks in ((17, 17, 1), (31, 40, 3), (1, 3, 1)):
         M = np.zeros((rows, padded_width(outputs)))
         M[:, :outputs] = rng.standard_normal((rows, outputs))
         X = rng.standard_normal((2, rows))
         Y = np.full((2, M.shape[1]), np.nan)
-        product(M, X, Y)
-        scale = np.abs(X) @ np.abs(M)
-        assert np.all(np.abs(Y - X @ M) <= 1e-15 * rows * scale)
-        assert np.all(Y[:, outputs:] == 0.0)
+        product(M, X, Y, blocks)
+        done = BLOCK * blocks
+        scale = np.abs(X) @ np.abs(M[:, :done])
+        assert np.all(np.abs(Y[:, :done] - X @ M[:, :done]) <= 1e-15 * rows * scale)
+        assert np.all(np.isnan(Y[:, done:]))
 
 
 def test_free_step_matrices_are_discretize_transposed():
@@ -274,7 +277,7 @@ import numpy as np
 from dispersion.loads.kernel import matvec2, padded_width
 M = np.zeros((17, padded_width(17))); M[:, :17] = np.arange(17 * 17.0).reshape(17, 17) / 7
 X, Y = np.ones((2, 17)) * [[1.0], [-2.0]], np.zeros((2, M.shape[1]))
-matvec2(M.ctypes.data, X.ctypes.data, X.ctypes.data + 136, Y.ctypes.data, Y.ctypes.data + 8 * M.shape[1], 17, 1)
+matvec2(M.ctypes.data, X.ctypes.data, X.ctypes.data + 136, Y.ctypes.data, Y.ctypes.data + 8 * M.shape[1], 17, 2, M.shape[1])
 assert np.allclose(Y, X @ M, rtol=1e-14, atol=0), (Y, X @ M)
 print("ok")
 """

@@ -245,7 +245,7 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
         if last is not None and last[0] == t and last[1] == structure.filter_zpk:
             return last[2]
         p = apply_dispersion(nominal_parameters(ascent, condition, t), factors, N)
-        sysm = flythrough_system(structure, p)
+        sysm = flythrough_system(structure, p, rows)
         return p, sysm, _step_matrix(sysm, rows, h, spare.pop() if spare else None)
 
     for (a, _, t_a), (b, t_b, _) in zip(edges[:-1], edges[1:]):

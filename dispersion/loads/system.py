@@ -69,7 +69,11 @@ class FlySystem:
         return A, B_w, b
 
 
-def flythrough_system(structure, p):
+#: the outputs :func:`flythrough_system` can form (:class:`FlySystem`)
+OUTPUTS = ("alpha", "command", "error", "lateral_acceleration", "angular_acceleration")
+
+
+def flythrough_system(structure, p, outputs=OUTPUTS):
     """Assemble the closed loop of a batch of parameter sets.
 
     Parameters
@@ -78,6 +82,8 @@ def flythrough_system(structure, p):
         With ``infinite_velocity`` (eq 4) there is no drift and no ``y``.
     p : dict of str to ndarray
         SI parameters, each (N,).
+    outputs : sequence of str
+        The outputs to form, of :data:`OUTPUTS` (``command`` always).
 
     Returns
     -------
@@ -122,16 +128,16 @@ def flythrough_system(structure, p):
         row[:, :n_p] += c
         return row, dw + du * Cu_w
 
-    zero = np.zeros(N)
     alpha_c, _, alpha_w = desc.outputs["alpha"]
-    outputs = {
-        "alpha": closed(alpha_c, zero, alpha_w),
-        "command": (Cu, Cu_w),
-        "error": (Ce, Ce_w),
-        "lateral_acceleration": closed(*desc.output("lateral_acceleration", Ap, Bp, Bwp)),
-    }
     psi_d = desc.layout.index("psi_dot")
-    outputs["angular_acceleration"] = closed(Ap[:, psi_d], Bp[:, psi_d], Bwp[:, psi_d])
+    form = {                              # formed only when asked for
+        "alpha": lambda: closed(alpha_c, np.zeros(N), alpha_w),
+        "command": lambda: (Cu, Cu_w),
+        "error": lambda: (Ce, Ce_w),
+        "lateral_acceleration": lambda: closed(*desc.output("lateral_acceleration", Ap, Bp, Bwp)),
+        "angular_acceleration": lambda: closed(Ap[:, psi_d], Bp[:, psi_d], Bwp[:, psi_d]),
+    }
+    outputs = {name: form[name]() for name in dict.fromkeys(("command", *outputs))}
     index = {"psi": desc.layout.index("psi"), "xi": desc.layout.index("xi")}
     if drift:
         index.update(v=desc.layout.index("v"), y=n - 1)

@@ -162,8 +162,9 @@ def _eliminate(E, R, out):
                 if f != 0:                      # the same sums in the same order, without the zero terms
                     for j in range(m):
                         b[c, j] -= f * b[i, j]
-            for j in range(m):
-                b[c, j] /= a[c, c]
+            if a[c, c] != 1.0:                 # a mass matrix's diagonal is mostly ones
+                for j in range(m):
+                    b[c, j] /= a[c, c]
         out[k] = b
     return True
 

@@ -233,7 +233,7 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
     times = t0 + h * np.arange(K + 1)
     path = flight_path(ascent, times)
     aw = _WindInput(winds, path)
-    st = _StationCoefficients(ascent, times)
+    st = _StationCoefficients(ascent, times, path["dynamic_pressure"])
     edges = _segment_edges(ascent, times, segment or ascent.segment)
     rows = _output_rows(st.inertial)
     peaks = _Peaks(N, len(ascent.stations), histories, K + 1)
@@ -447,20 +447,24 @@ class _WindInput:
 
 
 class _StationCoefficients:
-    """Load-indicator coefficients and 1 / allowable^2 at each step, (K + 1, S)."""
+    """Load-indicator coefficients at each step over the allowable, the first times q: (K + 1, S, 4).
 
-    def __init__(self, ascent, times):
+    ``[A q, B, C_y, C_psi] / allowable``, so that the kernel's bending-moment ratio is
+    ``(A q alpha + B xi - C_y y_b'' - C_psi psi'') / allowable`` in four multiply-adds (eq 196).
+    """
+
+    def __init__(self, ascent, times, dynamic_pressure):
         s = ascent.stations
         col = lambda key: (np.stack([interpolate_rows(ascent.time, getattr(x, key), times) for x in s], axis=1)
                            if s else np.zeros((len(times), 0)))
-        self.A, self.B, self.C_y, self.C_psi = (col(k) for k in ("A", "B", "C_y", "C_psi"))
-        self.inverse_square_allowable = col("allowable") ** -2.0     # the kernel compares squared ratios
-        self.inertial = bool(s) and bool(np.any(self.C_y) or np.any(self.C_psi))
+        A, B, C_y, C_psi = (col(k) for k in ("A", "B", "C_y", "C_psi"))
+        allowable = col("allowable")[..., None]
+        self.coefficients = np.stack([A * dynamic_pressure[:, None], B, C_y, C_psi], axis=2) / allowable
+        self.inertial = bool(s) and bool(np.any(C_y) or np.any(C_psi))
 
     def window(self, a, b):
         """The coefficients at steps a..b-1, as the kernel takes them."""
-        return tuple(np.ascontiguousarray(c[a:b]) for c in (self.A, self.B, self.C_y, self.C_psi,
-                                                             self.inverse_square_allowable))
+        return np.ascontiguousarray(self.coefficients[a:b])
 
 
 class _Peaks:

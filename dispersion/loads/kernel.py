@@ -178,8 +178,9 @@ def fly_segment(samples, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, time
         Integrator bound over the segment (inf without one).
     lim, alive : float
         Engine limit and divergence angle [rad].
-    st : tuple of (steps + 1, S) arrays
-        Station coefficients A, B, C_y, C_psi and 1 / allowable^2.
+    st : (steps + 1, S, 4)
+        Station coefficients over the allowable bending moment: A q, B, C_y and C_psi
+        (:class:`~dispersion.loads.flythrough._StationCoefficients`).
     inertial : bool
         Whether the rows carry the accelerations of the inertial bending-moment terms.
     last : bool
@@ -203,7 +204,6 @@ def fly_segment(samples, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, time
         raise ValueError("fly_segment: x must be C-contiguous (N, 2, n + 2), Mt and Mt_end alike, padded to whole blocks")
     steps = theta.size
     S = bm.shape[1]
-    st_A, st_B, st_Cy, st_Cpsi, st_inv2 = st
     Mk = np.empty((w_in, w_out))
     y = np.empty((2, w_out))
     pM, py = Mk.ctypes.data, y.ctypes.data
@@ -294,12 +294,13 @@ def fly_segment(samples, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, time
             xi_pitch = max(xi_pitch, abs(xi0))
             xi_yaw = max(xi_yaw, abs(xi1))
             for s in range(S):
-                m0 = st_A[j, s] * qj * alpha0 + st_B[j, s] * xi0
-                m1 = st_A[j, s] * qj * alpha1 + st_B[j, s] * xi1
+                ca, cb = st[j, s, 0], st[j, s, 1]
+                m0 = ca * alpha0 + cb * xi0
+                m1 = ca * alpha1 + cb * xi1
                 if inertial:
-                    m0 -= st_Cy[j, s] * y[0, n + 1] + st_Cpsi[j, s] * y[0, n + 2]
-                    m1 -= st_Cy[j, s] * y[1, n + 1] + st_Cpsi[j, s] * y[1, n + 2]
-                r2 = (m0 * m0 + m1 * m1) * st_inv2[j, s]
+                    m0 -= st[j, s, 2] * y[0, n + 1] + st[j, s, 3] * y[0, n + 2]
+                    m1 -= st[j, s, 2] * y[1, n + 1] + st[j, s, 3] * y[1, n + 2]
+                r2 = m0 * m0 + m1 * m1
                 if r2 > bm[i, s]:
                     bm[i, s] = r2
                     bm_k[i, s] = k

@@ -115,20 +115,24 @@ def _expm_into(M, E, work, C):
             Ef[k] = Tf[k]
 
 
-def free_step_matrices(A, B_w, h, out):
+def free_step_matrices(A, B_w, h, out, outputs=None):
     """:func:`discretize` without the held input, written transposed into ``out[:, :n + 2, :n]``.
 
     Row ``j < n`` of ``out[i]`` is column ``j`` of Phi, then rows G0 and G1: the fly-through
     kernel's layout (:mod:`dispersion.loads.kernel`), built per sample with its augmented matrix
     in the first-level cache instead of stacks of (N, n + 2, n + 2) arrays. The same numbers as
     :func:`discretize` bit for bit unless ``B_d h`` is large enough to change the scaling there.
+    ``outputs`` (N, n + 1, r), the coefficients of r output rows ``C x + D_w w``, go to
+    ``out[:, :n + 1, n:n + r]`` in the same pass, while a sample's rows are in the cache.
     """
+    N, n = np.shape(B_w)
+    outputs = np.zeros((N, n + 1, 0)) if outputs is None else np.ascontiguousarray(outputs, dtype=float)
     _free_step_stack(np.ascontiguousarray(A, dtype=float), np.ascontiguousarray(B_w, dtype=float), float(h), out,
-                     COEFFICIENTS)
+                     outputs, COEFFICIENTS)
 
 
 @numba.njit(cache=True)
-def _free_step_stack(A, B_w, h, out, C):
+def _free_step_stack(A, B_w, h, out, outputs, C):
     N, n = A.shape[0], A.shape[1]
     m = n + 2
     M, E, work = np.zeros((m, m)), np.empty((m, m)), np.empty((5, m, m))
@@ -145,6 +149,9 @@ def _free_step_stack(A, B_w, h, out, C):
         for o in range(n):
             out[s, n, o] = E[o, n] - E[o, n + 1]
             out[s, n + 1, o] = E[o, n + 1]
+        for j in range(n + 1):
+            for r in range(outputs.shape[2]):
+                out[s, j, n + r] = outputs[s, j, r]
 
 
 @numba.njit(cache=True)

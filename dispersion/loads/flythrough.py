@@ -356,11 +356,8 @@ def _step_matrix(sysm, rows, h, out=None):
     N, n = sysm.B_w.shape
     shape = (N, n + 2, padded_width(n + len(rows)))
     Mt = out if out is not None and out.shape == shape else np.zeros(shape)
-    free_step_matrices(sysm.A, sysm.B_w, h, Mt)                  # the free loop: no engine-limit input
-    for i, r in enumerate(rows):
-        C, D_w = sysm.outputs[r]
-        Mt[:, :n, n + i] = C
-        Mt[:, n, n + i] = D_w
+    outputs = np.stack([np.column_stack(sysm.outputs[r]) for r in rows], axis=2)      # [C, D_w] (N, n + 1, r)
+    free_step_matrices(sysm.A, sysm.B_w, h, Mt, outputs)         # the free loop: no engine-limit input
     return Mt
 
 

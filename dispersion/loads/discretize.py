@@ -30,16 +30,60 @@ the first-level cache: its numbers never depend on the other samples in its
 batch. :func:`free_step_matrices` does the same for the fly-through's free
 loop (no held input), written straight into the kernel's transposed layout.
 """
+import ctypes
 from math import factorial
 
 import numba
 import numpy as np
+from llvmlite import ir
+from numba.core import cgutils, types
+from numba.extending import intrinsic
+from numba.np.linalg import ensure_blas
 
 #: after scaling, alpha <= THETA = 1 (module notes), where the degree-16 remainder is at most 1.06/17! = 3e-15
 THETA = 1.0
 COEFFICIENTS = np.array([1.0 / factorial(k) for k in range(17)])
 #: a bound that only a non-finite matrix reaches (its exponential is then non-finite, never a hang)
 MAX_SQUARINGS = 64
+
+
+@intrinsic
+def _blas_product(typingctx, a_ptr, b_ptr, c_ptr, m, n, k):
+    """``C = A @ B`` for row-major (m, k) and (k, n) matrices at raw addresses, by BLAS dgemm.
+
+    The call ``np.dot(a, b, out)`` makes, with the same arguments (so the same numbers), without
+    the reference counting of its three arrays and its result: atomic operations that took a
+    tenth of an exponential's time.
+    """
+    sig = types.void(types.uintp, types.uintp, types.uintp, types.intp, types.intp, types.intp)
+
+    def codegen(context, builder, signature, args):
+        ensure_blas()
+        char, void_p, intp_t = ir.IntType(8), ir.IntType(8).as_pointer(), context.get_value_type(types.intp)
+        fnty = ir.FunctionType(ir.IntType(32), [char, char, char, intp_t, intp_t, intp_t, void_p, void_p, intp_t,
+                                                void_p, intp_t, void_p, void_p, intp_t])
+        fn = cgutils.get_or_insert_function(builder.module, fnty, "numba_xxgemm")
+        a, b, c = (builder.inttoptr(x, void_p) for x in args[:3])
+        m, n, k = args[3:]
+        slot = lambda v: builder.bitcast(cgutils.alloca_once_value(builder, ir.Constant(ir.DoubleType(), v)), void_p)
+        notrans = ir.Constant(char, ord("n"))
+        # row-major C = A B is column-major C^T = B^T A^T: numba's argument order for np.dot
+        res = builder.call(fn, (ir.Constant(char, ord("d")), notrans, notrans, n, m, k, slot(1.0), b, n, a, k,
+                                slot(0.0), c, n))
+        with builder.if_then(cgutils.is_not_null(builder, res), likely=False):
+            context.call_conv.return_user_exc(builder, RuntimeError, ("BLAS dgemm failed",))
+        return context.get_dummy_value()
+    return sig, codegen
+
+
+def _python_blas_product(a_ptr, b_ptr, c_ptr, m, n, k):
+    """:func:`_blas_product` in Python, for debugging with numba's compiler off."""
+    view = lambda ptr, shape: np.ctypeslib.as_array(ctypes.cast(int(ptr), ctypes.POINTER(ctypes.c_double)), shape)
+    np.dot(view(a_ptr, (m, k)), view(b_ptr, (k, n)), view(c_ptr, (m, n)))
+
+
+#: a matrix product of the exponentials: BLAS without reference counts, or its Python twin with NUMBA_DISABLE_JIT=1
+blas_product = _python_blas_product if numba.config.DISABLE_JIT else _blas_product
 
 
 def expm_batch(M):
@@ -67,6 +111,9 @@ def _expm_into(M, E, work, C):
     # the elementwise work on flat views, loops the compiler vectorises
     Mf, Xf, X2f, X3f, X4f = M.reshape(mm), X.reshape(mm), X2.reshape(mm), X3.reshape(mm), X4.reshape(mm)
     Ef, Tf = E.reshape(mm), T.reshape(mm)
+    # the products by address (:func:`blas_product`)
+    pX, pX2, pX3, pX4, pT, pE = X.ctypes.data, X2.ctypes.data, X3.ctypes.data, X4.ctypes.data, T.ctypes.data, \
+        E.ctypes.data
     norm = _norm1(M)
     # scale by the 1-norm first (the powers cannot overflow), then undo as much of it as
     # alpha allows: a power of two, so the powers rescale exactly
@@ -77,9 +124,9 @@ def _expm_into(M, E, work, C):
     f = 2.0 ** -squarings
     for k in range(mm):
         Xf[k] = Mf[k] * f
-    np.dot(X, X, X2)                 # BLAS into preallocated arrays: no allocation per product
-    np.dot(X2, X, X3)
-    np.dot(X2, X2, X4)
+    blas_product(pX, pX, pX2, m, m, m)           # into preallocated arrays: no allocation per product
+    blas_product(pX2, pX, pX3, m, m, m)
+    blas_product(pX2, pX2, pX4, m, m, m)
     alpha = max(_norm1(X3) ** (1 / 3), _norm1(X4) ** 0.25)
     back = 0
     while back < squarings and 2.0 * alpha <= THETA:
@@ -103,14 +150,14 @@ def _expm_into(M, E, work, C):
     for i in range(m):
         E[i, i] += C[12]
     for c in (8, 4, 0):
-        np.dot(X4, E, T)
+        blas_product(pX4, pE, pT, m, m, m)
         c1, c2, c3 = C[c + 1], C[c + 2], C[c + 3]
         for k in range(mm):
             Ef[k] = Tf[k] + c1 * Xf[k] + c2 * X2f[k] + c3 * X3f[k]
         for i in range(m):
             E[i, i] += C[c]
     for _ in range(squarings):
-        np.dot(E, E, T)
+        blas_product(pE, pE, pT, m, m, m)
         for k in range(mm):
             Ef[k] = Tf[k]
 

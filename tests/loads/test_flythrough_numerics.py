@@ -247,6 +247,32 @@ def test_vector_product_of_the_step_loop_matches_numpy():
         assert np.all(np.isnan(Y[:, done:]))
 
 
+def test_blas_product_is_numpys_product_bit_for_bit():
+    """discretize.blas_product, dgemm by address for the exponentials, is the product np.dot(a, b,
+    out) computes, bit for bit (the same BLAS call), for square and rectangular shapes (rows and
+    columns the other way round would fail on these: the shapes do not commute)."""
+    import numba
+
+    from dispersion.loads.discretize import blas_product
+
+    @numba.njit
+    def product(A, B, C):
+        blas_product(A.ctypes.data, B.ctypes.data, C.ctypes.data, A.shape[0], B.shape[1], A.shape[1])
+
+    @numba.njit
+    def numpy_product(A, B, C):
+        np.dot(A, B, C)
+
+    rng = np.random.default_rng(3)
+    for m, k, n in ((17, 17, 17), (3, 5, 2), (6, 4, 9)):
+        A, B = rng.standard_normal((m, k)), rng.standard_normal((k, n))
+        C, D = np.full((m, n), np.nan), np.full((m, n), np.nan)
+        product(A, B, C)
+        numpy_product(A, B, D)
+        assert_array_equal(C, D)
+        assert_allclose(C, A @ B, rtol=1e-13, atol=1e-13)
+
+
 def test_free_step_matrices_are_discretize_transposed():
     """The kernel's step matrices, built per sample in one compiled pass, hold Phi^T, G0 and G1 of
     the stacked discretisation bit for bit (the same arithmetic: the engine-limit column of the
@@ -268,7 +294,8 @@ def test_free_step_matrices_are_discretize_transposed():
 def test_vector_product_has_a_python_twin_without_the_compiler():
     """With NUMBA_DISABLE_JIT=1 (debugging) the kernel runs as Python, and matvec2 with it: its
     Python twin gives numpy's product of the same raw pointers (to rounding: numpy's own product,
-    a matrix-vector call where the reference is a matrix-matrix one)."""
+    a matrix-vector call where the reference is a matrix-matrix one); so does the exponentials'
+    BLAS product (an exponential against scipy's, to the 1e-13 both are well within)."""
     import os
     import subprocess
     import sys
@@ -279,6 +306,13 @@ M = np.zeros((17, padded_width(17))); M[:, :17] = np.arange(17 * 17.0).reshape(1
 X, Y = np.ones((2, 17)) * [[1.0], [-2.0]], np.zeros((2, M.shape[1]))
 matvec2(M.ctypes.data, X.ctypes.data, X.ctypes.data + 136, Y.ctypes.data, Y.ctypes.data + 8 * M.shape[1], 17, 2, M.shape[1])
 assert np.allclose(Y, X @ M, rtol=1e-14, atol=0), (Y, X @ M)
+import scipy.linalg
+from dispersion.loads.discretize import blas_product, expm_batch
+P, Q, R = np.arange(6.0).reshape(2, 3), np.arange(12.0).reshape(3, 4) - 5, np.empty((2, 4))
+blas_product(P.ctypes.data, Q.ctypes.data, R.ctypes.data, 2, 4, 3)
+assert np.array_equal(R, P @ Q)
+A = np.arange(16.0).reshape(1, 4, 4) / 20
+assert np.allclose(expm_batch(A)[0], scipy.linalg.expm(A[0]), rtol=1e-13, atol=0)
 print("ok")
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

@@ -306,11 +306,14 @@ def fly_segment(samples, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, time
                     bm_k[i, s] = k
                 if h >= 0:
                     hist[h, k, HISTORY_STATIONS + s] = np.sqrt(r2)
-            if h >= 0:
+            # the error, summed only where it is read: a kept history, an integrator at its bound
+            bound = zmax[i] * (1 - 1e-12)
+            if h >= 0 or (iz >= 0 and (abs(x[i, 0, iz]) >= bound or abs(x[i, 1, iz]) >= bound)):
                 for p in range(2):
                     error[p] = 0.0
                     for c in range(w_in):
                         error[p] += x[i, p, c] * Mk[c, ie]
+            if h >= 0:
                 _keep_history(hist, h, k, alpha0, alpha1, xi0, xi1, qj * np.sqrt(a2), y, n, x[i], ipsi, iz, wa0, wa1,
                               error)
             if final:
@@ -319,12 +322,7 @@ def fly_segment(samples, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, time
             for p in range(2):
                 cmd = y[p, n]
                 over = abs(cmd) > lim
-                clamped = False
-                if iz >= 0 and abs(x[i, p, iz]) >= zmax[i] * (1 - 1e-12):      # pushed outward?
-                    err = 0.0
-                    for c in range(w_in):
-                        err += x[i, p, c] * Mk[c, ie]
-                    clamped = x[i, p, iz] * err > 0
+                clamped = iz >= 0 and abs(x[i, p, iz]) >= bound and x[i, p, iz] * error[p] > 0      # pushed outward
                 if not (over or clamped):
                     continue
                 mode = 2 if over and clamped else (0 if over else 1)

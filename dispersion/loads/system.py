@@ -11,6 +11,7 @@ engine deflection limit removes (section 3.2.1), so the plant sees
 """
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from dispersion.vehicle.assembly import plant_and_autopilot
@@ -108,15 +109,10 @@ def flythrough_system(structure, p, outputs=OUTPUTS):
     Bp_full[:, :n_p] = Bp
     Bk_full = np.zeros((N, n))
     Bk_full[:, n_p:n_p + m] = k.B
-    A = np.zeros((N, n, n))
-    A[:, :n_p, :n_p] = Ap
-    A[:, n_p:n_p + m, n_p:n_p + m] = k.A
+    A = np.empty((N, n, n))
     drive = np.flatnonzero(np.any(Bp != 0, axis=0))              # the engine command drives the actuator's rows
-    A[:, drive] += Bp[:, drive, None] * Cu[:, None, :]           # the plant's input u, the controller's e
-    A[:, n_p:n_p + m] += k.B[:, :, None] * Ce[:, None, :]
+    _closed_loop_matrix(Ap, k.A, Bp, k.B, Cu, Ce, drive, desc.layout.index("v") if drift else -1, A)
     names = desc.layout.names + tuple(f"{lab}_{i}" for i, lab in enumerate(k.labels)) + ("y",) * drift
-    if drift:
-        A[:, n - 1, desc.layout.index("v")] = 1.0
     B_w = np.zeros((N, n))
     B_w[:, :n_p] = Bwp
     B_w += Bp_full * Cu_w[:, None] + Bk_full * Ce_w[:, None]
@@ -148,3 +144,32 @@ def flythrough_system(structure, p, outputs=OUTPUTS):
     if "filter" in k.labels:
         index["filter"] = (n_p + k.labels.index("filter"), n_p + len(k.labels))
     return FlySystem(A, B_w, B_d, outputs, index, names, Cu_d)
+
+
+@numba.njit(cache=True)
+def _closed_loop_matrix(Ap, Ak, Bp, Bk, Cu, Ce, drive, v, A):
+    """``A = diag(Ap, Ak, 0) + [Bp; 0; 0] Cu + [0; Bk; 0] Ce`` per sample, and ``y' = v`` (``v >= 0``).
+
+    The plant (N, n_p, n_p) driven by the command ``u = Cu x`` on its rows ``drive`` (the
+    actuator's), the controller (N, m, m) by the error ``e = Ce x``; compiled, one sample at a time,
+    where numpy made a pass over the whole (N, n, n) stack for each term.
+    """
+    N, n_p, m, n = Ap.shape[0], Ap.shape[1], Ak.shape[1], A.shape[1]
+    for s in range(N):
+        for i in range(n):
+            for j in range(n):
+                A[s, i, j] = 0.0
+        for i in range(n_p):
+            for j in range(n_p):
+                A[s, i, j] = Ap[s, i, j]
+        for i in range(m):
+            for j in range(m):
+                A[s, n_p + i, n_p + j] = Ak[s, i, j]
+        for r in drive:
+            for j in range(n):
+                A[s, r, j] += Bp[s, r] * Cu[s, j]
+        for i in range(m):
+            for j in range(n):
+                A[s, n_p + i, j] += Bk[s, i] * Ce[s, j]
+        if v >= 0:
+            A[s, n - 1, v] = 1.0

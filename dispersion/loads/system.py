@@ -26,10 +26,10 @@ class FlySystem:
     A : ndarray, (N, n, n)
     B_w, B_d : ndarray, (N, n)
     outputs : dict of str to (C (N, n), D_w (N,))
-        ``alpha``, ``command`` (xi_c before the limit), ``error`` (e, the
-        input of the autopilot and its integrator), ``lateral_acceleration``
-        (y_b) and ``angular_acceleration`` (psi''), each ``C x + D_w alpha_w``
-        with d = 0.
+        Those asked of :func:`flythrough_system`, of ``alpha``, ``command``
+        (xi_c before the limit), ``error`` (e, the input of the autopilot and
+        its integrator), ``lateral_acceleration`` (y_b) and
+        ``angular_acceleration`` (psi''), each ``C x + D_w alpha_w`` with d = 0.
     index : dict of str to int
         States read directly: ``psi``, ``xi``, ``xi_dot`` (servo), ``v``,
         ``y``, ``integrator`` (when K_I != 0); ``filter`` is the (start, stop)

@@ -14,8 +14,9 @@ Layouts (N samples, n states, r output rows, planes ordered pitch, yaw):
   (a state, then the wind input at the step's start and end) to output ``o``: the next state,
   the row ``command``, optionally the two accelerations, then the row ``error``, the columns
   padded with zeros to ``P``, a multiple of :data:`BLOCK` (:func:`padded_width`). The vector
-  product :func:`matvec2` computes the whole blocks before ``error``; the error is needed only
-  while the integrator is at its limit (and for kept histories), and is then summed on its own,
+  product :func:`matvec2` computes the whole blocks before ``error`` (and the refresh of the
+  interpolated matrix covers only those); the error is needed only while the integrator is at
+  its limit (and for kept histories), and is then summed on its own from the two end matrices,
   so that the usual loop (15 states and the command) is one block, not two;
 * engine- or integrator-limited step matrices in a pool: ``slot[i, mode]`` is the row of sample
   ``i``'s matrices for ``mode`` (0 engine at its limit, 1 integrator held, 2 both), -1 while not
@@ -208,6 +209,8 @@ def fly_segment(samples, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, time
     y = np.empty((2, w_out))
     pM, py = Mk.ctypes.data, y.ctypes.data
     blocks = -(-ie // BLOCK)
+    width = blocks * BLOCK
+    thk = 0.0                           # the interpolation fraction of Mk
     u = np.empty((2, 2))
     error = np.empty(2)
     Lt, dLt, LG, dLG = pool
@@ -230,10 +233,10 @@ def fly_segment(samples, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, time
         for j in range(j0, steps + (1 if last else 0)):
             final = j == steps
             if final or j == j0 or j % SUBSTEPS == 0:
-                th = 1.0 if final else theta[j]
+                thk = 1.0 if final else theta[j]
                 for c in range(w_in):
-                    for o in range(ie + 1):
-                        Mk[c, o] = Mt[i, c, o] + th * (Mt_end[i, c, o] - Mt[i, c, o])
+                    for o in range(width):            # the product's columns: whole vectors
+                        Mk[c, o] = Mt[i, c, o] + thk * (Mt_end[i, c, o] - Mt[i, c, o])
             # the wind normal to the flight path at steps j and j + 1 (pitch: its along-track part);
             # step j's is the previous step's j + 1
             first = 0
@@ -312,7 +315,7 @@ def fly_segment(samples, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, time
                 for p in range(2):
                     error[p] = 0.0
                     for c in range(w_in):
-                        error[p] += x[i, p, c] * Mk[c, ie]
+                        error[p] += x[i, p, c] * (Mt[i, c, ie] + thk * (Mt_end[i, c, ie] - Mt[i, c, ie]))
             if h >= 0:
                 _keep_history(hist, h, k, alpha0, alpha1, xi0, xi1, qj * np.sqrt(a2), y, n, x[i], ipsi, iz, wa0, wa1,
                               error)

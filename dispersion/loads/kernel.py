@@ -235,7 +235,7 @@ def fly_segment(samples, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, time
             if final or j == j0 or j % SUBSTEPS == 0:
                 thk = 1.0 if final else theta[j]
                 for c in range(w_in):
-                    for o in range(width):            # the product's columns: whole vectors
+                    for o in range(width):            # the product's columns (it reads Mk by address)
                         Mk[c, o] = Mt[i, c, o] + thk * (Mt_end[i, c, o] - Mt[i, c, o])
             # the wind normal to the flight path at steps j and j + 1 (pitch: its along-track part);
             # step j's is the previous step's j + 1

@@ -27,8 +27,8 @@ squarings back) is not applied: a step's matrices have 1-norms of 3-9.
 more than it saves.) Each sample's exponential is
 computed on its own, compiled, its products by BLAS into arrays that stay in
 the first-level cache: its numbers never depend on the other samples in its
-batch. :func:`free_step_matrices` does the same for the fly-through's free
-loop (no held input), written straight into the kernel's transposed layout.
+batch. :func:`step_matrices` builds the augmented matrix and writes the
+blocks straight into the fly-through kernel's transposed layout.
 """
 import ctypes
 from math import factorial
@@ -162,26 +162,40 @@ def _expm_into(M, E, work, C):
             Ef[k] = Tf[k]
 
 
-def free_step_matrices(A, B_w, h, out, outputs=None):
-    """:func:`discretize` without the held input, written transposed into ``out[:, :n + 2, :n]``.
+def step_matrices(A, B_w, h, out, B_d=None, outputs=None):
+    """Step matrices of ``x' = A x + B_w w (+ B_d d)`` over ``h`` (module notes), written transposed into ``out``.
 
-    Row ``j < n`` of ``out[i]`` is column ``j`` of Phi, then rows G0 and G1: the fly-through
-    kernel's layout (:mod:`dispersion.loads.kernel`), built per sample with its augmented matrix
-    in the first-level cache instead of stacks of (N, n + 2, n + 2) arrays. The same numbers as
-    :func:`discretize` bit for bit unless ``B_d h`` is large enough to change the scaling there.
-    ``outputs`` (N, n + 1, r), the coefficients of r output rows ``C x + D_w w``, go to
-    ``out[:, :n + 1, n:n + r]`` in the same pass, while a sample's rows are in the cache.
+    Row ``j < n`` of ``out[i]`` is column ``j`` of Phi, then rows G0, G1 and, with ``B_d``, G_d,
+    in columns ``:n``: the fly-through kernel's layout (:mod:`dispersion.loads.kernel`), built per
+    sample with its augmented matrix in the first-level cache. ``outputs`` (N, n + 1, r), the
+    coefficients of r output rows ``C x + D_w w``, go to ``out[:, :n + 1, n:n + r]`` in the same
+    pass, while a sample's rows are in the cache; the rest of ``out`` is left as it is. Without
+    ``B_d`` the augmented matrix is one smaller; Phi, G0 and G1 are the same bit for bit unless
+    ``B_d h`` is large enough to change the scaling.
+
+    Parameters
+    ----------
+    A : ndarray, (N, n, n)
+    B_w : ndarray, (N, n)
+    h : float
+    out : ndarray, (N, >= n + 3 with ``B_d``, else n + 2; >= n + r)
+    B_d : ndarray, (N, n), optional
+    outputs : ndarray, (N, n + 1, r), optional
     """
     N, n = np.shape(B_w)
+    B_d = np.zeros((N, 0)) if B_d is None else np.ascontiguousarray(B_d, dtype=float)
     outputs = np.zeros((N, n + 1, 0)) if outputs is None else np.ascontiguousarray(outputs, dtype=float)
-    _free_step_stack(np.ascontiguousarray(A, dtype=float), np.ascontiguousarray(B_w, dtype=float), float(h), out,
-                     outputs, COEFFICIENTS)
+    if out.shape[0] != N or out.shape[1] < n + 2 + (B_d.shape[1] > 0) or out.shape[2] < n + outputs.shape[2]:
+        raise ValueError(f"step_matrices: out has shape {out.shape}, too small for {N} samples of {n} states")
+    _step_stack(np.ascontiguousarray(A, dtype=float), np.ascontiguousarray(B_w, dtype=float), B_d, float(h), out,
+                outputs, COEFFICIENTS)
 
 
 @numba.njit(cache=True)
-def _free_step_stack(A, B_w, h, out, outputs, C):
+def _step_stack(A, B_w, B_d, h, out, outputs, C):
     N, n = A.shape[0], A.shape[1]
-    m = n + 2
+    held = B_d.shape[1] > 0
+    m = n + 3 if held else n + 2
     M, E, work = np.zeros((m, m)), np.empty((m, m)), np.empty((5, m, m))
     M[n, n + 1] = 1.0
     for s in range(N):
@@ -189,6 +203,8 @@ def _free_step_stack(A, B_w, h, out, outputs, C):
             for j in range(n):
                 M[i, j] = A[s, i, j] * h
             M[i, n] = B_w[s, i] * h
+            if held:
+                M[i, n + 2] = B_d[s, i] * h
         _expm_into(M, E, work, C)
         for j in range(n):
             for o in range(n):
@@ -196,6 +212,8 @@ def _free_step_stack(A, B_w, h, out, outputs, C):
         for o in range(n):
             out[s, n, o] = E[o, n] - E[o, n + 1]
             out[s, n + 1, o] = E[o, n + 1]
+            if held:
+                out[s, n + 2, o] = E[o, n + 2]
         for j in range(n + 1):
             for r in range(outputs.shape[2]):
                 out[s, j, n + r] = outputs[s, j, r]
@@ -210,28 +228,3 @@ def _norm1(X):
             col += abs(X[i, j])
         norm = max(norm, col)
     return norm
-
-
-def discretize(A, B_w, B_d, h):
-    """Step matrices of ``x' = A x + B_w w + B_d d`` over ``h`` (module notes).
-
-    Parameters
-    ----------
-    A : ndarray, (N, n, n)
-    B_w, B_d : ndarray, (N, n)
-    h : float
-
-    Returns
-    -------
-    Phi : ndarray, (N, n, n)
-    G0, G1, G_d : ndarray, (N, n)
-    """
-    N, n = A.shape[:2]
-    M = np.zeros((N, n + 3, n + 3))
-    M[:, :n, :n] = A * h
-    M[:, :n, n] = B_w * h
-    M[:, n, n + 1] = 1.0
-    M[:, :n, n + 2] = B_d * h
-    E = expm_batch(M)
-    P0, P1 = E[:, :n, n], E[:, :n, n + 1]
-    return E[:, :n, :n], P0 - P1, P1, E[:, :n, n + 2]

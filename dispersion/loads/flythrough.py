@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dispersion.errors import ModelError
-from dispersion.loads.discretize import discretize, free_step_matrices
+from dispersion.loads.discretize import step_matrices
 from dispersion.loads.kernel import (
     ALPHA, ALPHA_PITCH, ALPHA_YAW, HISTORY_COLUMNS, HISTORY_STATIONS, QA, QA_PITCH, QA_YAW, SUBSTEPS, XI, XI_PITCH,
     XI_YAW, fly_segment, padded_width,
@@ -357,7 +357,7 @@ def _step_matrix(sysm, rows, h, out=None):
     shape = (N, n + 2, padded_width(n + len(rows)))
     Mt = out if out is not None and out.shape == shape else np.zeros(shape)
     outputs = np.stack([np.column_stack(sysm.outputs[r]) for r in rows], axis=2)      # [C, D_w] (N, n + 1, r)
-    free_step_matrices(sysm.A, sysm.B_w, h, Mt, outputs)         # the free loop: no engine-limit input
+    step_matrices(sysm.A, sysm.B_w, h, Mt, outputs=outputs)     # the free loop: no engine-limit input
     return Mt
 
 
@@ -382,12 +382,18 @@ class _LimitedSteps:
     def add(self, samples, modes):
         for mode in np.unique(modes):
             idx = samples[modes == mode]
-            (Phi0, *G0), (Phi1, *G1) = (discretize(*sysm.take(idx).limited(*self.MODES[mode]), self.h)
-                                        for sysm in self.systems)
-            G0, G1 = np.stack(G0, axis=1), np.stack(G1, axis=1)
-            more = (Phi0.transpose(0, 2, 1), (Phi1 - Phi0).transpose(0, 2, 1), G0, G1 - G0)
+            L0, L1 = (self._step_matrices(sysm.take(idx), mode) for sysm in self.systems)
+            n = L0.shape[2]
+            more = (L0[:, :n], L1[:, :n] - L0[:, :n], L0[:, n:], L1[:, n:] - L0[:, n:])
             self.slot[idx, mode] = self.pool[0].shape[0] + np.arange(idx.size)
             self.pool = tuple(np.concatenate(pair) for pair in zip(self.pool, more))
+
+    def _step_matrices(self, sysm, mode):
+        """Phi^T, then G0, G1 and G_d of the limited loop, (N, n + 3, n) (kernel notes)."""
+        A, B_w, b = sysm.limited(*self.MODES[mode])
+        out = np.empty((A.shape[0], A.shape[1] + 3, A.shape[1]))
+        step_matrices(A, B_w, self.h, out, b)
+        return out
 
 
 def _integrator_bound(ascent, p, sysm):

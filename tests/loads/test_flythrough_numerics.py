@@ -250,7 +250,8 @@ def test_vector_product_of_the_step_loop_matches_numpy():
 def test_blas_product_is_numpys_product_bit_for_bit():
     """discretize.blas_product, dgemm by address for the exponentials, is the product np.dot(a, b,
     out) computes, bit for bit (the same BLAS call), for square and rectangular shapes (rows and
-    columns the other way round would fail on these: the shapes do not commute)."""
+    columns the other way round would fail on these: the shapes do not commute); and numpy's @ to
+    1e-13 (it may order the sums otherwise: rounding is 1e-15 of these entries of order 1)."""
     import numba
 
     from dispersion.loads.discretize import blas_product
@@ -273,22 +274,34 @@ def test_blas_product_is_numpys_product_bit_for_bit():
         assert_allclose(C, A @ B, rtol=1e-13, atol=1e-13)
 
 
-def test_free_step_matrices_are_discretize_transposed():
-    """The kernel's step matrices, built per sample in one compiled pass, hold Phi^T, G0 and G1 of
-    the stacked discretisation bit for bit (the same arithmetic: the engine-limit column of the
-    augmented matrix enters no other entry, and here is too small to change the scaling) and
-    leave the rest of the array alone."""
-    from dispersion.loads.discretize import discretize, free_step_matrices
+def test_step_matrices_are_van_loans_exponential():
+    """discretize.step_matrices, in the kernel's transposed layout, against scipy.linalg.expm of
+    the augmented matrix [[A h, B_w h, 0, B_d h], [0, 0, 1, 0], 0, 0] (module notes): Phi, G0 =
+    P0 - P1, G1 = P1 and G_d to 2e-13 of the largest entry (the batched exponential's agreement
+    with scipy, test above). Without the held input Phi, G0 and G1 are the same bit for bit (the
+    B_d column enters no other entry, and here is too small to change the scaling); the output
+    rows are copied as given, and the rest of the array is left alone."""
+    import scipy.linalg
+
+    from dispersion.loads.discretize import step_matrices
     rng = np.random.default_rng(11)
-    A = rng.standard_normal((9, 6, 6)) * 20.0
-    B_w, B_d = rng.standard_normal((9, 6)), rng.standard_normal((9, 6))
-    Phi, G0, G1, _ = discretize(A, B_w, B_d, 0.025)
-    out = np.full((9, 8, 24), 7.0)
-    free_step_matrices(A, B_w, 0.025, out)
-    assert_array_equal(out[:, :6, :6], Phi.transpose(0, 2, 1))
-    assert_array_equal(out[:, 6, :6], G0)
-    assert_array_equal(out[:, 7, :6], G1)
-    assert np.all(out[:, :, 6:] == 7.0)
+    N, n, h = 9, 6, 0.025
+    A = rng.standard_normal((N, n, n)) * 20.0
+    B_w, B_d = rng.standard_normal((N, n)), rng.standard_normal((N, n))
+    rows = rng.standard_normal((N, n + 1, 2))
+    held, free = np.full((N, n + 3, 24), 7.0), np.full((N, n + 2, 24), 7.0)
+    step_matrices(A, B_w, h, held, B_d, rows)
+    step_matrices(A, B_w, h, free)
+    for i in range(N):
+        M = np.zeros((n + 3, n + 3))
+        M[:n, :n], M[:n, n], M[n, n + 1], M[:n, n + 2] = A[i] * h, B_w[i] * h, 1.0, B_d[i] * h
+        E = scipy.linalg.expm(M)
+        ref = np.vstack([E[:n, :n].T, E[:n, n] - E[:n, n + 1], E[:n, n + 1], E[:n, n + 2]])
+        assert np.abs(held[i, :, :n] - ref).max() <= 2e-13 * np.abs(ref).max()
+    assert_array_equal(free[:, :, :n], held[:, :n + 2, :n])
+    assert_array_equal(held[:, :n + 1, n:n + 2], rows)
+    assert np.all(held[:, n + 1:, n:n + 2] == 7.0) and np.all(held[:, :, n + 2:] == 7.0)
+    assert np.all(free[:, :, n:] == 7.0)
 
 
 def test_vector_product_has_a_python_twin_without_the_compiler():

@@ -203,8 +203,8 @@ def _step_stack(A, B_w, B_d, h, out, outputs, C):
             for j in range(n):
                 M[i, j] = A[s, i, j] * h
             M[i, n] = B_w[s, i] * h
-            if held:
-                M[i, n + 2] = B_d[s, i] * h
+        for i in range(n if held else 0):
+            M[i, n + 2] = B_d[s, i] * h
         _expm_into(M, E, work, C)
         for j in range(n):
             for o in range(n):
@@ -212,8 +212,8 @@ def _step_stack(A, B_w, B_d, h, out, outputs, C):
         for o in range(n):
             out[s, n, o] = E[o, n] - E[o, n + 1]
             out[s, n + 1, o] = E[o, n + 1]
-            if held:
-                out[s, n + 2, o] = E[o, n + 2]
+        for o in range(n if held else 0):
+            out[s, n + 2, o] = E[o, n + 2]
         for j in range(n + 1):
             for r in range(outputs.shape[2]):
                 out[s, j, n + r] = outputs[s, j, r]

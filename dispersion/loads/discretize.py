@@ -24,11 +24,18 @@ the 2.7 the 1-norm asks for. Their correction for highly non-normal
 matrices of large norm (the ell term of their Algorithm 5.1, which adds
 squarings back) is not applied: a step's matrices have 1-norms of 3-9.
 (Balancing, as LAPACK's gebal, would bring the 1-norm down too, but costs
-more than it saves.) Each sample's exponential is
-computed on its own, compiled, its products by BLAS into arrays that stay in
-the first-level cache: its numbers never depend on the other samples in its
-batch. :func:`step_matrices` builds the augmented matrix and writes the
-blocks straight into the fly-through kernel's transposed layout.
+more than it saves.)
+
+The exponentials are computed :data:`LANES` samples side by side, one per
+lane of a vector (matrices (m, m, LANES), the lanes last): a product is
+then m^3 vector multiply-adds with no shuffling, which runs at two to three
+times BLAS's rate for these small matrices (:func:`lane_product`). Every
+lane does the same operations in the same order, and each lane's scaling
+and number of squarings are its own (a lane with fewer squarings than its
+neighbours keeps its result through theirs), so a sample's numbers never
+depend on the other samples in its batch. :func:`step_matrices` builds
+the augmented matrices and writes the blocks straight into the fly-through
+kernel's transposed layout.
 """
 import ctypes
 from math import factorial
@@ -38,7 +45,6 @@ import numpy as np
 from llvmlite import ir
 from numba.core import cgutils, types
 from numba.extending import intrinsic
-from numba.np.linalg import ensure_blas
 
 #: after scaling, alpha <= THETA = 1 (module notes), where the degree-16 remainder is at most 1.06/17! = 3e-15
 THETA = 1.0
@@ -47,43 +53,165 @@ COEFFICIENTS = np.array([1.0 / factorial(k) for k in range(17)])
 MAX_SQUARINGS = 64
 
 
-@intrinsic
-def _blas_product(typingctx, a_ptr, b_ptr, c_ptr, m, n, k):
-    """``C = A @ B`` for row-major (m, k) and (k, n) matrices at raw addresses, by BLAS dgemm.
+#: samples side by side in the exponentials, one per lane of an 8-double vector
+LANES = 8
 
-    The call ``np.dot(a, b, out)`` makes, with the same arguments (so the same numbers), without
-    the reference counting of its three arrays and its result: atomic operations that took a
-    tenth of an exponential's time.
+
+def _lane_vector(builder, ptr, offset):
+    """The LANES doubles at ``ptr + offset`` doubles, as one vector pointer."""
+    vec = ir.VectorType(ir.DoubleType(), LANES)
+    return builder.bitcast(builder.gep(ptr, [offset]), vec.as_pointer())
+
+
+def _lane_pointers(builder, args):
+    return [builder.inttoptr(a, ir.DoubleType().as_pointer()) for a in args]
+
+
+@intrinsic
+def _vector_lane_product(typingctx, a_ptr, b_ptr, c_ptr, m):
+    """``C = A @ B`` lane by lane for (m, m, LANES) matrices at raw addresses (module notes).
+
+    Blocks of 3 x 4 entries of C are summed in registers, each over k in order from 0, one
+    fused multiply-add a step (``llvm.fma``: correctly rounded, the same on every machine), so
+    every lane gets the same operations in the same order.
     """
-    sig = types.void(types.uintp, types.uintp, types.uintp, types.intp, types.intp, types.intp)
+    sig = types.void(types.uintp, types.uintp, types.uintp, types.intp)
+    rows, cols = 3, 4
 
     def codegen(context, builder, signature, args):
-        ensure_blas()
-        char, void_p, intp_t = ir.IntType(8), ir.IntType(8).as_pointer(), context.get_value_type(types.intp)
-        fnty = ir.FunctionType(ir.IntType(32), [char, char, char, intp_t, intp_t, intp_t, void_p, void_p, intp_t,
-                                                void_p, intp_t, void_p, void_p, intp_t])
-        fn = cgutils.get_or_insert_function(builder.module, fnty, "numba_xxgemm")
-        a, b, c = (builder.inttoptr(x, void_p) for x in args[:3])
-        m, n, k = args[3:]
-        slot = lambda v: builder.bitcast(cgutils.alloca_once_value(builder, ir.Constant(ir.DoubleType(), v)), void_p)
-        notrans = ir.Constant(char, ord("n"))
-        # row-major C = A B is column-major C^T = B^T A^T: numba's argument order for np.dot
-        res = builder.call(fn, (ir.Constant(char, ord("d")), notrans, notrans, n, m, k, slot(1.0), b, n, a, k,
-                                slot(0.0), c, n))
-        with builder.if_then(cgutils.is_not_null(builder, res), likely=False):
-            context.call_conv.return_user_exc(builder, RuntimeError, ("BLAS dgemm failed",))
+        vec = ir.VectorType(ir.DoubleType(), LANES)
+        a, b, c = _lane_pointers(builder, args[:3])
+        m = args[3]
+        const = lambda k: ir.Constant(m.type, k)
+        fma = cgutils.get_or_insert_function(builder.module, ir.FunctionType(vec, [vec] * 3), f"llvm.fma.v{LANES}f64")
+        at = lambda ptr, i, j: _lane_vector(builder, ptr, builder.mul(builder.add(builder.mul(i, m), j), const(LANES)))
+
+        def block(i0, j0, rb, cb):
+            acc = [[cgutils.alloca_once_value(builder, ir.Constant(vec, [0.0] * LANES)) for _ in range(cb)]
+                   for _ in range(rb)]
+            with cgutils.for_range(builder, m) as loop:
+                k = loop.index
+                av = [builder.load(at(a, builder.add(i0, const(r)), k), align=8) for r in range(rb)]
+                bv = [builder.load(at(b, k, builder.add(j0, const(q))), align=8) for q in range(cb)]
+                for r in range(rb):
+                    for q in range(cb):
+                        builder.store(builder.call(fma, [av[r], bv[q], builder.load(acc[r][q])]), acc[r][q])
+            for r in range(rb):
+                for q in range(cb):
+                    builder.store(builder.load(acc[r][q]), at(c, builder.add(i0, const(r)), builder.add(j0, const(q))),
+                                  align=8)
+
+        def columns(i0, rb):
+            whole = builder.sdiv(m, const(cols))
+            with cgutils.for_range(builder, whole) as jb:
+                block(i0, builder.mul(jb.index, const(cols)), rb, cols)
+            with cgutils.for_range(builder, builder.sub(m, builder.mul(whole, const(cols)))) as jr:
+                block(i0, builder.add(builder.mul(whole, const(cols)), jr.index), rb, 1)
+
+        whole = builder.sdiv(m, const(rows))
+        with cgutils.for_range(builder, whole) as ib:
+            columns(builder.mul(ib.index, const(rows)), rows)
+        with cgutils.for_range(builder, builder.sub(m, builder.mul(whole, const(rows)))) as ir_:
+            columns(builder.add(builder.mul(whole, const(rows)), ir_.index), 1)
         return context.get_dummy_value()
     return sig, codegen
 
 
-def _python_blas_product(a_ptr, b_ptr, c_ptr, m, n, k):
-    """:func:`_blas_product` in Python, for debugging with numba's compiler off."""
-    view = lambda ptr, shape: np.ctypeslib.as_array(ctypes.cast(int(ptr), ctypes.POINTER(ctypes.c_double)), shape)
-    np.dot(view(a_ptr, (m, k)), view(b_ptr, (k, n)), view(c_ptr, (m, n)))
+@intrinsic
+def _vector_lane_scale(typingctx, src_ptr, dst_ptr, count, factor_ptr):
+    """``dst[e] = src[e] * factor`` for the first ``count`` lane vectors; ``factor`` one per lane."""
+    sig = types.void(types.uintp, types.uintp, types.intp, types.uintp)
+
+    def codegen(context, builder, signature, args):
+        src, dst, factor = _lane_pointers(builder, (args[0], args[1], args[3]))
+        f = builder.load(_lane_vector(builder, factor, ir.Constant(args[2].type, 0)), align=8)
+        with cgutils.for_range(builder, args[2]) as loop:
+            off = builder.mul(loop.index, ir.Constant(args[2].type, LANES))
+            value = builder.fmul(builder.load(_lane_vector(builder, src, off), align=8), f)
+            builder.store(value, _lane_vector(builder, dst, off), align=8)
+        return context.get_dummy_value()
+    return sig, codegen
 
 
-#: a matrix product of the exponentials: BLAS without reference counts, or its Python twin with NUMBA_DISABLE_JIT=1
-blas_product = _python_blas_product if numba.config.DISABLE_JIT else _blas_product
+@intrinsic
+def _vector_lane_where(typingctx, src_ptr, dst_ptr, count, mask_ptr):
+    """``dst[e] = src[e]`` in the lanes where ``mask`` (one double per lane) is not 0, for ``count`` vectors."""
+    sig = types.void(types.uintp, types.uintp, types.intp, types.uintp)
+
+    def codegen(context, builder, signature, args):
+        src, dst, mask = _lane_pointers(builder, (args[0], args[1], args[3]))
+        zero = ir.Constant(ir.VectorType(ir.DoubleType(), LANES), [0.0] * LANES)
+        take = builder.fcmp_unordered("!=", builder.load(_lane_vector(builder, mask, ir.Constant(args[2].type, 0)),
+                                                         align=8), zero)
+        with cgutils.for_range(builder, args[2]) as loop:
+            off = builder.mul(loop.index, ir.Constant(args[2].type, LANES))
+            d = _lane_vector(builder, dst, off)
+            value = builder.select(take, builder.load(_lane_vector(builder, src, off), align=8), builder.load(d, align=8))
+            builder.store(value, d, align=8)
+        return context.get_dummy_value()
+    return sig, codegen
+
+
+@intrinsic
+def _vector_lane_norm1(typingctx, x_ptr, m, out_ptr):
+    """``out`` = the 1-norm (largest column sum of magnitudes) of each lane's (m, m) matrix."""
+    sig = types.void(types.uintp, types.intp, types.uintp)
+
+    def codegen(context, builder, signature, args):
+        vec = ir.VectorType(ir.DoubleType(), LANES)
+        x, out = _lane_pointers(builder, (args[0], args[2]))
+        m = args[1]
+        const = lambda k: ir.Constant(m.type, k)
+        fabs = cgutils.get_or_insert_function(builder.module, ir.FunctionType(vec, [vec]), f"llvm.fabs.v{LANES}f64")
+        zero = ir.Constant(vec, [0.0] * LANES)
+        norm = cgutils.alloca_once_value(builder, zero)
+        with cgutils.for_range(builder, m) as j:
+            col = cgutils.alloca_once_value(builder, zero)
+            with cgutils.for_range(builder, m) as i:
+                off = builder.mul(builder.add(builder.mul(i.index, m), j.index), const(LANES))
+                v = builder.call(fabs, [builder.load(_lane_vector(builder, x, off), align=8)])
+                builder.store(builder.fadd(builder.load(col), v), col)
+            c, nv = builder.load(col), builder.load(norm)
+            # the larger, and a NaN column wins (as the 1-norm of a NaN matrix is NaN)
+            keep = builder.fcmp_ordered(">=", nv, c)
+            builder.store(builder.select(keep, nv, c), norm)
+        builder.store(builder.load(norm), _lane_vector(builder, out, const(0)), align=8)
+        return context.get_dummy_value()
+    return sig, codegen
+
+
+def _lanes(ptr, vectors):
+    """The ``vectors`` lane vectors at a raw address, as a (vectors, LANES) array (the Python twins)."""
+    size = vectors * LANES
+    return np.ctypeslib.as_array(ctypes.cast(int(ptr), ctypes.POINTER(ctypes.c_double)), (size,)).reshape(vectors,
+                                                                                                          LANES)
+
+
+def _python_lane_product(a_ptr, b_ptr, c_ptr, m):
+    A, B = (_lanes(p, m * m).reshape(m, m, LANES) for p in (a_ptr, b_ptr))
+    _lanes(c_ptr, m * m)[:] = np.einsum("ikl,kjl->ijl", A, B).reshape(m * m, LANES)
+
+
+def _python_lane_scale(src_ptr, dst_ptr, count, factor_ptr):
+    _lanes(dst_ptr, count)[:] = _lanes(src_ptr, count) * _lanes(factor_ptr, 1)
+
+
+def _python_lane_where(src_ptr, dst_ptr, count, mask_ptr):
+    dst = _lanes(dst_ptr, count)
+    dst[:] = np.where(_lanes(mask_ptr, 1) != 0, _lanes(src_ptr, count), dst)
+
+
+def _python_lane_norm1(x_ptr, m, out_ptr):
+    _lanes(out_ptr, 1)[0] = np.abs(_lanes(x_ptr, m * m).reshape(m, m, LANES)).sum(axis=0).max(axis=0)
+
+
+# vector instructions, or their Python twins with NUMBA_DISABLE_JIT=1 (debugging)
+if numba.config.DISABLE_JIT:
+    lane_product, lane_scale, lane_where, lane_norm1 = (_python_lane_product, _python_lane_scale,
+                                                        _python_lane_where, _python_lane_norm1)
+else:
+    lane_product, lane_scale, lane_where, lane_norm1 = (_vector_lane_product, _vector_lane_scale,
+                                                        _vector_lane_where, _vector_lane_norm1)
 
 
 def expm_batch(M):
@@ -97,69 +225,106 @@ def expm_batch(M):
 @numba.njit(cache=True)
 def _expm_stack(M, out, C):
     N, m = M.shape[0], M.shape[1]
-    work = np.empty((5, m, m))
-    for n in range(N):
-        _expm_into(M[n], out[n], work, C)
+    X, E, work, scratch = np.zeros((m, m, LANES)), np.empty((m, m, LANES)), np.empty((5, m, m, LANES)), \
+        np.empty((8, LANES))
+    for first in range(0, N, LANES):
+        lanes = min(LANES, N - first)
+        for i in range(m):
+            for j in range(m):
+                for lane in range(lanes):
+                    X[i, j, lane] = M[first + lane, i, j]
+                for lane in range(lanes, LANES):
+                    X[i, j, lane] = 0.0
+        _expm_lanes(X, E, work, C, scratch)
+        for lane in range(lanes):
+            for i in range(m):
+                for j in range(m):
+                    out[first + lane, i, j] = E[i, j, lane]
 
 
 @numba.njit(cache=True)
-def _expm_into(M, E, work, C):
-    """``E = expm(M)`` for one (m, m) matrix (module notes); ``work`` (5, m, m) is scratch."""
+def _scaling(norm, squarings, factor):
+    """Per lane: squarings to bring the 1-norm to THETA, and the factor 2^-squarings."""
+    for lane in range(LANES):
+        v, s = norm[lane], 0
+        while v > THETA and s < MAX_SQUARINGS:
+            v /= 2.0
+            s += 1
+        squarings[lane], factor[lane] = s, 2.0 ** -s
+
+
+@numba.njit(cache=True)
+def _expm_lanes(M, E, work, C, scratch):
+    """``E = expm(M)`` for the LANES (m, m) matrices of ``M`` (m, m, LANES) (module notes).
+
+    ``work`` (5, m, m, LANES) and ``scratch`` (8, LANES) are scratch.
+    """
     m = M.shape[0]
     mm = m * m
+    size = mm * LANES
     X, X2, X3, X4, T = work[0], work[1], work[2], work[3], work[4]
-    # the elementwise work on flat views, loops the compiler vectorises
-    Mf, Xf, X2f, X3f, X4f = M.reshape(mm), X.reshape(mm), X2.reshape(mm), X3.reshape(mm), X4.reshape(mm)
-    Ef, Tf = E.reshape(mm), T.reshape(mm)
-    # the products by address (:func:`blas_product`)
-    pX, pX2, pX3, pX4, pT, pE = X.ctypes.data, X2.ctypes.data, X3.ctypes.data, X4.ctypes.data, T.ctypes.data, \
-        E.ctypes.data
-    norm = _norm1(M)
+    # the lane-uniform elementwise work on flat views, loops the compiler vectorises
+    Xf, X2f, X3f, X4f = X.reshape(size), X2.reshape(size), X3.reshape(size), X4.reshape(size)
+    Ef, Tf = E.reshape(size), T.reshape(size)
+    pM, pX, pX2, pX3, pX4, pT, pE = M.ctypes.data, X.ctypes.data, X2.ctypes.data, X3.ctypes.data, X4.ctypes.data, \
+        T.ctypes.data, E.ctypes.data
+    norm, n3, n4, factor, mask = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4]
+    pnorm, pn3, pn4, pfactor, pmask = norm.ctypes.data, n3.ctypes.data, n4.ctypes.data, factor.ctypes.data, \
+        mask.ctypes.data
+    squarings = np.empty(LANES, np.int64)
     # scale by the 1-norm first (the powers cannot overflow), then undo as much of it as
     # alpha allows: a power of two, so the powers rescale exactly
-    squarings = 0
-    while norm > THETA and squarings < MAX_SQUARINGS:
-        norm /= 2.0
-        squarings += 1
-    f = 2.0 ** -squarings
-    for k in range(mm):
-        Xf[k] = Mf[k] * f
-    blas_product(pX, pX, pX2, m, m, m)           # into preallocated arrays: no allocation per product
-    blas_product(pX2, pX, pX3, m, m, m)
-    blas_product(pX2, pX2, pX4, m, m, m)
-    alpha = max(_norm1(X3) ** (1 / 3), _norm1(X4) ** 0.25)
-    back = 0
-    while back < squarings and 2.0 * alpha <= THETA:
-        alpha *= 2.0
-        back += 1
-    if back:
-        squarings -= back
-        g = 2.0 ** back
-        g2 = g * g
-        g3, g4 = g2 * g, g2 * g2
-        for k in range(mm):
-            Xf[k] *= g
-            X2f[k] *= g2
-            X3f[k] *= g3
-            X4f[k] *= g4
+    lane_norm1(pM, m, pnorm)
+    _scaling(norm, squarings, factor)
+    lane_scale(pM, pX, mm, pfactor)
+    lane_product(pX, pX, pX2, m)
+    lane_product(pX2, pX, pX3, m)
+    lane_product(pX2, pX2, pX4, m)
+    lane_norm1(pX3, m, pn3)
+    lane_norm1(pX4, m, pn4)
+    backed = False
+    for lane in range(LANES):
+        alpha, back = max(n3[lane] ** (1 / 3), n4[lane] ** 0.25), 0
+        while back < squarings[lane] and 2.0 * alpha <= THETA:
+            alpha *= 2.0
+            back += 1
+        squarings[lane] -= back
+        factor[lane] = 2.0 ** back
+        backed = backed or back > 0
+    if backed:
+        g, g2, g3, g4 = factor, scratch[5], scratch[6], scratch[7]
+        for lane in range(LANES):
+            g2[lane] = g[lane] * g[lane]
+            g3[lane], g4[lane] = g2[lane] * g[lane], g2[lane] * g2[lane]
+        lane_scale(pX, pX, mm, pfactor)
+        lane_scale(pX2, pX2, mm, g2.ctypes.data)
+        lane_scale(pX3, pX3, mm, g3.ctypes.data)
+        lane_scale(pX4, pX4, mm, g4.ctypes.data)
     # Paterson-Stockmeyer: E = c16 X^4 + chunk_3, then E = X^4 E + chunk_j for j = 2, 1, 0, with
     # chunk_j = c_4j I + c_4j+1 X + c_4j+2 X^2 + c_4j+3 X^3
     c1, c2, c3, c4 = C[13], C[14], C[15], C[16]
-    for k in range(mm):
+    for k in range(size):
         Ef[k] = c4 * X4f[k] + c1 * Xf[k] + c2 * X2f[k] + c3 * X3f[k]
-    for i in range(m):
-        E[i, i] += C[12]
+    _add_to_diagonal(E, C[12])
     for c in (8, 4, 0):
-        blas_product(pX4, pE, pT, m, m, m)
+        lane_product(pX4, pE, pT, m)
         c1, c2, c3 = C[c + 1], C[c + 2], C[c + 3]
-        for k in range(mm):
+        for k in range(size):
             Ef[k] = Tf[k] + c1 * Xf[k] + c2 * X2f[k] + c3 * X3f[k]
-        for i in range(m):
-            E[i, i] += C[c]
-    for _ in range(squarings):
-        blas_product(pE, pE, pT, m, m, m)
-        for k in range(mm):
-            Ef[k] = Tf[k]
+        _add_to_diagonal(E, C[c])
+    # each lane squares as often as its own scaling asks; the others keep their result
+    for k in range(squarings.max()):
+        lane_product(pE, pE, pT, m)
+        for lane in range(LANES):
+            mask[lane] = 1.0 if k < squarings[lane] else 0.0
+        lane_where(pT, pE, mm, pmask)
+
+
+@numba.njit(cache=True)
+def _add_to_diagonal(E, c):
+    for i in range(E.shape[0]):
+        for lane in range(LANES):
+            E[i, i, lane] += c
 
 
 def step_matrices(A, B_w, h, out, B_d=None, outputs=None):
@@ -196,35 +361,30 @@ def _step_stack(A, B_w, B_d, h, out, outputs, C):
     N, n = A.shape[0], A.shape[1]
     held = B_d.shape[1] > 0
     m = n + 3 if held else n + 2
-    M, E, work = np.zeros((m, m)), np.empty((m, m)), np.empty((5, m, m))
-    M[n, n + 1] = 1.0
-    for s in range(N):
-        for i in range(n):
+    M, E = np.zeros((m, m, LANES)), np.empty((m, m, LANES))
+    work, scratch = np.empty((5, m, m, LANES)), np.empty((8, LANES))
+    for first in range(0, N, LANES):
+        lanes = min(LANES, N - first)
+        for lane in range(LANES):             # a lane past the last sample: the zero matrix's exponential
+            s, on = first + lane, lane < lanes
+            for i in range(n):
+                for j in range(n):
+                    M[i, j, lane] = A[s, i, j] * h if on else 0.0
+                M[i, n, lane] = B_w[s, i] * h if on else 0.0
+            for i in range(n if held else 0):
+                M[i, n + 2, lane] = B_d[s, i] * h if on else 0.0
+            M[n, n + 1, lane] = 1.0
+        _expm_lanes(M, E, work, C, scratch)
+        for lane in range(lanes):
+            s = first + lane
             for j in range(n):
-                M[i, j] = A[s, i, j] * h
-            M[i, n] = B_w[s, i] * h
-        for i in range(n if held else 0):
-            M[i, n + 2] = B_d[s, i] * h
-        _expm_into(M, E, work, C)
-        for j in range(n):
+                for o in range(n):
+                    out[s, j, o] = E[o, j, lane]
             for o in range(n):
-                out[s, j, o] = E[o, j]
-        for o in range(n):
-            out[s, n, o] = E[o, n] - E[o, n + 1]
-            out[s, n + 1, o] = E[o, n + 1]
-        for o in range(n if held else 0):
-            out[s, n + 2, o] = E[o, n + 2]
-        for j in range(n + 1):
-            for r in range(outputs.shape[2]):
-                out[s, j, n + r] = outputs[s, j, r]
-
-
-@numba.njit(cache=True)
-def _norm1(X):
-    norm = 0.0
-    for j in range(X.shape[1]):
-        col = 0.0
-        for i in range(X.shape[0]):
-            col += abs(X[i, j])
-        norm = max(norm, col)
-    return norm
+                out[s, n, o] = E[o, n, lane] - E[o, n + 1, lane]
+                out[s, n + 1, o] = E[o, n + 1, lane]
+            for o in range(n if held else 0):
+                out[s, n + 2, o] = E[o, n + 2, lane]
+            for j in range(n + 1):
+                for r in range(outputs.shape[2]):
+                    out[s, j, n + r] = outputs[s, j, r]

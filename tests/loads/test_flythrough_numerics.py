@@ -133,7 +133,9 @@ def test_batched_exponential_matches_scipy_expm():
     """Degree-16 Taylor with per-sample scaling and squaring against scipy.linalg.expm (Pade 13):
     agreement to 2e-13 of the largest entry for 1-norms from 0.01 to 150 (a step's ||A h|| is below
     10; the differences are rounding, of either method, growing with the squarings), and
-    per-sample results that do not depend on the batch."""
+    per-sample results that do not depend on the batch: the exponentials are computed eight side
+    by side, and neighbours whose norms differ by up to 3.5x, so whose squarings differ, give
+    the same numbers alone, in pairs or at another lane."""
     import scipy.linalg
 
     from dispersion.loads.discretize import expm_batch
@@ -144,6 +146,8 @@ def test_batched_exponential_matches_scipy_expm():
         ref = scipy.linalg.expm(m)
         assert np.abs(e - ref).max() <= 2e-13 * np.abs(ref).max()
     assert_array_equal(expm_batch(M[7:9]), E[7:9])
+    for i in (0, 7, 30, 59):
+        assert_array_equal(expm_batch(M[i:i + 1])[0], E[i])
 
 
 def test_dispersed_arm_acts_through_the_moment_coefficient(full_constant):
@@ -247,31 +251,32 @@ def test_vector_product_of_the_step_loop_matches_numpy():
         assert np.all(np.isnan(Y[:, done:]))
 
 
-def test_blas_product_is_numpys_product_bit_for_bit():
-    """discretize.blas_product, dgemm by address for the exponentials, is the product np.dot(a, b,
-    out) computes, bit for bit (the same BLAS call), for square and rectangular shapes (rows and
-    columns the other way round would fail on these: the shapes do not commute); and numpy's @ to
-    1e-13 (it may order the sums otherwise: rounding is 1e-15 of these entries of order 1)."""
+def test_lane_product_of_the_exponentials_matches_numpy():
+    """discretize.lane_product, eight matrix products side by side (one per vector lane), against
+    numpy's for every lane, for sizes that exercise each of its blocks and remainders (3 x 4
+    blocks of entries; 17 is a step's augmented matrix): the same sums in another order, each
+    multiply-add fused, so agreement to rounding, 1e-15 of the terms' size per inner index; and
+    each lane's product depends on that lane alone (lanes swapped, products swapped, bit for bit)."""
     import numba
 
-    from dispersion.loads.discretize import blas_product
+    from dispersion.loads.discretize import LANES, lane_product
 
     @numba.njit
     def product(A, B, C):
-        blas_product(A.ctypes.data, B.ctypes.data, C.ctypes.data, A.shape[0], B.shape[1], A.shape[1])
-
-    @numba.njit
-    def numpy_product(A, B, C):
-        np.dot(A, B, C)
+        lane_product(A.ctypes.data, B.ctypes.data, C.ctypes.data, A.shape[0])
 
     rng = np.random.default_rng(3)
-    for m, k, n in ((17, 17, 17), (3, 5, 2), (6, 4, 9)):
-        A, B = rng.standard_normal((m, k)), rng.standard_normal((k, n))
-        C, D = np.full((m, n), np.nan), np.full((m, n), np.nan)
+    for m in (1, 2, 5, 17, 19):
+        A, B = rng.standard_normal((m, m, LANES)), rng.standard_normal((m, m, LANES))
+        C = np.full((m, m, LANES), np.nan)
         product(A, B, C)
-        numpy_product(A, B, D)
-        assert_array_equal(C, D)
-        assert_allclose(C, A @ B, rtol=1e-13, atol=1e-13)
+        for lane in range(LANES):
+            a, b = A[:, :, lane], B[:, :, lane]
+            assert np.all(np.abs(C[:, :, lane] - a @ b) <= 1e-15 * m * (np.abs(a) @ np.abs(b)))
+        order = rng.permutation(LANES)
+        D = np.empty_like(C)
+        product(np.ascontiguousarray(A[:, :, order]), np.ascontiguousarray(B[:, :, order]), D)
+        assert_array_equal(D, C[:, :, order])
 
 
 def test_step_matrices_are_van_loans_exponential():
@@ -308,7 +313,7 @@ def test_vector_product_has_a_python_twin_without_the_compiler():
     """With NUMBA_DISABLE_JIT=1 (debugging) the kernel runs as Python, and matvec2 with it: its
     Python twin gives numpy's product of the same raw pointers (to rounding: numpy's own product,
     a matrix-vector call where the reference is a matrix-matrix one); so does the exponentials'
-    BLAS product (an exponential against scipy's, to the 1e-13 both are well within)."""
+    lane product (an exponential against scipy's, to the 1e-13 both are well within)."""
     import os
     import subprocess
     import sys
@@ -320,12 +325,14 @@ X, Y = np.ones((2, 17)) * [[1.0], [-2.0]], np.zeros((2, M.shape[1]))
 matvec2(M.ctypes.data, X.ctypes.data, X.ctypes.data + 136, Y.ctypes.data, Y.ctypes.data + 8 * M.shape[1], 17, 2, M.shape[1])
 assert np.allclose(Y, X @ M, rtol=1e-14, atol=0), (Y, X @ M)
 import scipy.linalg
-from dispersion.loads.discretize import blas_product, expm_batch
-P, Q, R = np.arange(6.0).reshape(2, 3), np.arange(12.0).reshape(3, 4) - 5, np.empty((2, 4))
-blas_product(P.ctypes.data, Q.ctypes.data, R.ctypes.data, 2, 4, 3)
-assert np.array_equal(R, P @ Q)
-A = np.arange(16.0).reshape(1, 4, 4) / 20
-assert np.allclose(expm_batch(A)[0], scipy.linalg.expm(A[0]), rtol=1e-13, atol=0)
+from dispersion.loads.discretize import LANES, expm_batch, lane_product
+P, Q = (np.arange(4 * 4 * LANES, dtype=float).reshape(4, 4, LANES) / 100 - c for c in (0.3, 0.7))
+R = np.empty_like(P)
+lane_product(P.ctypes.data, Q.ctypes.data, R.ctypes.data, 4)
+assert np.allclose(R, np.einsum("ikl,kjl->ijl", P, Q), rtol=1e-14, atol=0)
+A = np.arange(16.0).reshape(1, 4, 4) / 20 * [[[1.0]], [[0.4]]]      # 1-norms 1.8 and 0.72: squared, and not
+for a, e in zip(A, expm_batch(A)):
+    assert np.abs(e - scipy.linalg.expm(a)).max() <= 2e-13 * np.abs(e).max()
 print("ok")
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

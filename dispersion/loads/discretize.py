@@ -117,39 +117,35 @@ def _vector_lane_product(typingctx, a_ptr, b_ptr, c_ptr, m):
     return sig, codegen
 
 
-@intrinsic
-def _vector_lane_scale(typingctx, src_ptr, dst_ptr, count, factor_ptr):
-    """``dst[e] = src[e] * factor`` for the first ``count`` lane vectors; ``factor`` one per lane."""
-    sig = types.void(types.uintp, types.uintp, types.intp, types.uintp)
+def _lane_elementwise(name, doc, combine):
+    """An intrinsic ``(src, dst, count, per_lane)``: ``dst[e] = combine(src[e], dst[e], per_lane)``
+    for the first ``count`` lane vectors, ``per_lane`` one double per lane."""
+    def build(typingctx, src_ptr, dst_ptr, count, lane_ptr):
+        sig = types.void(types.uintp, types.uintp, types.intp, types.uintp)
 
-    def codegen(context, builder, signature, args):
-        src, dst, factor = _lane_pointers(builder, (args[0], args[1], args[3]))
-        f = builder.load(_lane_vector(builder, factor, ir.Constant(args[2].type, 0)), align=8)
-        with cgutils.for_range(builder, args[2]) as loop:
-            off = builder.mul(loop.index, ir.Constant(args[2].type, LANES))
-            value = builder.fmul(builder.load(_lane_vector(builder, src, off), align=8), f)
-            builder.store(value, _lane_vector(builder, dst, off), align=8)
-        return context.get_dummy_value()
-    return sig, codegen
+        def codegen(context, builder, signature, args):
+            src, dst, lane = _lane_pointers(builder, (args[0], args[1], args[3]))
+            per_lane = builder.load(_lane_vector(builder, lane, ir.Constant(args[2].type, 0)), align=8)
+            with cgutils.for_range(builder, args[2]) as loop:
+                off = builder.mul(loop.index, ir.Constant(args[2].type, LANES))
+                d = _lane_vector(builder, dst, off)
+                value = combine(builder, builder.load(_lane_vector(builder, src, off), align=8),
+                                builder.load(d, align=8), per_lane)
+                builder.store(value, d, align=8)
+            return context.get_dummy_value()
+        return sig, codegen
+    build.__name__ = build.__qualname__ = name
+    build.__doc__ = doc
+    return intrinsic(build)
 
 
-@intrinsic
-def _vector_lane_where(typingctx, src_ptr, dst_ptr, count, mask_ptr):
-    """``dst[e] = src[e]`` in the lanes where ``mask`` (one double per lane) is not 0, for ``count`` vectors."""
-    sig = types.void(types.uintp, types.uintp, types.intp, types.uintp)
-
-    def codegen(context, builder, signature, args):
-        src, dst, mask = _lane_pointers(builder, (args[0], args[1], args[3]))
-        zero = ir.Constant(ir.VectorType(ir.DoubleType(), LANES), [0.0] * LANES)
-        take = builder.fcmp_unordered("!=", builder.load(_lane_vector(builder, mask, ir.Constant(args[2].type, 0)),
-                                                         align=8), zero)
-        with cgutils.for_range(builder, args[2]) as loop:
-            off = builder.mul(loop.index, ir.Constant(args[2].type, LANES))
-            d = _lane_vector(builder, dst, off)
-            value = builder.select(take, builder.load(_lane_vector(builder, src, off), align=8), builder.load(d, align=8))
-            builder.store(value, d, align=8)
-        return context.get_dummy_value()
-    return sig, codegen
+_ZERO = ir.Constant(ir.VectorType(ir.DoubleType(), LANES), [0.0] * LANES)
+_vector_lane_scale = _lane_elementwise(
+    "_vector_lane_scale", "``dst[e] = src[e] * factor``, a factor per lane.",
+    lambda builder, src, dst, factor: builder.fmul(src, factor))
+_vector_lane_where = _lane_elementwise(
+    "_vector_lane_where", "``dst[e] = src[e]`` in the lanes where ``mask`` is not 0.",
+    lambda builder, src, dst, mask: builder.select(builder.fcmp_unordered("!=", mask, _ZERO), src, dst))
 
 
 @intrinsic
@@ -163,10 +159,9 @@ def _vector_lane_norm1(typingctx, x_ptr, m, out_ptr):
         m = args[1]
         const = lambda k: ir.Constant(m.type, k)
         fabs = cgutils.get_or_insert_function(builder.module, ir.FunctionType(vec, [vec]), f"llvm.fabs.v{LANES}f64")
-        zero = ir.Constant(vec, [0.0] * LANES)
-        norm = cgutils.alloca_once_value(builder, zero)
+        norm = cgutils.alloca_once_value(builder, _ZERO)
         with cgutils.for_range(builder, m) as j:
-            col = cgutils.alloca_once_value(builder, zero)
+            col = cgutils.alloca_once_value(builder, _ZERO)
             with cgutils.for_range(builder, m) as i:
                 off = builder.mul(builder.add(builder.mul(i.index, m), j.index), const(LANES))
                 v = builder.call(fabs, [builder.load(_lane_vector(builder, x, off), align=8)])

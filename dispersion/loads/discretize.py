@@ -167,7 +167,7 @@ def _vector_lane_norm1(typingctx, x_ptr, m, out_ptr):
                 v = builder.call(fabs, [builder.load(_lane_vector(builder, x, off), align=8)])
                 builder.store(builder.fadd(builder.load(col), v), col)
             c, nv = builder.load(col), builder.load(norm)
-            # the larger, and a NaN column wins (as the 1-norm of a NaN matrix is NaN)
+            # the larger (a NaN entry needs no care here: it makes the exponential NaN whatever the scaling)
             keep = builder.fcmp_ordered(">=", nv, c)
             builder.store(builder.select(keep, nv, c), norm)
         builder.store(builder.load(norm), _lane_vector(builder, out, const(0)), align=8)

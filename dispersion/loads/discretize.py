@@ -222,6 +222,7 @@ def _expm_stack(M, out, C):
     N, m = M.shape[0], M.shape[1]
     X, E, work, scratch = np.zeros((m, m, LANES)), np.empty((m, m, LANES)), np.empty((5, m, m, LANES)), \
         np.empty((8, LANES))
+    squarings = np.empty(LANES, np.int64)
     for first in range(0, N, LANES):
         lanes = min(LANES, N - first)
         for i in range(m):
@@ -230,7 +231,7 @@ def _expm_stack(M, out, C):
                     X[i, j, lane] = M[first + lane, i, j]
                 for lane in range(lanes, LANES):
                     X[i, j, lane] = 0.0
-        _expm_lanes(X, E, work, C, scratch)
+        _expm_lanes(X, E, work, C, scratch, squarings)
         for lane in range(lanes):
             for i in range(m):
                 for j in range(m):
@@ -249,10 +250,11 @@ def _scaling(norm, squarings, factor):
 
 
 @numba.njit(cache=True)
-def _expm_lanes(M, E, work, C, scratch):
+def _expm_lanes(M, E, work, C, scratch, squarings):
     """``E = expm(M)`` for the LANES (m, m) matrices of ``M`` (m, m, LANES) (module notes).
 
-    ``work`` (5, m, m, LANES) and ``scratch`` (8, LANES) are scratch.
+    ``work`` (5, m, m, LANES), ``scratch`` (8, LANES) and ``squarings`` (LANES,) int are scratch,
+    allocated once by the caller for all its groups of lanes.
     """
     m = M.shape[0]
     mm = m * m
@@ -266,7 +268,6 @@ def _expm_lanes(M, E, work, C, scratch):
     norm, n3, n4, factor, mask = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4]
     pnorm, pn3, pn4, pfactor, pmask = norm.ctypes.data, n3.ctypes.data, n4.ctypes.data, factor.ctypes.data, \
         mask.ctypes.data
-    squarings = np.empty(LANES, np.int64)
     # scale by the 1-norm first (the powers cannot overflow), then undo as much of it as
     # alpha allows: a power of two, so the powers rescale exactly
     lane_norm1(pM, m, pnorm)
@@ -326,10 +327,10 @@ def step_matrices(A, B_w, h, out, B_d=None, outputs=None):
     """Step matrices of ``x' = A x + B_w w (+ B_d d)`` over ``h`` (module notes), written transposed into ``out``.
 
     Row ``j < n`` of ``out[i]`` is column ``j`` of Phi, then rows G0, G1 and, with ``B_d``, G_d,
-    in columns ``:n``: the fly-through kernel's layout (:mod:`dispersion.loads.kernel`), built per
-    sample with its augmented matrix in the first-level cache. ``outputs`` (N, n + 1, r), the
-    coefficients of r output rows ``C x + D_w w``, go to ``out[:, :n + 1, n:n + r]`` in the same
-    pass, while a sample's rows are in the cache; the rest of ``out`` is left as it is. Without
+    in columns ``:n``: the fly-through kernel's layout (:mod:`dispersion.loads.kernel`), built
+    LANES samples at a time (module notes). ``outputs`` (N, n + 1, r), the coefficients of r
+    output rows ``C x + D_w w``, go to ``out[:, :n + 1, n:n + r]`` in the same pass, while a
+    sample's rows are in the cache; the rest of ``out`` is left as it is. Without
     ``B_d`` the augmented matrix is one smaller; Phi, G0 and G1 are the same bit for bit unless
     ``B_d h`` is large enough to change the scaling.
 
@@ -357,7 +358,7 @@ def _step_stack(A, B_w, B_d, h, out, outputs, C):
     held = B_d.shape[1] > 0
     m = n + 3 if held else n + 2
     M, E = np.zeros((m, m, LANES)), np.empty((m, m, LANES))
-    work, scratch = np.empty((5, m, m, LANES)), np.empty((8, LANES))
+    work, scratch, squarings = np.empty((5, m, m, LANES)), np.empty((8, LANES)), np.empty(LANES, np.int64)
     for first in range(0, N, LANES):
         lanes = min(LANES, N - first)
         for lane in range(LANES):             # a lane past the last sample: the zero matrix's exponential
@@ -369,7 +370,7 @@ def _step_stack(A, B_w, B_d, h, out, outputs, C):
             for i in range(n if held else 0):
                 M[i, n + 2, lane] = B_d[s, i] * h if on else 0.0
             M[n, n + 1, lane] = 1.0
-        _expm_lanes(M, E, work, C, scratch)
+        _expm_lanes(M, E, work, C, scratch, squarings)
         for lane in range(lanes):
             s = first + lane
             for j in range(n):

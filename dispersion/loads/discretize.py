@@ -326,35 +326,40 @@ def _add_to_diagonal(E, c):
 def step_matrices(A, B_w, h, out, B_d=None, outputs=None):
     """Step matrices of ``x' = A x + B_w w (+ B_d d)`` over ``h`` (module notes), written transposed into ``out``.
 
-    Row ``j < n`` of ``out[i]`` is column ``j`` of Phi, then rows G0, G1 and, with ``B_d``, G_d,
-    in columns ``:n``: the fly-through kernel's layout (:mod:`dispersion.loads.kernel`), built
-    LANES samples at a time (module notes). ``outputs`` (N, n + 1, r), the coefficients of r
-    output rows ``C x + D_w w``, go to ``out[:, :n + 1, n:n + r]`` in the same pass, while a
-    sample's rows are in the cache; the rest of ``out`` is left as it is. Without
-    ``B_d`` the augmented matrix is one smaller; Phi, G0 and G1 are the same bit for bit unless
-    ``B_d h`` is large enough to change the scaling.
+    Row ``j < n`` of sample ``i``'s matrix is column ``j`` of Phi, then rows G0, G1 and, with
+    ``B_d``, G_d, in columns ``:n``: the fly-through kernel's layout (:mod:`dispersion.loads.kernel`),
+    built LANES samples at a time (module notes). ``outputs`` (N, n + 1, r), the coefficients of r
+    output rows ``C x + D_w w``, go to columns ``n:n + r`` of rows ``:n + 1`` in the same pass, while a
+    sample's rows are in the cache; the rest of ``out`` is left as it is. Without ``B_d`` the
+    augmented matrix is one smaller; Phi, G0 and G1 are the same bit for bit unless ``B_d h`` is
+    large enough to change the scaling.
 
     Parameters
     ----------
     A : ndarray, (N, n, n)
     B_w : ndarray, (N, n)
     h : float
-    out : ndarray, (N, >= n + 3 with ``B_d``, else n + 2; >= n + r)
+    out : ndarray, (N, R, P), or (ceil(N / LANES), R, P, LANES): sample ``i`` at ``out[i]``, or, side
+        by side as the kernel's lanes take them, at ``out[i // LANES, ..., i % LANES]``; R >= n + 3
+        with ``B_d``, else n + 2; P >= n + r
     B_d : ndarray, (N, n), optional
     outputs : ndarray, (N, n + 1, r), optional
     """
     N, n = np.shape(B_w)
     B_d = np.zeros((N, 0)) if B_d is None else np.ascontiguousarray(B_d, dtype=float)
     outputs = np.zeros((N, n + 1, 0)) if outputs is None else np.ascontiguousarray(outputs, dtype=float)
-    if out.shape[0] != N or out.shape[1] < n + 2 + (B_d.shape[1] > 0) or out.shape[2] < n + outputs.shape[2]:
+    blocked = out if out.ndim == 4 else out[..., None]
+    L = blocked.shape[3]
+    if L not in (1, LANES) or blocked.shape[0] != -(-N // L) or blocked.shape[1] < n + 2 + (B_d.shape[1] > 0) \
+            or blocked.shape[2] < n + outputs.shape[2]:
         raise ValueError(f"step_matrices: out has shape {out.shape}, too small for {N} samples of {n} states")
-    _step_stack(np.ascontiguousarray(A, dtype=float), np.ascontiguousarray(B_w, dtype=float), B_d, float(h), out,
+    _step_stack(np.ascontiguousarray(A, dtype=float), np.ascontiguousarray(B_w, dtype=float), B_d, float(h), blocked,
                 outputs, COEFFICIENTS)
 
 
 @numba.njit(cache=True)
 def _step_stack(A, B_w, B_d, h, out, outputs, C):
-    N, n = A.shape[0], A.shape[1]
+    N, n, L = A.shape[0], A.shape[1], out.shape[3]
     held = B_d.shape[1] > 0
     m = n + 3 if held else n + 2
     M, E = np.zeros((m, m, LANES)), np.empty((m, m, LANES))
@@ -373,14 +378,15 @@ def _step_stack(A, B_w, B_d, h, out, outputs, C):
         _expm_lanes(M, E, work, C, scratch, squarings)
         for lane in range(lanes):
             s = first + lane
+            b, ln = s // L, s % L
             for j in range(n):
                 for o in range(n):
-                    out[s, j, o] = E[o, j, lane]
+                    out[b, j, o, ln] = E[o, j, lane]
             for o in range(n):
-                out[s, n, o] = E[o, n, lane] - E[o, n + 1, lane]
-                out[s, n + 1, o] = E[o, n + 1, lane]
+                out[b, n, o, ln] = E[o, n, lane] - E[o, n + 1, lane]
+                out[b, n + 1, o, ln] = E[o, n + 1, lane]
             for o in range(n if held else 0):
-                out[s, n + 2, o] = E[o, n + 2, lane]
+                out[b, n + 2, o, ln] = E[o, n + 2, lane]
             for j in range(n + 1):
                 for r in range(outputs.shape[2]):
-                    out[s, j, n + r] = outputs[s, j, r]
+                    out[b, j, n + r, ln] = outputs[s, j, r]

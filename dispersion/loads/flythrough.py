@@ -37,8 +37,9 @@ from dispersion.errors import ModelError
 from dispersion.loads.discretize import step_matrices
 from dispersion.loads.kernel import (
     ALPHA, ALPHA_PITCH, ALPHA_YAW, HISTORY_COLUMNS, HISTORY_STATIONS, QA, QA_PITCH, QA_YAW, SUBSTEPS, XI, XI_PITCH,
-    XI_YAW, fly_segment, padded_width,
+    XI_YAW, fly_lanes, fly_segment, padded_width,
 )
+from dispersion.loads.lanes import LANES
 from dispersion.loads.system import flythrough_system
 from dispersion.loads.trajectory import (
     apply_dispersion, flight_path, interpolate_rows, nominal_parameters, start_time,
@@ -272,11 +273,17 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
         else:
             s_plant = 0.5 * (inv_v[:-1] + inv_v[1:])
         limited = _LimitedSteps((ends[0][1], ends[1][1]), h, N)
-        samples = np.arange(N)
+        wind, q, stations = aw.window(a, b + 1), path["dynamic_pressure"][a:b + 1], st.window(a, b + 1)
+        index = _kernel_index(sysm)
+        # the usual steps side by side; the samples they hand over, and the kept histories, one by one
+        handed = fly_lanes(*_lane_blocks(~peaks.flags[:, 2] & (peaks.hist_slot < 0)), x, M_a, M_b,
+                           theta, wind, s_plant, inv_v, q, a, index, zmax, ascent.engine_limit,
+                           ascent.divergence_alpha, stations, st.inertial, b == K, peaks.resume, peaks.fpk,
+                           peaks.qa_k, peaks.bm, peaks.bm_k)
+        samples = np.union1d(handed, peaks.hist_index)
         while samples.size:              # again for the samples that stopped for their limited step matrices
-            fly_segment(samples, x, M_a, M_b, theta, aw.window(a, b + 1), s_plant, inv_v,
-                        path["dynamic_pressure"][a:b + 1], a, times, _kernel_index(sysm), zmax,
-                        ascent.engine_limit, ascent.divergence_alpha, st.window(a, b + 1), st.inertial, b == K,
+            fly_segment(samples, x, M_a, M_b, theta, wind, s_plant, inv_v, q, a, times, index, zmax,
+                        ascent.engine_limit, ascent.divergence_alpha, stations, st.inertial, b == K,
                         limited.slot, limited.pool, peaks.need, peaks.resume, peaks.fpk, peaks.qa_k,
                         peaks.bm, peaks.bm_k, peaks.flags, peaks.divergence_time, peaks.drift_at_divergence,
                         peaks.hist_slot, peaks.hist)
@@ -284,6 +291,15 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
             limited.add(samples, peaks.need[samples])
         spare.append(M_a)
     return peaks.result(ascent, times, path, h, len(edges) - 1, x, sysm)
+
+
+def _lane_blocks(flown):
+    """The blocks of :data:`~dispersion.loads.lanes.LANES` samples with any of them ``flown``, and those lanes as bits."""
+    lanes = np.zeros(-(-flown.size // LANES) * LANES, bool)
+    lanes[:flown.size] = flown
+    bits = lanes.reshape(-1, LANES) @ (1 << np.arange(LANES))
+    blocks = np.flatnonzero(bits)
+    return blocks, bits[blocks]
 
 
 def _kernel_index(sysm):
@@ -348,13 +364,14 @@ def _output_rows(inertial):
 
 
 def _step_matrix(sysm, rows, h, out=None):
-    """Transposed step matrix ``[[Phi, G0, G1], [C, D_w, 0]]^T`` (N, n + 2, P) at one time (kernel notes).
+    """Transposed step matrices ``[[Phi, G0, G1], [C, D_w, 0]]^T`` at one time, LANES samples side by side:
+    (ceil(N / LANES), n + 2, P, LANES) (kernel notes).
 
     ``out``, if given, is an earlier result of the same shape: every call writes the same
     entries, so its zeros are still in place.
     """
     N, n = sysm.B_w.shape
-    shape = (N, n + 2, padded_width(n + len(rows)))
+    shape = (-(-N // LANES), n + 2, padded_width(n + len(rows)), LANES)
     Mt = out if out is not None and out.shape == shape else np.zeros(shape)
     outputs = np.stack([np.column_stack(sysm.outputs[r]) for r in rows], axis=2)      # [C, D_w] (N, n + 1, r)
     step_matrices(sysm.A, sysm.B_w, h, Mt, outputs=outputs)     # the free loop: no engine-limit input

@@ -10,7 +10,8 @@ Layouts (N samples, n states, r output rows, planes ordered pitch, yaw):
 
 * state ``x`` (N, 2, n + 2): the n states, then the step's two wind inputs, so that a plane's row
   is the input of the step's product as it stands;
-* step matrix, transposed so a step is a sum of columns: ``Mt`` (N, n + 2, P), input ``j``
+* step matrix, transposed so a step is a sum of columns, LANES samples side by side (sample
+  ``i`` in block ``i // LANES``, lane ``i % LANES``): ``Mt`` (ceil(N / LANES), n + 2, P, LANES), input ``j``
   (a state, then the wind input at the step's start and end) to output ``o``: the next state,
   the row ``command``, optionally the two accelerations, then the row ``error``, the columns
   padded with zeros to ``P``, a multiple of :data:`BLOCK` (:func:`padded_width`). The vector
@@ -31,6 +32,7 @@ from llvmlite import ir
 from numba.core import cgutils, types
 from numba.extending import intrinsic
 
+from dispersion.loads.lanes import LANES, bits, load, maximum, put, splat, store, where
 from dispersion.winds.gusts import gust_speed
 
 #: steps between refreshes of the interpolated step matrices (0.2 s at the largest step)
@@ -46,7 +48,7 @@ HISTORY_STATIONS = 15
 #: outputs per block of the vector product: two 8-double vectors a plane; each input row adds
 #: to one of SPLIT sets of accumulators in turn, so that no chain of dependent multiply-adds is
 #: longer than rows / SPLIT
-BLOCK, LANES, SPLIT = 16, 8, 2
+BLOCK, SPLIT = 16, 2
 
 
 def padded_width(outputs):
@@ -154,7 +156,7 @@ def fly_segment(samples, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, time
     x : (N, 2, n + 2)
         States at that step (and room for the wind inputs), overwritten with the states at the
         segment's end.
-    Mt, Mt_end : (N, n + 2, P)
+    Mt, Mt_end : (ceil(N / LANES), n + 2, P, LANES)
         Transposed step matrices at the segment's start and end (padded), interpolated here
         (``Mt + theta (Mt_end - Mt)``, element by element: no third array for the difference).
     theta : (steps,)
@@ -222,6 +224,7 @@ def fly_segment(samples, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, time
         i = samples[ii]
         if flags[i, 2]:
             continue
+        b, ln = i // LANES, i % LANES
         j0 = resume[i]
         need[i] = -1
         h = hist_slot[i]
@@ -236,7 +239,7 @@ def fly_segment(samples, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, time
                 thk = 1.0 if final else theta[j]
                 for c in range(w_in):
                     for o in range(width):            # the product's columns (it reads Mk by address)
-                        Mk[c, o] = Mt[i, c, o] + thk * (Mt_end[i, c, o] - Mt[i, c, o])
+                        Mk[c, o] = Mt[b, c, o, ln] + thk * (Mt_end[b, c, o, ln] - Mt[b, c, o, ln])
             # the wind normal to the flight path at steps j and j + 1 (pitch: its along-track part);
             # step j's is the previous step's j + 1
             first = 0
@@ -315,7 +318,7 @@ def fly_segment(samples, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, time
                 for p in range(2):
                     error[p] = 0.0
                     for c in range(w_in):
-                        error[p] += x[i, p, c] * (Mt[i, c, ie] + thk * (Mt_end[i, c, ie] - Mt[i, c, ie]))
+                        error[p] += x[i, p, c] * (Mt[b, c, ie, ln] + thk * (Mt_end[b, c, ie, ln] - Mt[b, c, ie, ln]))
             if h >= 0:
                 _keep_history(hist, h, k, alpha0, alpha1, xi0, xi1, qj * np.sqrt(a2), y, n, x[i], ipsi, iz, wa0, wa1,
                               error)
@@ -364,3 +367,272 @@ def fly_segment(samples, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, time
         fpk[i, XI], fpk[i, XI_PITCH], fpk[i, XI_YAW] = xi2_pk, xi_pitch, xi_yaw
         if need[i] < 0:
             resume[i] = 0
+
+
+#: outputs summed together by the lanes' product: 2 planes x SPLIT x 4 accumulators fill half the registers
+LANE_OUTPUTS = 4
+
+
+@intrinsic
+def _vector_lane_matvec2(typingctx, m_ptr, x_ptr, y_ptr, rows, width):
+    """``y[p, o] = sum_c x[p, c] M[c, o]`` lane by lane: ``M`` (rows, width, LANES), ``x`` (2, rows, LANES),
+    ``y`` (2, width, LANES) at raw addresses; ``width`` a multiple of :data:`LANE_OUTPUTS`.
+
+    Each lane's sums are :func:`_vector_matvec2`'s, term for term: the rows alternate between the
+    same SPLIT sets of fused multiply-adds from zero, summed in the same order at the end, so a lane
+    is bit for bit the one-sample product.
+    """
+    sig = types.void(types.uintp, types.uintp, types.uintp, types.intp, types.intp)
+
+    def codegen(context, builder, signature, args):
+        dbl = ir.DoubleType()
+        vec = ir.VectorType(dbl, LANES)
+        m, xp, yp = (builder.inttoptr(a, dbl.as_pointer()) for a in args[:3])
+        rows, width = args[3:]
+        const = lambda k: ir.Constant(rows.type, k)
+        fma = cgutils.get_or_insert_function(builder.module, ir.FunctionType(vec, [vec] * 3), f"llvm.fma.v{LANES}f64")
+        whole = builder.sdiv(rows, const(SPLIT))
+
+        def at(ptr, vector):
+            return builder.bitcast(builder.gep(ptr, [builder.mul(vector, const(LANES))]), vec.as_pointer())
+
+        def add_row(row, first, acc):
+            xs = [builder.load(at(xp, builder.add(builder.mul(const(p), rows), row)), align=8) for p in range(2)]
+            base = builder.add(builder.mul(row, width), first)
+            for k in range(LANE_OUTPUTS):
+                mk = builder.load(at(m, builder.add(base, const(k))), align=8)
+                for p in range(2):
+                    builder.store(builder.call(fma, [mk, xs[p], builder.load(acc[p][k])]), acc[p][k])
+
+        with cgutils.for_range(builder, builder.sdiv(width, const(LANE_OUTPUTS))) as chunk:
+            first = builder.mul(chunk.index, const(LANE_OUTPUTS))
+            acc = [[[cgutils.alloca_once_value(builder, ir.Constant(vec, [0.0] * LANES))
+                     for _ in range(LANE_OUTPUTS)] for _ in range(2)] for _ in range(SPLIT)]
+            with cgutils.for_range(builder, whole) as group:
+                for h in range(SPLIT):
+                    add_row(builder.add(builder.mul(group.index, const(SPLIT)), const(h)), first, acc[h])
+            with cgutils.for_range(builder, builder.sub(rows, builder.mul(whole, const(SPLIT)))) as rest:
+                add_row(builder.add(builder.mul(whole, const(SPLIT)), rest.index), first, acc[0])
+            for p in range(2):
+                for k in range(LANE_OUTPUTS):
+                    total = builder.load(acc[0][p][k])
+                    for h in range(1, SPLIT):
+                        total = builder.fadd(total, builder.load(acc[h][p][k]))
+                    out = builder.add(builder.mul(const(p), width), builder.add(first, const(k)))
+                    builder.store(total, at(yp, out), align=8)
+        return context.get_dummy_value()
+    return sig, codegen
+
+
+def _python_lane_matvec2(m_ptr, x_ptr, y_ptr, rows, width):
+    """:func:`_vector_lane_matvec2` in Python, for debugging with numba's compiler off."""
+    view = lambda ptr, size: np.ctypeslib.as_array(ctypes.cast(int(ptr), ctypes.POINTER(ctypes.c_double)), (size,))
+    M = view(m_ptr, rows * width * LANES).reshape(rows, width, LANES)
+    X = view(x_ptr, 2 * rows * LANES).reshape(2, rows, LANES)
+    view(y_ptr, 2 * width * LANES)[:] = np.einsum("pcl,col->pol", X, M).ravel()
+
+
+#: the lanes' product: vector instructions, or their Python twin with NUMBA_DISABLE_JIT=1
+lane_matvec2 = _python_lane_matvec2 if numba.config.DISABLE_JIT else _vector_lane_matvec2
+
+#: the peaks fly_lanes carries as lanes, in fpk's columns, then the step of the combined q-alpha's
+_PEAKS = 10
+
+
+@numba.njit(cache=True)
+def _lowest_bit(bits):
+    l = 0
+    while not bits >> l & 1:
+        l += 1
+    return l
+
+
+@numba.njit(cache=True)
+def _scatter_lane(l, i, n, xl, pk, bml, bmk, x, fpk, qa_k, bm, bm_k):
+    """Lane l's states and peaks back into sample i's rows (fly_lanes hands the sample over or is done)."""
+    for p in range(2):
+        for c in range(n):
+            x[i, p, c] = xl[p, c, l]
+    for c in range(_PEAKS - 1):
+        fpk[i, c] = pk[c, l]
+    qa_k[i] = np.int64(pk[_PEAKS - 1, l])
+    for s in range(bm.shape[1]):
+        bm[i, s] = bml[s, l]
+        bm_k[i, s] = np.int64(bmk[s, l])
+
+
+@numba.njit(cache=True)
+def fly_lanes(blocks, live_lanes, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, index, zmax, lim, alive, st,
+              inertial, last, resume, fpk, qa_k, bm, bm_k):
+    """Fly a segment's usual steps :data:`LANES` samples side by side; hand the others to :func:`fly_segment`.
+
+    A step of :func:`fly_segment` in which nothing is limited and nothing diverges is done here
+    for a block of samples at once, lane by lane with the same operations in the same order
+    (:mod:`dispersion.loads.lanes`), so every sample gets the same numbers. A sample whose step
+    is anything else (its engine or integrator at a limit or about to be clamped, its angle of
+    attack past the divergence angle), or the flight's last record when ``last``, leaves its
+    block there: its states and peaks as they were at the start of that step go back to its
+    rows, ``resume[i]`` is set to the step and the sample is returned, for
+    :func:`fly_segment` to fly on from that step as if it had flown the segment from the start.
+
+    Parameters are :func:`fly_segment`'s, but for the samples: ``blocks`` (B,), the blocks of
+    the step matrices to fly, and ``live_lanes`` (B,), the lanes of each to fly (bit ``l`` for
+    sample ``LANES * block + l``), samples fresh in the segment (``resume`` 0) and not
+    divergent. Returns the samples handed over.
+    """
+    ipsi, iv, ix, ixd, iz, iy = index
+    w_in, P = Mt.shape[1], Mt.shape[2]
+    n = w_in - 2
+    ie = n + 3 if inertial else n + 1
+    width = BLOCK * -(-ie // BLOCK)
+    if x.shape[2] != w_in or P < width or Mt.shape[3] != LANES or Mt_end.shape != Mt.shape \
+            or width % LANE_OUTPUTS or not (Mt.flags.c_contiguous and Mt_end.flags.c_contiguous):
+        raise ValueError("fly_lanes: x must be (N, 2, n + 2), Mt and Mt_end alike, C-contiguous, padded to whole blocks")
+    steps = theta.size
+    S, G = bm.shape[1], wind[6].shape[1]
+    along, cross, level, fraction, sin_gamma, altitude, g_base, g_amp, g_half, g_yaw = wind
+    Mk = np.empty((w_in, width, LANES))
+    xl, yl = np.zeros((2, w_in, LANES)), np.zeros((2, width, LANES))
+    pk, bml, bmk = np.empty((_PEAKS, LANES)), np.empty((S, LANES)), np.empty((S, LANES))
+    gust = np.empty((4, G, LANES))                     # base, amplitude, half-wavelength, yaw (1.0) of each lane
+    lane_of = np.empty(LANES, np.int64)
+    handed = np.empty(LANES * blocks.size, np.int64)
+    count = 0
+    V = 8 * LANES                                      # bytes of a lane vector
+    pk_, px, py = Mk.ctypes.data, xl.ctypes.data, yl.ctypes.data
+    pbm, pbk, ppk, pg = bml.ctypes.data, bmk.ctypes.data, pk.ctypes.data, gust.ctypes.data
+    vx = lambda p, c: px + V * (p * w_in + c)
+    vy = lambda p, o: py + V * (p * width + o)
+    for bi in range(blocks.size):
+        blk, live = blocks[bi], live_lanes[bi]
+        p0 = Mt.ctypes.data + Mt.strides[0] * blk
+        p1 = Mt_end.ctypes.data + Mt_end.strides[0] * blk
+        for l in range(LANES):                         # a lane not flown computes a neighbour's numbers, unread
+            lane_of[l] = LANES * blk + l if live >> l & 1 else LANES * blk + _lowest_bit(live)
+            i = lane_of[l]
+            for p in range(2):
+                for c in range(n):
+                    xl[p, c, l] = x[i, p, c]
+            for c in range(_PEAKS - 1):
+                pk[c, l] = fpk[i, c]
+            pk[_PEAKS - 1, l] = qa_k[i]
+            for s in range(S):
+                bml[s, l], bmk[s, l] = bm[i, s], bm_k[i, s]
+            for m in range(G):
+                gust[0, m, l], gust[1, m, l], gust[2, m, l] = g_base[i, m], g_amp[i, m], g_half[i, m]
+                gust[3, m, l] = 1.0 if g_yaw[i, m] else 0.0
+        zl = splat(0.0)
+        for l in range(LANES):
+            zl = put(zl, l, zmax[lane_of[l]])
+        bound = zl * (1 - 1e-12)
+        qa2_pk, qa_pitch, qa_yaw = load(ppk), load(ppk + V * QA_PITCH), load(ppk + V * QA_YAW)
+        a2_pk, a_pitch, a_yaw = load(ppk + V * ALPHA), load(ppk + V * ALPHA_PITCH), load(ppk + V * ALPHA_YAW)
+        xi2_pk, xi_pitch, xi_yaw = load(ppk + V * XI), load(ppk + V * XI_PITCH), load(ppk + V * XI_YAW)
+        qk = load(ppk + V * (_PEAKS - 1))
+        wn0 = wn1 = nx0 = nx1 = splat(0.0)           # wind normal to the path, pitch and yaw: this step, the next
+        for j in range(steps):
+            if j > 0:
+                wn0, nx0 = wn1, nx1
+            if j % SUBSTEPS == 0:
+                thk = theta[j]
+                for c in range(w_in):
+                    for o in range(width):
+                        a = load(p0 + V * (c * P + o))
+                        store(pk_ + V * (c * width + o), a + thk * (load(p1 + V * (c * P + o)) - a))
+            for e in range(0 if j == 0 else 1, 2):
+                g, f = level[j + e], fraction[j + e]
+                a0 = a1 = c0 = c1 = splat(0.0)
+                for l in range(LANES):
+                    i = lane_of[l]
+                    a0, a1 = put(a0, l, along[i, g]), put(a1, l, along[i, g + 1])
+                    c0, c1 = put(c0, l, cross[i, g]), put(c1, l, cross[i, g + 1])
+                wa = a0 * (1 - f) + a1 * f
+                wc = c0 * (1 - f) + c1 * f
+                for m in range(G):
+                    gm = splat(0.0)
+                    for l in range(LANES):
+                        gm = put(gm, l, gust_speed(altitude[j + e], gust[0, m, l], gust[1, m, l], gust[2, m, l]))
+                    yaw = load(pg + V * (3 * G + m)) > 0.0
+                    wc, wa = where(yaw, wc + gm, wc), where(yaw, wa, wa + gm)
+                if e == 0:
+                    wn0, nx0 = wa * sin_gamma[j], wc
+                else:
+                    wn1, nx1 = wa * sin_gamma[j + 1], wc
+            sp = s_plant[j]
+            store(vx(0, n), wn0 * sp)
+            store(vx(0, n + 1), wn1 * sp)
+            store(vx(1, n), nx0 * sp)
+            store(vx(1, n + 1), nx1 * sp)
+            lane_matvec2(pk_, px, py, w_in, width)
+            # fly_segment's step, lane by lane (its comments)
+            ivj = inv_v[j]
+            wa0, wa1 = wn0 * ivj, nx0 * ivj
+            alpha0, alpha1 = load(vx(0, ipsi)) + wa0, load(vx(1, ipsi)) + wa1
+            if iv >= 0:
+                alpha0 = alpha0 - load(vx(0, iv)) * ivj
+                alpha1 = alpha1 - load(vx(1, iv)) * ivj
+            own0, own1 = alpha0 - wa0, alpha1 - wa1
+            out = ~(own0 * own0 + own1 * own1 <= alive * alive)
+            out = out | (abs(load(vy(0, n))) > lim) | (abs(load(vy(1, n))) > lim)
+            if ixd >= 0:
+                out = out | (abs(load(vy(0, ix))) > lim) | (abs(load(vy(1, ix))) > lim)
+            if iz >= 0:
+                out = out | (abs(load(vx(0, iz))) >= bound) | (abs(load(vx(1, iz))) >= bound)
+                out = out | (abs(load(vy(0, iz))) > zl) | (abs(load(vy(1, iz))) > zl)
+            leaving = bits(out) & live
+            if leaving:
+                for c, v in enumerate((qa2_pk, qa_pitch, qa_yaw, a2_pk, a_pitch, a_yaw, xi2_pk, xi_pitch, xi_yaw, qk)):
+                    store(ppk + V * c, v)
+                for l in range(LANES):
+                    if leaving >> l & 1:
+                        i = lane_of[l]
+                        _scatter_lane(l, i, n, xl, pk, bml, bmk, x, fpk, qa_k, bm, bm_k)
+                        resume[i] = j
+                        handed[count] = i
+                        count += 1
+                live &= ~leaving
+                if live == 0:
+                    break
+            k = float(k0 + j)
+            qj = q[j]
+            a2 = alpha0 * alpha0 + alpha1 * alpha1
+            qa2 = qj * qj * a2
+            up = qa2 > qa2_pk
+            qa2_pk, qk = where(up, qa2, qa2_pk), where(up, splat(k), qk)
+            qa_pitch = maximum(qa_pitch, qj * abs(alpha0))
+            qa_yaw = maximum(qa_yaw, qj * abs(alpha1))
+            a2_pk = maximum(a2_pk, a2)
+            a_pitch = maximum(a_pitch, abs(alpha0))
+            a_yaw = maximum(a_yaw, abs(alpha1))
+            xi0, xi1 = load(vx(0, ix)), load(vx(1, ix))
+            xi2_pk = maximum(xi2_pk, xi0 * xi0 + xi1 * xi1)
+            xi_pitch = maximum(xi_pitch, abs(xi0))
+            xi_yaw = maximum(xi_yaw, abs(xi1))
+            for s in range(S):
+                ca, cb = st[j, s, 0], st[j, s, 1]
+                m0 = ca * alpha0 + cb * xi0
+                m1 = ca * alpha1 + cb * xi1
+                if inertial:
+                    cy, cp = st[j, s, 2], st[j, s, 3]
+                    m0 = m0 - (cy * load(vy(0, n + 1)) + cp * load(vy(0, n + 2)))
+                    m1 = m1 - (cy * load(vy(1, n + 1)) + cp * load(vy(1, n + 2)))
+                r2 = m0 * m0 + m1 * m1
+                b = load(pbm + V * s)
+                up = r2 > b
+                store(pbm + V * s, where(up, r2, b))
+                store(pbk + V * s, where(up, splat(k), load(pbk + V * s)))
+            for p in range(2):
+                for o in range(n):
+                    store(vx(p, o), load(vy(p, o)))
+        if live:
+            for c, v in enumerate((qa2_pk, qa_pitch, qa_yaw, a2_pk, a_pitch, a_yaw, xi2_pk, xi_pitch, xi_yaw, qk)):
+                store(ppk + V * c, v)
+            for l in range(LANES):
+                if live >> l & 1:
+                    i = lane_of[l]
+                    _scatter_lane(l, i, n, xl, pk, bml, bmk, x, fpk, qa_k, bm, bm_k)
+                    if last:                      # fly_segment records the flight's end
+                        resume[i] = steps
+                        handed[count] = i
+                        count += 1
+    return handed[:count]

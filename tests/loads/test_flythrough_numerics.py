@@ -180,6 +180,40 @@ def test_batch_equals_single_runs_at_the_limits(constant_scenario):
             assert_array_equal(getattr(batch, name)[i], getattr(one, name)[0], err_msg=f"{name} sample {i}")
 
 
+def test_lanes_fly_as_the_one_sample_loop_bit_for_bit(constant_scenario):
+    """The step loop flies eight samples side by side and hands a sample to the one-sample loop
+    at any step that is not the usual one (a limit, a divergence). A sample with a kept history
+    is flown by the one-sample loop throughout: so keeping every sample's history must give the
+    same numbers, bit for bit, through engine and integrator limits (together and the engine
+    alone), divergences inside the engine limit, gusts and a batch that does not fill its last
+    block (19 samples)."""
+    sc = constant_scenario(limit=3.8, ascent_extra="integrator_limit_deg = 0.5")
+    z = np.arange(0.0, 40e3, 20.0)
+    rng = np.random.default_rng(2)
+    n = 19
+    gain = rng.uniform(0.3, 2.5, (n, 1))
+    winds = Winds(z, gain * np.clip((z - 3000) / 2000, 0, 1) * 20.0, gain * np.sin(z / 2500.0 + rng.uniform(0, 6, (n, 1))) * 8.0)
+    winds = add_gusts(winds, rng.uniform(5e3, 15e3, n), rng.uniform(0, 9, n), rng.uniform(30, 150, n),
+                      rng.random(n) < 0.5)
+    # and rate gains about the Routh limit (eq 10), with no engine limit to reach before divergence
+    unstable = constant_scenario(K_R=0.1, limit=89.0)
+    factors = {"autopilot.K_R": ("ratio", rng.uniform(0.5, 1.6, n))}
+    light = Winds(z, 0.05 * winds.along, 0.05 * winds.cross, winds.gusts)
+    engine_only = constant_scenario(limit=3.8)
+    cases = ((sc, {}, winds, (True, True)), (engine_only, {}, winds, (True, False)),
+             (unstable, factors, light, (False, False)))
+    for scenario, f, w, limited in cases:
+        a, c = scenario.ascent, scenario.condition()
+        side_by_side, alone = fly_through(a, c, w, f), fly_through(a, c, w, f, histories=range(n))
+        assert (side_by_side.engine_limited.any(), side_by_side.integrator_limited.any()) == limited
+        assert side_by_side.divergent.any() and not side_by_side.divergent.all()
+        for name in ("max_q_alpha", "max_q_alpha_time", "max_q_alpha_plane", "max_alpha", "max_alpha_plane",
+                     "max_engine_deflection", "max_engine_deflection_plane", "engine_limited",
+                     "integrator_limited", "bending_moment_ratio", "bending_moment_ratio_time", "divergent",
+                     "divergence_time", "drift"):
+            assert_array_equal(getattr(side_by_side, name), getattr(alone, name), err_msg=name)
+
+
 def test_a_short_gust_is_flown_whole_on_a_coarse_grid(full_constant):
     """A 1 - cos gust of half-wavelength 30 m (the short end of Leahy's range) on the stores'
     50-m grid flies like the same gust laid on a 0.1-m grid: the gust is evaluated at each step's
@@ -312,8 +346,9 @@ def test_step_matrices_are_van_loans_exponential():
 def test_vector_product_has_a_python_twin_without_the_compiler():
     """With NUMBA_DISABLE_JIT=1 (debugging) the kernel runs as Python, and matvec2 with it: its
     Python twin gives numpy's product of the same raw pointers (to rounding: numpy's own product,
-    a matrix-vector call where the reference is a matrix-matrix one); so does the exponentials'
-    lane product (an exponential against scipy's, to the 1e-13 both are well within)."""
+    a matrix-vector call where the reference is a matrix-matrix one); so do the step loop's lanes
+    (their product and their operations, as numpy arrays) and the exponentials' lane product (an
+    exponential against scipy's, to the 1e-13 both are well within)."""
     import os
     import subprocess
     import sys
@@ -324,6 +359,14 @@ M = np.zeros((17, padded_width(17))); M[:, :17] = np.arange(17 * 17.0).reshape(1
 X, Y = np.ones((2, 17)) * [[1.0], [-2.0]], np.zeros((2, M.shape[1]))
 matvec2(M.ctypes.data, X.ctypes.data, X.ctypes.data + 136, Y.ctypes.data, Y.ctypes.data + 8 * M.shape[1], 17, 2, M.shape[1])
 assert np.allclose(Y, X @ M, rtol=1e-14, atol=0), (Y, X @ M)
+from dispersion.loads import lanes as L
+from dispersion.loads.kernel import lane_matvec2
+ML, XL, YL = M[:, :16, None] * np.arange(1.0, 9.0), X[:, :, None] * np.ones(8), np.zeros((2, 16, 8))
+lane_matvec2(ML.ctypes.data, XL.ctypes.data, YL.ctypes.data, 17, 16)
+assert np.allclose(YL, np.einsum("pc,col->pol", X, ML), rtol=1e-14, atol=0)
+a, b = L.load(XL.ctypes.data), L.splat(-1.5)
+L.store(YL.ctypes.data, L.maximum(abs(b), L.where(a > 0.0, a * 3.0, b)))
+assert list(YL[0, 0]) == [3.0] * 8 and L.bits(a > 0.0) == 255 and L.get(L.put(b, 2, 4.0), 2) == 4.0
 import scipy.linalg
 from dispersion.loads.discretize import LANES, expm_batch, lane_product
 P, Q = (np.arange(4 * 4 * LANES, dtype=float).reshape(4, 4, LANES) / 100 - c for c in (0.3, 0.7))

@@ -9,8 +9,9 @@ Numerics: each step is exact for the loop frozen at that time
 (:mod:`dispersion.loads.discretize`, the wind linear over a step). The step
 matrices are computed at segment ends (every table row and switch, at most
 ``segment`` apart) and interpolated linearly in between, so a step is one
-matrix product that also yields the outputs, compiled
-(:mod:`dispersion.loads.kernel`). The nonlinearities:
+matrix product that also yields the outputs, compiled and, for the usual
+steps, eight samples side by side (:mod:`dispersion.loads.kernel`). The
+nonlinearities:
 
 * engine deflection limit: a (sample, plane) whose command is beyond the
   limit takes that step with the limit as a constant engine input, exactly

@@ -1,10 +1,19 @@
 """The step loop of a fly-through segment, compiled: each sample through all its steps, both planes.
 
-:func:`fly_segment` is the hot path of :func:`dispersion.loads.flythrough.fly_through`. A step is
-the product of the sample's step matrix with its state and wind inputs (exact for the loop frozen
-over the step), the peaks of that step, and the limits (section 3.2.2). The samples are
-independent, so a sample's numbers never depend on its batch; the loop over samples is compiled
-because a step is a few hundred multiply-adds, far too little work for one numpy call.
+:func:`fly_lanes` and :func:`fly_segment` are the hot path of
+:func:`dispersion.loads.flythrough.fly_through`. A step is the product of the sample's step
+matrix with its state and wind inputs (exact for the loop frozen over the step), the peaks of
+that step, and the limits (section 3.2.2). The samples are independent, so a sample's numbers
+never depend on its batch; the loop is compiled because a step is a few hundred multiply-adds,
+far too little work for one numpy call.
+
+:func:`fly_lanes` flies the usual steps (nothing limited, nothing diverging) :data:`LANES`
+samples side by side, one per lane of an 8-double vector (:mod:`dispersion.loads.lanes`): the
+wind, the peaks and the checks then cost one vector instruction for eight samples. At any other
+step it hands the sample over to :func:`fly_segment`, the one-sample loop, which does everything
+(the limited steps, the divergence, the kept histories, the flight's last record) and goes on
+from that step. Both do the same operations in the same order, so a sample's numbers are the
+same bit for bit whichever flies which of its steps.
 
 Layouts (N samples, n states, r output rows, planes ordered pitch, yaw):
 

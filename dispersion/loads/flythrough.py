@@ -265,6 +265,7 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
         theta = 0.5 * (j0 + np.minimum(j0 + SUBSTEPS, b - a)) / (b - a)
         bounds = [_integrator_bound(ascent, e[0], e[1]) for e in ends]
         zmax = np.full(N, np.inf) if bounds[0] is None else 0.5 * (bounds[0] + bounds[1])
+        zmax = _by_lanes(zmax[:, None])[0]          # padded to whole blocks, as the winds
         inv_v = 1.0 / path["V"][a:b + 1]
         # The plant divides the wind by the V it divides the drift rate by (interpolated like its
         # matrices), so that alpha = psi + (w - v)/V keeps its cancellation when the vehicle drifts
@@ -448,6 +449,13 @@ def _segment_edges(ascent, times, segment):
     return edges
 
 
+def _by_lanes(a):
+    """(N, K) per-sample rows as the kernel reads them: (K, N padded to whole blocks of LANES), so
+    that a block's lanes are contiguous (padding lanes hold the last sample's values)."""
+    N = a.shape[0]
+    return np.ascontiguousarray(np.concatenate([a, a[-1:].repeat(-N % LANES, axis=0)]).T)
+
+
 class _WindInput:
     """The winds at each step, as the kernel interpolates them (module notes)."""
 
@@ -456,10 +464,10 @@ class _WindInput:
         hk = np.clip(path["altitude"], z[0], z[-1])
         self.i = np.clip(np.searchsorted(z, hk, side="right") - 1, 0, len(z) - 2)
         self.f = (hk - z[self.i]) / (z[self.i + 1] - z[self.i])
-        self.along, self.cross = np.ascontiguousarray(winds.along), np.ascontiguousarray(winds.cross)
+        self.along, self.cross = _by_lanes(winds.along), _by_lanes(winds.cross)
         self.altitude, self.sin_gamma = path["altitude"], path["sin_gamma"]
         g = winds.gusts or Gusts(*(np.zeros((winds.n, 0), t) for t in (float, float, float, bool)))
-        self.gusts = tuple(np.ascontiguousarray(a) for a in g.arrays)
+        self.gusts = tuple(_by_lanes(a) for a in g.arrays)
 
     def window(self, a, b):
         """What the kernel takes the wind normal to the path from at steps a..b-1 (its notes)."""

@@ -257,11 +257,11 @@ def fly_segment(samples, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, time
                 first = 1
             for e in range(first, 1 if final else 2):
                 g, f = level[j + e], fraction[j + e]
-                wa = along[i, g] * (1 - f) + along[i, g + 1] * f
-                wc = cross[i, g] * (1 - f) + cross[i, g + 1] * f
-                for m in range(g_base.shape[1]):
-                    gust = gust_speed(altitude[j + e], g_base[i, m], g_amp[i, m], g_half[i, m])
-                    if g_yaw[i, m]:
+                wa = along[g, i] * (1 - f) + along[g + 1, i] * f
+                wc = cross[g, i] * (1 - f) + cross[g + 1, i] * f
+                for m in range(g_base.shape[0]):
+                    gust = gust_speed(altitude[j + e], g_base[m, i], g_amp[m, i], g_half[m, i])
+                    if g_yaw[m, i]:
                         wc += gust
                     else:
                         wa += gust
@@ -498,18 +498,22 @@ def fly_lanes(blocks, live_lanes, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q,
             or width % LANE_OUTPUTS or not (Mt.flags.c_contiguous and Mt_end.flags.c_contiguous):
         raise ValueError("fly_lanes: x must be (N, 2, n + 2), Mt and Mt_end alike, C-contiguous, padded to whole blocks")
     steps = theta.size
-    S, G = bm.shape[1], wind[6].shape[1]
+    S, G = bm.shape[1], wind[6].shape[0]
     along, cross, level, fraction, sin_gamma, altitude, g_base, g_amp, g_half, g_yaw = wind
     Mk = np.empty((w_in, width, LANES))
     xl, yl = np.zeros((2, w_in, LANES)), np.zeros((2, width, LANES))
     pk, bml, bmk = np.empty((_PEAKS, LANES)), np.empty((S, LANES)), np.empty((S, LANES))
-    gust = np.empty((4, G, LANES))                     # base, amplitude, half-wavelength, yaw (1.0) of each lane
+    Np = along.shape[1]
+    if zmax.size != Np or Np % LANES or cross.shape[1] != Np or g_base.shape[1] != Np:
+        raise ValueError("fly_lanes: winds, gusts and zmax need the samples padded to whole blocks, along the last axis")
+    yaw_lanes = np.where(g_yaw, 1.0, 0.0)
+    pa, pc, pgb, pgh, pgy = along.ctypes.data, cross.ctypes.data, g_base.ctypes.data, g_half.ctypes.data, yaw_lanes.ctypes.data
     lane_of = np.empty(LANES, np.int64)
     handed = np.empty(LANES * blocks.size, np.int64)
     count = 0
     V = 8 * LANES                                      # bytes of a lane vector
     pk_, px, py = Mk.ctypes.data, xl.ctypes.data, yl.ctypes.data
-    pbm, pbk, ppk, pg = bml.ctypes.data, bmk.ctypes.data, pk.ctypes.data, gust.ctypes.data
+    pbm, pbk, ppk = bml.ctypes.data, bmk.ctypes.data, pk.ctypes.data
     vx = lambda p, c: px + V * (p * w_in + c)
     vy = lambda p, o: py + V * (p * width + o)
     for bi in range(blocks.size):
@@ -527,12 +531,8 @@ def fly_lanes(blocks, live_lanes, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q,
             pk[_PEAKS - 1, l] = qa_k[i]
             for s in range(S):
                 bml[s, l], bmk[s, l] = bm[i, s], bm_k[i, s]
-            for m in range(G):
-                gust[0, m, l], gust[1, m, l], gust[2, m, l] = g_base[i, m], g_amp[i, m], g_half[i, m]
-                gust[3, m, l] = 1.0 if g_yaw[i, m] else 0.0
-        zl = splat(0.0)
-        for l in range(LANES):
-            zl = put(zl, l, zmax[lane_of[l]])
+        first = LANES * blk                            # the block's first sample: its lanes are contiguous
+        zl = load(zmax.ctypes.data + 8 * first)
         bound = zl * (1 - 1e-12)
         qa2_pk, qa_pitch, qa_yaw = load(ppk), load(ppk + V * QA_PITCH), load(ppk + V * QA_YAW)
         a2_pk, a_pitch, a_yaw = load(ppk + V * ALPHA), load(ppk + V * ALPHA_PITCH), load(ppk + V * ALPHA_YAW)
@@ -550,18 +550,18 @@ def fly_lanes(blocks, live_lanes, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q,
                         store(pk_ + V * (c * width + o), a + thk * (load(p1 + V * (c * P + o)) - a))
             for e in range(0 if j == 0 else 1, 2):
                 g, f = level[j + e], fraction[j + e]
-                a0 = a1 = c0 = c1 = splat(0.0)
-                for l in range(LANES):
-                    i = lane_of[l]
-                    a0, a1 = put(a0, l, along[i, g]), put(a1, l, along[i, g + 1])
-                    c0, c1 = put(c0, l, cross[i, g]), put(c1, l, cross[i, g + 1])
-                wa = a0 * (1 - f) + a1 * f
-                wc = c0 * (1 - f) + c1 * f
+                wa = load(pa + 8 * (g * Np + first)) * (1 - f) + load(pa + 8 * ((g + 1) * Np + first)) * f
+                wc = load(pc + 8 * (g * Np + first)) * (1 - f) + load(pc + 8 * ((g + 1) * Np + first)) * f
                 for m in range(G):
+                    # eq 20 where the gust is, lane by lane (gust_speed: the same numbers); zero elsewhere
+                    z = (altitude[j + e] - load(pgb + 8 * (m * Np + first))) / load(pgh + 8 * (m * Np + first))
+                    inside = bits((z >= 0.0) & (z <= 2.0))
                     gm = splat(0.0)
                     for l in range(LANES):
-                        gm = put(gm, l, gust_speed(altitude[j + e], gust[0, m, l], gust[1, m, l], gust[2, m, l]))
-                    yaw = load(pg + V * (3 * G + m)) > 0.0
+                        if inside >> l & 1:
+                            i = first + l
+                            gm = put(gm, l, gust_speed(altitude[j + e], g_base[m, i], g_amp[m, i], g_half[m, i]))
+                    yaw = load(pgy + 8 * (m * Np + first)) > 0.0
                     wc, wa = where(yaw, wc + gm, wc), where(yaw, wa, wa + gm)
                 if e == 0:
                     wn0, nx0 = wa * sin_gamma[j], wc

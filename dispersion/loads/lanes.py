@@ -6,7 +6,7 @@ same order as the one-sample loop, so that every lane's numbers are bit for
 bit the one-sample loop's. numba does not vectorise such code itself (its
 arrays may alias), so a lane is a type of its own here: ``Lane`` values are
 ``<8 x double>`` LLVM values, which stay in registers, and ``Mask`` values
-``<8 x i1>``. ``+``, ``-``, ``*``, ``abs``, ``>``, ``>=`` and ``<=`` work on
+``<8 x i1>``. ``+``, ``-``, ``*``, ``/``, ``abs``, ``>``, ``>=`` and ``<=`` work on
 lanes (a float on either side is broadcast); ``|`` and ``~`` on masks; and:
 
 * :func:`load` / :func:`store`: the lanes at a raw address (of a
@@ -138,6 +138,7 @@ _BINARY = {
     operator.add: _lane_intrinsic("add", lane_type, lambda b, x, y: b.fadd(x, y)),
     operator.sub: _lane_intrinsic("sub", lane_type, lambda b, x, y: b.fsub(x, y)),
     operator.mul: _lane_intrinsic("mul", lane_type, lambda b, x, y: b.fmul(x, y)),
+    operator.truediv: _lane_intrinsic("truediv", lane_type, lambda b, x, y: b.fdiv(x, y)),
     operator.gt: _lane_intrinsic("gt", mask_type, lambda b, x, y: b.fcmp_ordered(">", x, y)),
     operator.ge: _lane_intrinsic("ge", mask_type, lambda b, x, y: b.fcmp_ordered(">=", x, y)),
     operator.le: _lane_intrinsic("le", mask_type, lambda b, x, y: b.fcmp_ordered("<=", x, y)),

@@ -15,7 +15,7 @@ def _lane_ops(a, b, out):
     """The lane operations of the fly-through on a and b, one row of out each; the masks' bits."""
     x, y = L.load(a.ctypes.data), L.load(b.ctypes.data)
     rows = (x + y, x - y, x * y, 2.5 * x - y * 0.5, abs(x), L.maximum(x, y), L.where(x > y, x, y),
-            L.put(x, 3, 7.0), L.splat(L.get(y, 5)))
+            L.put(x, 3, 7.0), L.splat(L.get(y, 5)), x / (abs(y) + 0.5))
     for r, v in enumerate(rows):
         L.store(out[r].ctypes.data, v)
     return L.bits(x > y), L.bits(x >= y), L.bits(~(x <= y)), L.bits((x > y) | (x <= y))
@@ -27,7 +27,7 @@ def _scalar_ops(a, b, out):
         x, y = a[l], b[l]
         out[0, l], out[1, l], out[2, l], out[3, l] = x + y, x - y, x * y, 2.5 * x - y * 0.5
         out[4, l], out[5, l], out[6, l] = abs(x), max(x, y), x if x > y else y
-        out[7, l], out[8, l] = 7.0 if l == 3 else x, b[5]
+        out[7, l], out[8, l], out[9, l] = 7.0 if l == 3 else x, b[5], x / (abs(y) + 0.5)
 
 
 def test_lane_operations_are_the_scalar_ones_bit_for_bit():
@@ -38,7 +38,7 @@ def test_lane_operations_are_the_scalar_ones_bit_for_bit():
     cases = [(rng.standard_normal(8), rng.standard_normal(8)), (SPECIAL, SPECIAL[::-1].copy()),
              (SPECIAL, np.roll(SPECIAL, 3))]
     for a, b in cases:
-        lanes, scalar = np.empty((9, 8)), np.empty((9, 8))
+        lanes, scalar = np.empty((10, 8)), np.empty((10, 8))
         masks = _lane_ops(a, b, lanes)
         _scalar_ops(a, b, scalar)
         assert lanes.tobytes() == scalar.tobytes()

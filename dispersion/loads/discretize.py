@@ -46,15 +46,14 @@ from llvmlite import ir
 from numba.core import cgutils, types
 from numba.extending import intrinsic
 
+from dispersion.loads.lanes import LANES, load, store
+
 #: after scaling, alpha <= THETA = 1 (module notes), where the degree-16 remainder is at most 1.06/17! = 3e-15
 THETA = 1.0
 COEFFICIENTS = np.array([1.0 / factorial(k) for k in range(17)])
 #: a bound that only a non-finite matrix reaches (its exponential is then non-finite, never a hang)
 MAX_SQUARINGS = 64
 
-
-#: samples side by side in the exponentials, one per lane of an 8-double vector
-LANES = 8
 
 
 def _lane_vector(builder, ptr, offset):
@@ -376,7 +375,9 @@ def _step_stack(A, B_w, B_d, h, out, outputs, C):
                 M[i, n + 2, lane] = B_d[s, i] * h if on else 0.0
             M[n, n + 1, lane] = 1.0
         _expm_lanes(M, E, work, C, scratch, squarings)
-        for lane in range(lanes):
+        if L == LANES and lanes == LANES:       # a whole block: the kernel's lanes are E's, a vector at a time
+            _copy_block(E, out, first // LANES, n, held)
+        for lane in range(lanes if L != LANES or lanes < LANES else 0):
             s = first + lane
             b, ln = s // L, s % L
             for j in range(n):
@@ -387,6 +388,28 @@ def _step_stack(A, B_w, B_d, h, out, outputs, C):
                 out[b, n + 1, o, ln] = E[o, n + 1, lane]
             for o in range(n if held else 0):
                 out[b, n + 2, o, ln] = E[o, n + 2, lane]
+        for lane in range(lanes):
+            s = first + lane
+            b, ln = s // L, s % L
             for j in range(n + 1):
                 for r in range(outputs.shape[2]):
                     out[b, j, n + r, ln] = outputs[s, j, r]
+
+
+@numba.njit(cache=True)
+def _copy_block(E, out, b, n, held):
+    """The per-sample copy of :func:`_step_stack` for a whole block of the kernel's layout, LANES at once."""
+    m, P = E.shape[0], out.shape[2]
+    if not out.flags.c_contiguous:
+        raise ValueError("step_matrices: a blocked out must be C-contiguous")
+    pE, pout, V = E.ctypes.data, out.ctypes.data + out.strides[0] * b, 8 * LANES
+    e = lambda o, j: load(pE + V * (o * m + j))
+    at = lambda j, o: pout + V * (j * P + o)
+    for j in range(n):
+        for o in range(n):
+            store(at(j, o), e(o, j))
+    for o in range(n):
+        store(at(n, o), e(o, n) - e(o, n + 1))
+        store(at(n + 1, o), e(o, n + 1))
+    for o in range(n if held else 0):
+        store(at(n + 2, o), e(o, n + 2))

@@ -26,8 +26,7 @@ T_c = 362000.0
 V = 1709.0
 A_x = 69.3
 [condition.actuator]
-model = "first_order"
-tau_c = {tau_c}
+{actuator}
 [condition.autopilot]
 K_A = 1.75
 K_R = {K_R}
@@ -60,9 +59,11 @@ l_s = -43.97
 
 
 def _constant_scenario(infinite="false", tau_c=0.054, K_R=0.45, K_I=0.185, extra="", limit=20.0,
-                      ascent_extra="", t_end=60.0, stations=""):
-    """A scenario whose ascent holds Table 1's vehicle at q = 800 psf, climbing vertically at V."""
-    text = RIGID.format(infinite=infinite, tau_c=tau_c, K_R=K_R, K_I=K_I, extra=extra, limit=limit,
+                      ascent_extra="", t_end=60.0, stations="", actuator=None):
+    """A scenario whose ascent holds Table 1's vehicle at q = 800 psf, climbing vertically at V;
+    a first-order actuator of lag ``tau_c``, or the ``actuator`` table given (its TOML lines)."""
+    actuator = actuator or f'model = "first_order"\ntau_c = {tau_c}'
+    text = RIGID.format(infinite=infinite, actuator=actuator, K_R=K_R, K_I=K_I, extra=extra, limit=limit,
                         ascent_extra=ascent_extra, t_end=t_end, h_end=1709.0 * t_end, stations=stations)
     return parse_scenario(tomllib.loads(text), "constant.toml")
 

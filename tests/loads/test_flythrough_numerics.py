@@ -185,8 +185,9 @@ def test_lanes_fly_as_the_one_sample_loop_bit_for_bit(constant_scenario):
     at any step that is not the usual one (a limit, a divergence). A sample with a kept history
     is flown by the one-sample loop throughout: so keeping every sample's history must give the
     same numbers, bit for bit, through engine and integrator limits (together and the engine
-    alone), divergences inside the engine limit, gusts and a batch that does not fill its last
-    block (19 samples)."""
+    alone, with a first-order actuator, and an eq 148 servo whose engine overshoots to its stop),
+    divergences inside the engine limit, gusts and a batch that does not fill its last block
+    (19 samples)."""
     sc = constant_scenario(limit=3.8, ascent_extra="integrator_limit_deg = 0.5")
     z = np.arange(0.0, 40e3, 20.0)
     rng = np.random.default_rng(2)
@@ -200,12 +201,19 @@ def test_lanes_fly_as_the_one_sample_loop_bit_for_bit(constant_scenario):
     factors = {"autopilot.K_R": ("ratio", rng.uniform(0.5, 1.6, n))}
     light = Winds(z, 0.05 * winds.along, 0.05 * winds.cross, winds.gusts)
     engine_only = constant_scenario(limit=3.8)
+    # an eq 148 servo slow and lightly damped enough (15 rad/s, zeta 0.15) that the engine overshoots
+    # to its stop with the command inside the limit
+    servo = constant_scenario(limit=3.8, actuator='model = "servo3"\nK_c = 23.6\nK_0 = 67.5\nomega_c = 15.0\n'
+                                                  'zeta_c = 0.15')
     cases = ((sc, {}, winds, (True, True)), (engine_only, {}, winds, (True, False)),
-             (unstable, factors, light, (False, False)))
+             (servo, {}, winds, (True, False)), (unstable, factors, light, (False, False)))
     for scenario, f, w, limited in cases:
         a, c = scenario.ascent, scenario.condition()
         side_by_side, alone = fly_through(a, c, w, f), fly_through(a, c, w, f, histories=range(n))
         assert (side_by_side.engine_limited.any(), side_by_side.integrator_limited.any()) == limited
+        if scenario is servo:
+            stopped = side_by_side.max_engine_deflection_plane.max(axis=1) >= 3.8 * DEG * (1 - 1e-9)
+            assert (stopped & ~side_by_side.engine_limited).any()
         assert side_by_side.divergent.any() and not side_by_side.divergent.all()
         for name in ("max_q_alpha", "max_q_alpha_time", "max_q_alpha_plane", "max_alpha", "max_alpha_plane",
                      "max_engine_deflection", "max_engine_deflection_plane", "engine_limited",

@@ -507,15 +507,16 @@ def fly_lanes(blocks, live_lanes, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q,
     if zmax.size != Np or Np % LANES or cross.shape[1] != Np or g_base.shape[1] != Np:
         raise ValueError("fly_lanes: winds, gusts and zmax need the samples padded to whole blocks, along the last axis")
     yaw_lanes = np.where(g_yaw, 1.0, 0.0)
-    pa, pc, pgb, pgh, pgy = along.ctypes.data, cross.ctypes.data, g_base.ctypes.data, g_half.ctypes.data, yaw_lanes.ctypes.data
     lane_of = np.empty(LANES, np.int64)
     handed = np.empty(LANES * blocks.size, np.int64)
     count = 0
     V = 8 * LANES                                      # bytes of a lane vector
-    pk_, px, py = Mk.ctypes.data, xl.ctypes.data, yl.ctypes.data
-    pbm, pbk, ppk = bml.ctypes.data, bmk.ctypes.data, pk.ctypes.data
-    vx = lambda p, c: px + V * (p * w_in + c)
-    vy = lambda p, o: py + V * (p * width + o)
+    # Addresses are taken from their arrays where they are read: numba frees an array after the
+    # last use of its name, and a raw address does not keep it alive.
+    lanes_at = lambda a, k: a.ctypes.data + V * k              # lane vector k of a (..., LANES) array
+    block_at = lambda a, r, first: a.ctypes.data + 8 * (r * Np + first)     # row r's block of a (K, Np)
+    vx = lambda p, c: lanes_at(xl, p * w_in + c)
+    vy = lambda p, o: lanes_at(yl, p * width + o)
     for bi in range(blocks.size):
         blk, live = blocks[bi], live_lanes[bi]
         p0 = Mt.ctypes.data + Mt.strides[0] * blk
@@ -534,10 +535,10 @@ def fly_lanes(blocks, live_lanes, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q,
         first = LANES * blk                            # the block's first sample: its lanes are contiguous
         zl = load(zmax.ctypes.data + 8 * first)
         bound = zl * (1 - 1e-12)
-        qa2_pk, qa_pitch, qa_yaw = load(ppk), load(ppk + V * QA_PITCH), load(ppk + V * QA_YAW)
-        a2_pk, a_pitch, a_yaw = load(ppk + V * ALPHA), load(ppk + V * ALPHA_PITCH), load(ppk + V * ALPHA_YAW)
-        xi2_pk, xi_pitch, xi_yaw = load(ppk + V * XI), load(ppk + V * XI_PITCH), load(ppk + V * XI_YAW)
-        qk = load(ppk + V * (_PEAKS - 1))
+        qa2_pk, qa_pitch, qa_yaw = load(lanes_at(pk, QA)), load(lanes_at(pk, QA_PITCH)), load(lanes_at(pk, QA_YAW))
+        a2_pk, a_pitch, a_yaw = load(lanes_at(pk, ALPHA)), load(lanes_at(pk, ALPHA_PITCH)), load(lanes_at(pk, ALPHA_YAW))
+        xi2_pk, xi_pitch, xi_yaw = load(lanes_at(pk, XI)), load(lanes_at(pk, XI_PITCH)), load(lanes_at(pk, XI_YAW))
+        qk = load(lanes_at(pk, _PEAKS - 1))
         wn0 = wn1 = nx0 = nx1 = splat(0.0)           # wind normal to the path, pitch and yaw: this step, the next
         for j in range(steps):
             if j > 0:
@@ -547,21 +548,21 @@ def fly_lanes(blocks, live_lanes, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q,
                 for c in range(w_in):
                     for o in range(width):
                         a = load(p0 + V * (c * P + o))
-                        store(pk_ + V * (c * width + o), a + thk * (load(p1 + V * (c * P + o)) - a))
+                        store(lanes_at(Mk, c * width + o), a + thk * (load(p1 + V * (c * P + o)) - a))
             for e in range(0 if j == 0 else 1, 2):
                 g, f = level[j + e], fraction[j + e]
-                wa = load(pa + 8 * (g * Np + first)) * (1 - f) + load(pa + 8 * ((g + 1) * Np + first)) * f
-                wc = load(pc + 8 * (g * Np + first)) * (1 - f) + load(pc + 8 * ((g + 1) * Np + first)) * f
+                wa = load(block_at(along, g, first)) * (1 - f) + load(block_at(along, g + 1, first)) * f
+                wc = load(block_at(cross, g, first)) * (1 - f) + load(block_at(cross, g + 1, first)) * f
                 for m in range(G):
                     # eq 20 where the gust is, lane by lane (gust_speed: the same numbers); zero elsewhere
-                    z = (altitude[j + e] - load(pgb + 8 * (m * Np + first))) / load(pgh + 8 * (m * Np + first))
+                    z = (altitude[j + e] - load(block_at(g_base, m, first))) / load(block_at(g_half, m, first))
                     inside = bits((z >= 0.0) & (z <= 2.0))
                     gm = splat(0.0)
                     for l in range(LANES):
                         if inside >> l & 1:
                             i = first + l
                             gm = put(gm, l, gust_speed(altitude[j + e], g_base[m, i], g_amp[m, i], g_half[m, i]))
-                    yaw = load(pgy + 8 * (m * Np + first)) > 0.0
+                    yaw = load(block_at(yaw_lanes, m, first)) > 0.0
                     wc, wa = where(yaw, wc + gm, wc), where(yaw, wa, wa + gm)
                 if e == 0:
                     wn0, nx0 = wa * sin_gamma[j], wc
@@ -572,7 +573,7 @@ def fly_lanes(blocks, live_lanes, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q,
             store(vx(0, n + 1), wn1 * sp)
             store(vx(1, n), nx0 * sp)
             store(vx(1, n + 1), nx1 * sp)
-            lane_matvec2(pk_, px, py, w_in, width)
+            lane_matvec2(Mk.ctypes.data, xl.ctypes.data, yl.ctypes.data, w_in, width)
             # fly_segment's step, lane by lane (its comments)
             ivj = inv_v[j]
             wa0, wa1 = wn0 * ivj, nx0 * ivj
@@ -591,7 +592,7 @@ def fly_lanes(blocks, live_lanes, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q,
             leaving = bits(out) & live
             if leaving:
                 for c, v in enumerate((qa2_pk, qa_pitch, qa_yaw, a2_pk, a_pitch, a_yaw, xi2_pk, xi_pitch, xi_yaw, qk)):
-                    store(ppk + V * c, v)
+                    store(lanes_at(pk, c), v)
                 for l in range(LANES):
                     if leaving >> l & 1:
                         i = lane_of[l]
@@ -626,16 +627,16 @@ def fly_lanes(blocks, live_lanes, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q,
                     m0 = m0 - (cy * load(vy(0, n + 1)) + cp * load(vy(0, n + 2)))
                     m1 = m1 - (cy * load(vy(1, n + 1)) + cp * load(vy(1, n + 2)))
                 r2 = m0 * m0 + m1 * m1
-                b = load(pbm + V * s)
+                b = load(lanes_at(bml, s))
                 up = r2 > b
-                store(pbm + V * s, where(up, r2, b))
-                store(pbk + V * s, where(up, splat(k), load(pbk + V * s)))
+                store(lanes_at(bml, s), where(up, r2, b))
+                store(lanes_at(bmk, s), where(up, splat(k), load(lanes_at(bmk, s))))
             for p in range(2):
                 for o in range(n):
                     store(vx(p, o), load(vy(p, o)))
         if live:
             for c, v in enumerate((qa2_pk, qa_pitch, qa_yaw, a2_pk, a_pitch, a_yaw, xi2_pk, xi_pitch, xi_yaw, qk)):
-                store(ppk + V * c, v)
+                store(lanes_at(pk, c), v)
             for l in range(LANES):
                 if live >> l & 1:
                     i = lane_of[l]

@@ -10,7 +10,10 @@ arrays may alias), so a lane is a type of its own here: ``Lane`` values are
 lanes (a float on either side is broadcast); ``|`` and ``~`` on masks; and:
 
 * :func:`load` / :func:`store`: the lanes at a raw address (of a
-  (..., LANES) float array);
+  (..., LANES) float array). An address does not keep its array alive, and
+  numba frees an array after the last use of its name: take the address
+  from the array where it is read (``load(a.ctypes.data + ...)``), not
+  once ahead of a loop that no longer names the array;
 * :func:`splat`, :func:`get`, :func:`put`: broadcast a float, read or set one
   lane;
 * :func:`where`, :func:`maximum` (numba's and Python's ``max(a, b)``:

@@ -180,6 +180,28 @@ def test_batch_equals_single_runs_at_the_limits(constant_scenario):
             assert_array_equal(getattr(batch, name)[i], getattr(one, name)[0], err_msg=f"{name} sample {i}")
 
 
+def test_a_sample_handed_over_leaves_the_rest_of_its_block_alone(constant_scenario):
+    """Seven samples in one block, one gust each: six meet the engine limit early and are handed to
+    the one-sample loop, one flies side by side through a pitch-plane gust later on. Every sample
+    gets the numbers it gets flown alone, bit for bit (a handover once wrote over the lanes' gust
+    planes: the campaign's numbers then depended on its chunking)."""
+    sc = constant_scenario(limit=3.8)
+    a, c = sc.ascent, sc.condition()
+    z = np.arange(0.0, 40e3, 20.0)
+    n = 7
+    gain = np.array([[0.05], [2.0], [2.2], [2.4], [2.6], [2.8], [3.0]])
+    # shears that hold the six at the limit while the gust is flown
+    winds = Winds(z, gain * np.clip((z - 18e3) / 3e3, 0, 1) * 20.0, gain * np.clip((z - 18.5e3) / 3e3, 0, 1) * 10.0)
+    winds = add_gusts(winds, np.full(n, 20e3), np.full(n, 9.0), np.full(n, 100.0), np.arange(n) % 2 == 1)
+    batch = fly_through(a, c, winds)
+    assert batch.engine_limited[1:].all() and not batch.engine_limited[0]
+    for i in range(n):
+        one = fly_through(a, c, winds.take([i]))
+        for name in ("max_q_alpha", "max_q_alpha_time", "max_alpha_plane", "max_engine_deflection_plane",
+                     "bending_moment_ratio", "drift", "divergent"):
+            assert_array_equal(getattr(batch, name)[i], getattr(one, name)[0], err_msg=f"{name} sample {i}")
+
+
 def test_lanes_fly_as_the_one_sample_loop_bit_for_bit(constant_scenario):
     """The step loop flies eight samples side by side and hands a sample to the one-sample loop
     at any step that is not the usual one (a limit, a divergence). A sample with a kept history

@@ -441,7 +441,7 @@ def _segment_edges(ascent, times, segment):
     idx = sorted(cuts)
     edges = [(0,) + cuts[0]]
     for a, b in zip(idx[:-1], idx[1:]):
-        pieces = max(1, int(np.ceil((b - a) * h / segment - 1e-9)))
+        pieces = min(b - a, max(1, int(np.ceil((b - a) * h / segment - 1e-9))))     # a step at least
         for j in range(1, pieces):
             c = a + round((b - a) * j / pieces)
             edges.append((c, times[c], times[c]))
@@ -449,11 +449,12 @@ def _segment_edges(ascent, times, segment):
     return edges
 
 
-def _by_lanes(a):
-    """(N, K) per-sample rows as the kernel reads them: (K, N padded to whole blocks of LANES), so
-    that a block's lanes are contiguous (padding lanes hold the last sample's values)."""
+def _by_lanes(a, dtype=float):
+    """(N, K) per-sample rows as the kernel reads them: (K, N padded to whole blocks of LANES) of
+    ``dtype``, so that a block's lanes are contiguous (padding lanes hold the last sample's values).
+    The lanes read them by address, as doubles: the type is the kernel's whatever the caller's."""
     N = a.shape[0]
-    return np.ascontiguousarray(np.concatenate([a, a[-1:].repeat(-N % LANES, axis=0)]).T)
+    return np.ascontiguousarray(np.concatenate([a, a[-1:].repeat(-N % LANES, axis=0)]).T, dtype=dtype)
 
 
 class _WindInput:
@@ -467,7 +468,7 @@ class _WindInput:
         self.along, self.cross = _by_lanes(winds.along), _by_lanes(winds.cross)
         self.altitude, self.sin_gamma = path["altitude"], path["sin_gamma"]
         g = winds.gusts or Gusts(*(np.zeros((winds.n, 0), t) for t in (float, float, float, bool)))
-        self.gusts = tuple(_by_lanes(a) for a in g.arrays)
+        self.gusts = tuple(_by_lanes(a, t) for a, t in zip(g.arrays, (float, float, float, bool)))
 
     def window(self, a, b):
         """What the kernel takes the wind normal to the path from at steps a..b-1 (its notes)."""

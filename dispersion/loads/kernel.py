@@ -504,8 +504,14 @@ def fly_lanes(blocks, live_lanes, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q,
     xl, yl = np.zeros((2, w_in, LANES)), np.zeros((2, width, LANES))
     pk, bml, bmk = np.empty((_PEAKS, LANES)), np.empty((S, LANES)), np.empty((S, LANES))
     Np = along.shape[1]
-    if zmax.size != Np or Np % LANES or cross.shape[1] != Np or g_base.shape[1] != Np:
-        raise ValueError("fly_lanes: winds, gusts and zmax need the samples padded to whole blocks, along the last axis")
+    if zmax.size != Np or Np != LANES * Mt.shape[0] or cross.shape != along.shape \
+            or g_base.shape != (G, Np) or g_half.shape != (G, Np) or g_yaw.shape != (G, Np) \
+            or not (along.flags.c_contiguous and cross.flags.c_contiguous and zmax.flags.c_contiguous
+                    and g_base.flags.c_contiguous and g_half.flags.c_contiguous):
+        raise ValueError("fly_lanes: winds, gusts and zmax need the samples padded to Mt's blocks, along the last "
+                         "axis, C-contiguous")
+    if blocks.size != live_lanes.size or blocks.size and (blocks.min() < 0 or blocks.max() >= Mt.shape[0]):
+        raise ValueError("fly_lanes: blocks must be Mt's, one set of live lanes each")
     yaw_lanes = np.where(g_yaw, 1.0, 0.0)
     lane_of = np.empty(LANES, np.int64)
     handed = np.empty(LANES * blocks.size, np.int64)

@@ -23,7 +23,9 @@ lanes (a float on either side is broadcast); ``|`` and ``~`` on masks; and:
 Each is IEEE arithmetic lane by lane (no contraction into fused
 multiply-adds), so a lane computes what the scalar expression computes.
 With ``NUMBA_DISABLE_JIT=1`` (debugging) lanes are numpy arrays of
-:data:`LANES` and masks boolean ones, with the same operations.
+:data:`LANES` and masks boolean ones, with the same operations; the
+products' twins sum with numpy, so that mode agrees with the compiled code
+to rounding, not bit for bit.
 """
 import ctypes
 import operator

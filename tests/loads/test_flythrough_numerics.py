@@ -4,7 +4,7 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 from scipy import signal
 
-from dispersion.loads.flythrough import Winds, add_gusts, fly_through
+from dispersion.loads.flythrough import Gusts, Winds, add_gusts, fly_through
 from dispersion.loads.system import flythrough_system
 from dispersion.loads.trajectory import nominal_parameters
 from dispersion.winds.gusts import discrete_gust
@@ -200,6 +200,38 @@ def test_a_sample_handed_over_leaves_the_rest_of_its_block_alone(constant_scenar
         for name in ("max_q_alpha", "max_q_alpha_time", "max_alpha_plane", "max_engine_deflection_plane",
                      "bending_moment_ratio", "drift", "divergent"):
             assert_array_equal(getattr(batch, name)[i], getattr(one, name)[0], err_msg=f"{name} sample {i}")
+
+
+def test_integer_winds_and_gusts_fly_as_their_floats(constant_scenario):
+    """The step loop reads the winds by address as doubles: winds and gust parameters given as
+    integers (a user's own arrays) fly bit for bit as the same numbers given as floats."""
+    sc = constant_scenario(limit=3.8)
+    a, c = sc.ascent, sc.condition()
+    z = np.arange(0, 40_000, 20)
+    gain = np.arange(1, 12)[:, None]
+    along, cross = gain * np.clip((z - 18_000) // 150, 0, 20), gain * np.clip((z - 19_000) // 300, 0, 10)
+    base, amplitude, half = np.full(11, 20_000), np.arange(11) % 9, np.full(11, 100)
+    yaw = (np.arange(11) % 2 == 1)[:, None]
+    as_ints = Winds(z, along, cross, Gusts(base[:, None], amplitude[:, None], half[:, None], yaw))
+    as_floats = add_gusts(Winds(z.astype(float), along.astype(float), cross.astype(float)), base.astype(float),
+                          amplitude.astype(float), half.astype(float), yaw[:, 0])
+    assert as_ints.along.dtype.kind == "i" and as_ints.gusts.base_m.dtype.kind == "i"
+    ints, floats = fly_through(a, c, as_ints), fly_through(a, c, as_floats)
+    assert floats.engine_limited.any() and np.ptp(floats.max_q_alpha) > 0
+    for name in ("max_q_alpha", "max_alpha_plane", "max_engine_deflection_plane", "drift", "divergent"):
+        assert_array_equal(getattr(ints, name), getattr(floats, name), err_msg=name)
+
+
+def test_segments_shorter_than_the_step_fly_as_one_a_step(constant_scenario, step_wind):
+    """A segment cannot be shorter than a step: asked for one, every step is its own segment,
+    bit for bit as ``segment = step``."""
+    sc = constant_scenario(limit=3.8, t_end=6.0)
+    a, c = sc.ascent, sc.condition()
+    winds = step_wind(2000.0, along=25.0, cross=-10.0)
+    short, one = fly_through(a, c, winds, step=0.025, segment=0.01), fly_through(a, c, winds, step=0.025, segment=0.025)
+    assert short.segments == one.segments == round((short.end_time - short.start_time) / 0.025)
+    for name in ("max_q_alpha", "max_alpha_plane", "max_engine_deflection_plane", "drift"):
+        assert_array_equal(getattr(short, name), getattr(one, name), err_msg=name)
 
 
 def test_lanes_fly_as_the_one_sample_loop_bit_for_bit(constant_scenario):

@@ -37,7 +37,6 @@ depend on the other samples in its batch. :func:`step_matrices` builds
 the augmented matrices and writes the blocks straight into the fly-through
 kernel's transposed layout.
 """
-import ctypes
 from math import factorial
 
 import numba
@@ -46,7 +45,7 @@ from llvmlite import ir
 from numba.core import cgutils, types
 from numba.extending import intrinsic
 
-from dispersion.loads.lanes import LANES, load, store
+from dispersion.loads.lanes import DOUBLES, LANES, double_pointers, doubles_at, load, store, vector_at, vector_function
 
 #: after scaling, alpha <= THETA = 1 (module notes), where the degree-16 remainder is at most 1.06/17! = 3e-15
 THETA = 1.0
@@ -54,16 +53,7 @@ COEFFICIENTS = np.array([1.0 / factorial(k) for k in range(17)])
 #: a bound that only a non-finite matrix reaches (its exponential is then non-finite, never a hang)
 MAX_SQUARINGS = 64
 
-
-
-def _lane_vector(builder, ptr, offset):
-    """The LANES doubles at ``ptr + offset`` doubles, as one vector pointer."""
-    vec = ir.VectorType(ir.DoubleType(), LANES)
-    return builder.bitcast(builder.gep(ptr, [offset]), vec.as_pointer())
-
-
-def _lane_pointers(builder, args):
-    return [builder.inttoptr(a, ir.DoubleType().as_pointer()) for a in args]
+_ZERO = ir.Constant(DOUBLES, [0.0] * LANES)
 
 
 @intrinsic
@@ -78,15 +68,14 @@ def _vector_lane_product(typingctx, a_ptr, b_ptr, c_ptr, m):
     rows, cols = 3, 4
 
     def codegen(context, builder, signature, args):
-        vec = ir.VectorType(ir.DoubleType(), LANES)
-        a, b, c = _lane_pointers(builder, args[:3])
+        a, b, c = double_pointers(builder, args[:3])
         m = args[3]
         const = lambda k: ir.Constant(m.type, k)
-        fma = cgutils.get_or_insert_function(builder.module, ir.FunctionType(vec, [vec] * 3), f"llvm.fma.v{LANES}f64")
-        at = lambda ptr, i, j: _lane_vector(builder, ptr, builder.mul(builder.add(builder.mul(i, m), j), const(LANES)))
+        fma = vector_function(builder, "fma", 3)
+        at = lambda ptr, i, j: vector_at(builder, ptr, builder.mul(builder.add(builder.mul(i, m), j), const(LANES)))
 
         def block(i0, j0, rb, cb):
-            acc = [[cgutils.alloca_once_value(builder, ir.Constant(vec, [0.0] * LANES)) for _ in range(cb)]
+            acc = [[cgutils.alloca_once_value(builder, _ZERO) for _ in range(cb)]
                    for _ in range(rb)]
             with cgutils.for_range(builder, m) as loop:
                 k = loop.index
@@ -123,12 +112,12 @@ def _lane_elementwise(name, doc, combine):
         sig = types.void(types.uintp, types.uintp, types.intp, types.uintp)
 
         def codegen(context, builder, signature, args):
-            src, dst, lane = _lane_pointers(builder, (args[0], args[1], args[3]))
-            per_lane = builder.load(_lane_vector(builder, lane, ir.Constant(args[2].type, 0)), align=8)
+            src, dst, lane = double_pointers(builder, (args[0], args[1], args[3]))
+            per_lane = builder.load(vector_at(builder, lane, ir.Constant(args[2].type, 0)), align=8)
             with cgutils.for_range(builder, args[2]) as loop:
                 off = builder.mul(loop.index, ir.Constant(args[2].type, LANES))
-                d = _lane_vector(builder, dst, off)
-                value = combine(builder, builder.load(_lane_vector(builder, src, off), align=8),
+                d = vector_at(builder, dst, off)
+                value = combine(builder, builder.load(vector_at(builder, src, off), align=8),
                                 builder.load(d, align=8), per_lane)
                 builder.store(value, d, align=8)
             return context.get_dummy_value()
@@ -138,7 +127,6 @@ def _lane_elementwise(name, doc, combine):
     return intrinsic(build)
 
 
-_ZERO = ir.Constant(ir.VectorType(ir.DoubleType(), LANES), [0.0] * LANES)
 _vector_lane_scale = _lane_elementwise(
     "_vector_lane_scale", "``dst[e] = src[e] * factor``, a factor per lane.",
     lambda builder, src, dst, factor: builder.fmul(src, factor))
@@ -153,32 +141,29 @@ def _vector_lane_norm1(typingctx, x_ptr, m, out_ptr):
     sig = types.void(types.uintp, types.intp, types.uintp)
 
     def codegen(context, builder, signature, args):
-        vec = ir.VectorType(ir.DoubleType(), LANES)
-        x, out = _lane_pointers(builder, (args[0], args[2]))
+        x, out = double_pointers(builder, (args[0], args[2]))
         m = args[1]
         const = lambda k: ir.Constant(m.type, k)
-        fabs = cgutils.get_or_insert_function(builder.module, ir.FunctionType(vec, [vec]), f"llvm.fabs.v{LANES}f64")
+        fabs = vector_function(builder, "fabs", 1)
         norm = cgutils.alloca_once_value(builder, _ZERO)
         with cgutils.for_range(builder, m) as j:
             col = cgutils.alloca_once_value(builder, _ZERO)
             with cgutils.for_range(builder, m) as i:
                 off = builder.mul(builder.add(builder.mul(i.index, m), j.index), const(LANES))
-                v = builder.call(fabs, [builder.load(_lane_vector(builder, x, off), align=8)])
+                v = builder.call(fabs, [builder.load(vector_at(builder, x, off), align=8)])
                 builder.store(builder.fadd(builder.load(col), v), col)
             c, nv = builder.load(col), builder.load(norm)
             # the larger (a NaN entry needs no care here: it makes the exponential NaN whatever the scaling)
             keep = builder.fcmp_ordered(">=", nv, c)
             builder.store(builder.select(keep, nv, c), norm)
-        builder.store(builder.load(norm), _lane_vector(builder, out, const(0)), align=8)
+        builder.store(builder.load(norm), vector_at(builder, out, const(0)), align=8)
         return context.get_dummy_value()
     return sig, codegen
 
 
 def _lanes(ptr, vectors):
     """The ``vectors`` lane vectors at a raw address, as a (vectors, LANES) array (the Python twins)."""
-    size = vectors * LANES
-    return np.ctypeslib.as_array(ctypes.cast(int(ptr), ctypes.POINTER(ctypes.c_double)), (size,)).reshape(vectors,
-                                                                                                          LANES)
+    return doubles_at(ptr, vectors * LANES).reshape(vectors, LANES)
 
 
 def _python_lane_product(a_ptr, b_ptr, c_ptr, m):
@@ -375,19 +360,19 @@ def _step_stack(A, B_w, B_d, h, out, outputs, C):
                 M[i, n + 2, lane] = B_d[s, i] * h if on else 0.0
             M[n, n + 1, lane] = 1.0
         _expm_lanes(M, E, work, C, scratch, squarings)
-        if L == LANES and lanes == LANES:       # a whole block: the kernel's lanes are E's, a vector at a time
+        if L == LANES:          # the kernel's lanes are E's: a block a vector at a time (past N, exp(0)'s, unread)
             _copy_block(E, out, first // LANES, n, held)
-        for lane in range(lanes if L != LANES or lanes < LANES else 0):
-            s = first + lane
-            b, ln = s // L, s % L
-            for j in range(n):
+        else:
+            for lane in range(lanes):
+                s = first + lane
+                for j in range(n):
+                    for o in range(n):
+                        out[s, j, o, 0] = E[o, j, lane]
                 for o in range(n):
-                    out[b, j, o, ln] = E[o, j, lane]
-            for o in range(n):
-                out[b, n, o, ln] = E[o, n, lane] - E[o, n + 1, lane]
-                out[b, n + 1, o, ln] = E[o, n + 1, lane]
-            for o in range(n if held else 0):
-                out[b, n + 2, o, ln] = E[o, n + 2, lane]
+                    out[s, n, o, 0] = E[o, n, lane] - E[o, n + 1, lane]
+                    out[s, n + 1, o, 0] = E[o, n + 1, lane]
+                for o in range(n if held else 0):
+                    out[s, n + 2, o, 0] = E[o, n + 2, lane]
         for lane in range(lanes):
             s = first + lane
             b, ln = s // L, s % L
@@ -398,7 +383,7 @@ def _step_stack(A, B_w, B_d, h, out, outputs, C):
 
 @numba.njit(cache=True)
 def _copy_block(E, out, b, n, held):
-    """The per-sample copy of :func:`_step_stack` for a whole block of the kernel's layout, LANES at once."""
+    """:func:`_step_stack`'s copy of E into block ``b`` of the kernel's layout, LANES samples at once."""
     m, P = E.shape[0], out.shape[2]
     if not out.flags.c_contiguous:
         raise ValueError("step_matrices: a blocked out must be C-contiguous")

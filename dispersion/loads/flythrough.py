@@ -449,12 +449,12 @@ def _segment_edges(ascent, times, segment):
     return edges
 
 
-def _by_lanes(a, dtype=float):
+def _by_lanes(a):
     """(N, K) per-sample rows as the kernel reads them: (K, N padded to whole blocks of LANES) of
-    ``dtype``, so that a block's lanes are contiguous (padding lanes hold the last sample's values).
-    The lanes read them by address, as doubles: the type is the kernel's whatever the caller's."""
+    doubles, so that a block's lanes are contiguous (padding lanes hold the last sample's values).
+    The lanes read them by address, as doubles, whatever the caller's type."""
     N = a.shape[0]
-    return np.ascontiguousarray(np.concatenate([a, a[-1:].repeat(-N % LANES, axis=0)]).T, dtype=dtype)
+    return np.ascontiguousarray(np.concatenate([a, a[-1:].repeat(-N % LANES, axis=0)]).T, dtype=float)
 
 
 class _WindInput:
@@ -468,7 +468,7 @@ class _WindInput:
         self.along, self.cross = _by_lanes(winds.along), _by_lanes(winds.cross)
         self.altitude, self.sin_gamma = path["altitude"], path["sin_gamma"]
         g = winds.gusts or Gusts(*(np.zeros((winds.n, 0), t) for t in (float, float, float, bool)))
-        self.gusts = tuple(_by_lanes(a, t) for a, t in zip(g.arrays, (float, float, float, bool)))
+        self.gusts = tuple(_by_lanes(a) for a in g.arrays)        # the yaw flags as 1.0 / 0.0, as the lanes read them
 
     def window(self, a, b):
         """What the kernel takes the wind normal to the path from at steps a..b-1 (its notes)."""

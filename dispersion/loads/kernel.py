@@ -33,7 +33,6 @@ Layouts (N samples, n states, r output rows, planes ordered pitch, yaw):
   yet computed; then the sample stops with ``need[i] = mode`` at step ``resume[i]``, to go on from
   there once the caller has filled its slot.
 """
-import ctypes
 
 import numba
 import numpy as np
@@ -41,7 +40,10 @@ from llvmlite import ir
 from numba.core import cgutils, types
 from numba.extending import intrinsic
 
-from dispersion.loads.lanes import LANES, bits, load, maximum, put, splat, store, where
+from dispersion.loads.lanes import (
+    DOUBLES, LANES, bits, double_pointers, doubles_at, load, maximum, put, splat, splat_value, store,
+    vector_at, vector_function, where,
+)
 from dispersion.winds.gusts import gust_speed
 
 #: steps between refreshes of the interpolated step matrices (0.2 s at the largest step)
@@ -83,34 +85,24 @@ def _vector_matvec2(typingctx, m_ptr, x0_ptr, x1_ptr, y0_ptr, y1_ptr, rows, bloc
                      types.intp)
 
     def codegen(context, builder, signature, args):
-        dbl = ir.DoubleType()
-        vec, idx = ir.VectorType(dbl, LANES), ir.IntType(32)
-        m, x0, x1, y0, y1 = (builder.inttoptr(a, dbl.as_pointer()) for a in args[:5])
+        m, x0, x1, y0, y1 = double_pointers(builder, args[:5])
         rows, blocks, stride = args[5:]
         const = lambda k: ir.Constant(rows.type, k)
-        fma = cgutils.get_or_insert_function(builder.module, ir.FunctionType(vec, [vec] * 3), f"llvm.fma.v{LANES}f64")
+        fma = vector_function(builder, "fma", 3)
         per = BLOCK // LANES
         whole = builder.sdiv(rows, const(SPLIT))
 
-        def at(ptr, offset):
-            return builder.bitcast(builder.gep(ptr, [offset]), vec.as_pointer())
-
         def add_row(row, first, acc):
             base = builder.add(builder.mul(row, stride), first)
-            xs = []
-            for xp in (x0, x1):
-                one = builder.insert_element(ir.Constant(vec, ir.Undefined),
-                                             builder.load(builder.gep(xp, [row])), ir.Constant(idx, 0))
-                xs.append(builder.shuffle_vector(one, ir.Constant(vec, ir.Undefined),
-                                                 ir.Constant(ir.VectorType(idx, LANES), [0] * LANES)))
+            xs = [splat_value(builder, builder.load(builder.gep(xp, [row]))) for xp in (x0, x1)]
             for k in range(per):
-                mk = builder.load(at(m, builder.add(base, const(k * LANES))), align=8)
+                mk = builder.load(vector_at(builder, m, builder.add(base, const(k * LANES))), align=8)
                 for p in range(2):
                     builder.store(builder.call(fma, [mk, xs[p], builder.load(acc[p][k])]), acc[p][k])
 
         with cgutils.for_range(builder, blocks) as block:
             first = builder.mul(block.index, const(BLOCK))
-            acc = [[[cgutils.alloca_once_value(builder, ir.Constant(vec, [0.0] * LANES)) for _ in range(per)]
+            acc = [[[cgutils.alloca_once_value(builder, ir.Constant(DOUBLES, [0.0] * LANES)) for _ in range(per)]
                     for _ in range(2)] for _ in range(SPLIT)]
             with cgutils.for_range(builder, whole) as group:
                 for h in range(SPLIT):
@@ -122,17 +114,16 @@ def _vector_matvec2(typingctx, m_ptr, x0_ptr, x1_ptr, y0_ptr, y1_ptr, rows, bloc
                     total = builder.load(acc[0][p][k])
                     for h in range(1, SPLIT):
                         total = builder.fadd(total, builder.load(acc[h][p][k]))
-                    builder.store(total, at(yp, builder.add(first, const(k * LANES))), align=8)
+                    builder.store(total, vector_at(builder, yp, builder.add(first, const(k * LANES))), align=8)
         return context.get_dummy_value()
     return sig, codegen
 
 
 def _python_matvec2(m_ptr, x0_ptr, x1_ptr, y0_ptr, y1_ptr, rows, blocks, row_stride):
     """:func:`_vector_matvec2` in Python, for debugging with numba's compiler off."""
-    view = lambda ptr, size: np.ctypeslib.as_array(ctypes.cast(int(ptr), ctypes.POINTER(ctypes.c_double)), (size,))
-    M = view(m_ptr, rows * row_stride).reshape(rows, row_stride)[:, :BLOCK * blocks]
+    M = doubles_at(m_ptr, rows * row_stride).reshape(rows, row_stride)[:, :BLOCK * blocks]
     for x_ptr, y_ptr in ((x0_ptr, y0_ptr), (x1_ptr, y1_ptr)):
-        view(y_ptr, M.shape[1])[:] = view(x_ptr, rows) @ M
+        doubles_at(y_ptr, M.shape[1])[:] = doubles_at(x_ptr, rows) @ M
 
 
 #: the step's product: vector instructions, or their Python twin with NUMBA_DISABLE_JIT=1
@@ -172,10 +163,12 @@ def fly_segment(samples, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, time
         Interpolation fraction of each step (constant over each group of ``SUBSTEPS``).
     wind : tuple
         ``(along, cross, level, fraction, sin_gamma, altitude, base, amplitude, half_wavelength,
-        yaw)``: the samples' along- and cross-track winds (N, G) [m/s] on their altitude grid; at
-        each of the segment's steps (steps + 1,) the grid level below the flight's altitude, the
-        fraction of the way to the next, the flight path's sin(gamma) and the altitude [m]; and the
-        samples' gusts (N, M) (:class:`~dispersion.loads.flythrough.Gusts`). The wind normal to
+        yaw)``: the samples' along- and cross-track winds (G, Np) [m/s] on their altitude grid,
+        samples last and padded to whole blocks (Np = LANES ceil(N / LANES)); at each of the
+        segment's steps (steps + 1,) the grid level below the flight's altitude, the fraction of
+        the way to the next, the flight path's sin(gamma) and the altitude [m]; and the samples'
+        gusts (M, Np) (:class:`~dispersion.loads.flythrough.Gusts`, the yaw flags as 1.0 in the
+        cross-track wind and 0.0 in the along-track one), all doubles. The wind normal to
         the path is interpolated here, at each step, rather than for the whole segment
         beforehand: the samples' winds are gathered once, not twice. The gusts are evaluated
         at the step's altitude, so that the grid's spacing does not cut them down.
@@ -186,8 +179,8 @@ def fly_segment(samples, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, time
     k0 : int
         Global index of the segment's first step; ``times`` are the global step times.
     index : (psi, v, xi, xi_dot, integrator, y) state indices, -1 where the loop has none.
-    zmax : (N,)
-        Integrator bound over the segment (inf without one).
+    zmax : (Np,)
+        Integrator bound over the segment (inf without one), padded as the winds.
     lim, alive : float
         Engine limit and divergence angle [rad].
     st : (steps + 1, S, 4)
@@ -394,16 +387,12 @@ def _vector_lane_matvec2(typingctx, m_ptr, x_ptr, y_ptr, rows, width):
     sig = types.void(types.uintp, types.uintp, types.uintp, types.intp, types.intp)
 
     def codegen(context, builder, signature, args):
-        dbl = ir.DoubleType()
-        vec = ir.VectorType(dbl, LANES)
-        m, xp, yp = (builder.inttoptr(a, dbl.as_pointer()) for a in args[:3])
+        m, xp, yp = double_pointers(builder, args[:3])
         rows, width = args[3:]
         const = lambda k: ir.Constant(rows.type, k)
-        fma = cgutils.get_or_insert_function(builder.module, ir.FunctionType(vec, [vec] * 3), f"llvm.fma.v{LANES}f64")
+        fma = vector_function(builder, "fma", 3)
         whole = builder.sdiv(rows, const(SPLIT))
-
-        def at(ptr, vector):
-            return builder.bitcast(builder.gep(ptr, [builder.mul(vector, const(LANES))]), vec.as_pointer())
+        at = lambda ptr, vector: vector_at(builder, ptr, builder.mul(vector, const(LANES)))
 
         def add_row(row, first, acc):
             xs = [builder.load(at(xp, builder.add(builder.mul(const(p), rows), row)), align=8) for p in range(2)]
@@ -415,7 +404,7 @@ def _vector_lane_matvec2(typingctx, m_ptr, x_ptr, y_ptr, rows, width):
 
         with cgutils.for_range(builder, builder.sdiv(width, const(LANE_OUTPUTS))) as chunk:
             first = builder.mul(chunk.index, const(LANE_OUTPUTS))
-            acc = [[[cgutils.alloca_once_value(builder, ir.Constant(vec, [0.0] * LANES))
+            acc = [[[cgutils.alloca_once_value(builder, ir.Constant(DOUBLES, [0.0] * LANES))
                      for _ in range(LANE_OUTPUTS)] for _ in range(2)] for _ in range(SPLIT)]
             with cgutils.for_range(builder, whole) as group:
                 for h in range(SPLIT):
@@ -435,10 +424,9 @@ def _vector_lane_matvec2(typingctx, m_ptr, x_ptr, y_ptr, rows, width):
 
 def _python_lane_matvec2(m_ptr, x_ptr, y_ptr, rows, width):
     """:func:`_vector_lane_matvec2` in Python, for debugging with numba's compiler off."""
-    view = lambda ptr, size: np.ctypeslib.as_array(ctypes.cast(int(ptr), ctypes.POINTER(ctypes.c_double)), (size,))
-    M = view(m_ptr, rows * width * LANES).reshape(rows, width, LANES)
-    X = view(x_ptr, 2 * rows * LANES).reshape(2, rows, LANES)
-    view(y_ptr, 2 * width * LANES)[:] = np.einsum("pcl,col->pol", X, M).ravel()
+    M = doubles_at(m_ptr, rows * width * LANES).reshape(rows, width, LANES)
+    X = doubles_at(x_ptr, 2 * rows * LANES).reshape(2, rows, LANES)
+    doubles_at(y_ptr, 2 * width * LANES)[:] = np.einsum("pcl,col->pol", X, M).ravel()
 
 
 #: the lanes' product: vector instructions, or their Python twin with NUMBA_DISABLE_JIT=1
@@ -507,12 +495,11 @@ def fly_lanes(blocks, live_lanes, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q,
     if zmax.size != Np or Np != LANES * Mt.shape[0] or cross.shape != along.shape \
             or g_base.shape != (G, Np) or g_half.shape != (G, Np) or g_yaw.shape != (G, Np) \
             or not (along.flags.c_contiguous and cross.flags.c_contiguous and zmax.flags.c_contiguous
-                    and g_base.flags.c_contiguous and g_half.flags.c_contiguous):
+                    and g_base.flags.c_contiguous and g_half.flags.c_contiguous and g_yaw.flags.c_contiguous):
         raise ValueError("fly_lanes: winds, gusts and zmax need the samples padded to Mt's blocks, along the last "
                          "axis, C-contiguous")
     if blocks.size != live_lanes.size or blocks.size and (blocks.min() < 0 or blocks.max() >= Mt.shape[0]):
         raise ValueError("fly_lanes: blocks must be Mt's, one set of live lanes each")
-    yaw_lanes = np.where(g_yaw, 1.0, 0.0)
     lane_of = np.empty(LANES, np.int64)
     handed = np.empty(LANES * blocks.size, np.int64)
     count = 0
@@ -568,7 +555,7 @@ def fly_lanes(blocks, live_lanes, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q,
                         if inside >> l & 1:
                             i = first + l
                             gm = put(gm, l, gust_speed(altitude[j + e], g_base[m, i], g_amp[m, i], g_half[m, i]))
-                    yaw = load(block_at(yaw_lanes, m, first)) > 0.0
+                    yaw = load(block_at(g_yaw, m, first)) > 0.0
                     wc, wa = where(yaw, wc + gm, wc), where(yaw, wa, wa + gm)
                 if e == 0:
                     wn0, nx0 = wa * sin_gamma[j], wc

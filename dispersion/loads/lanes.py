@@ -39,8 +39,39 @@ from numba.extending import intrinsic, models, overload, register_model
 #: samples side by side, one per lane of an 8-double vector
 LANES = 8
 
-_DOUBLES = ir.VectorType(ir.DoubleType(), LANES)
+#: a lane vector's LLVM type
+DOUBLES = ir.VectorType(ir.DoubleType(), LANES)
 _BITS = ir.VectorType(ir.IntType(1), LANES)
+
+
+# LLVM for the intrinsics here and in the modules that compute on lanes (kernel, discretize)
+
+def double_pointers(builder, addresses):
+    """Raw addresses (uintp values) as pointers to doubles."""
+    return [builder.inttoptr(a, ir.DoubleType().as_pointer()) for a in addresses]
+
+
+def vector_at(builder, ptr, offset):
+    """The lane vector at ``ptr + offset`` doubles, as a vector pointer."""
+    return builder.bitcast(builder.gep(ptr, [offset]), DOUBLES.as_pointer())
+
+
+def vector_function(builder, name, arity):
+    """LLVM's lane-vector intrinsic ``llvm.<name>`` (``fma``, ``fabs``) of ``arity`` arguments."""
+    return cgutils.get_or_insert_function(builder.module, ir.FunctionType(DOUBLES, [DOUBLES] * arity),
+                                          f"llvm.{name}.v{LANES}f64")
+
+
+def splat_value(builder, x):
+    """A double broadcast to every lane."""
+    one = builder.insert_element(ir.Constant(DOUBLES, ir.Undefined), x, ir.Constant(ir.IntType(32), 0))
+    return builder.shuffle_vector(one, ir.Constant(DOUBLES, ir.Undefined),
+                                  ir.Constant(ir.VectorType(ir.IntType(32), LANES), [0] * LANES))
+
+
+def doubles_at(ptr, size):
+    """The ``size`` doubles at a raw address, as a numpy array (the Python twins)."""
+    return np.ctypeslib.as_array(ctypes.cast(int(ptr), ctypes.POINTER(ctypes.c_double)), (size,))
 
 
 class LaneType(types.Type):
@@ -59,7 +90,7 @@ lane_type, mask_type = LaneType(), MaskType()
 @register_model(LaneType)
 class _LaneModel(models.PrimitiveModel):
     def __init__(self, dmm, fe_type):
-        super().__init__(dmm, fe_type, _DOUBLES)
+        super().__init__(dmm, fe_type, DOUBLES)
 
 
 @register_model(MaskType)
@@ -71,14 +102,14 @@ class _MaskModel(models.PrimitiveModel):
 @intrinsic
 def _load(typingctx, ptr):
     def codegen(context, builder, signature, args):
-        return builder.load(builder.inttoptr(args[0], _DOUBLES.as_pointer()), align=8)
+        return builder.load(builder.inttoptr(args[0], DOUBLES.as_pointer()), align=8)
     return lane_type(types.uintp), codegen
 
 
 @intrinsic
 def _store(typingctx, ptr, value):
     def codegen(context, builder, signature, args):
-        builder.store(args[1], builder.inttoptr(args[0], _DOUBLES.as_pointer()), align=8)
+        builder.store(args[1], builder.inttoptr(args[0], DOUBLES.as_pointer()), align=8)
         return context.get_dummy_value()
     return types.void(types.uintp, lane_type), codegen
 
@@ -86,9 +117,7 @@ def _store(typingctx, ptr, value):
 @intrinsic
 def _splat(typingctx, x):
     def codegen(context, builder, signature, args):
-        one = builder.insert_element(ir.Constant(_DOUBLES, ir.Undefined), args[0], ir.Constant(ir.IntType(32), 0))
-        return builder.shuffle_vector(one, ir.Constant(_DOUBLES, ir.Undefined),
-                                      ir.Constant(ir.VectorType(ir.IntType(32), LANES), [0] * LANES))
+        return splat_value(builder, args[0])
     return lane_type(types.float64), codegen
 
 
@@ -123,8 +152,7 @@ def _bits(typingctx, m):
 @intrinsic
 def _abs(typingctx, v):
     def codegen(context, builder, signature, args):
-        fabs = cgutils.get_or_insert_function(builder.module, ir.FunctionType(_DOUBLES, [_DOUBLES]),
-                                              f"llvm.fabs.v{LANES}f64")
+        fabs = vector_function(builder, "fabs", 1)
         return builder.call(fabs, args)
     return lane_type(lane_type), codegen
 
@@ -203,7 +231,7 @@ def _maximum(a, b):
 
 
 def _view(ptr):
-    return np.ctypeslib.as_array(ctypes.cast(int(ptr), ctypes.POINTER(ctypes.c_double)), (LANES,))
+    return doubles_at(ptr, LANES)
 
 
 def _python_store(ptr, value):

@@ -6,7 +6,8 @@ Model: ``scenarios/maxq_full.toml`` (max-q rigid body with drift, three slosh mo
 mode, the eq 148 servo with tail-wags-dog, the eq 146 filter; 18 states). Measured in one run:
 
 * ``dispersion``: :func:`dispersion.stability.stability_analysis` on N dispersed samples: roots,
-  mode labels, gain and phase margins, Nyquist count, complex gain margin (includes assembly).
+  mode labels (assignment, continued from the nominal), gain and phase margins, Nyquist count,
+  complex gain margin (includes assembly).
 * (a) the per-sample loop a user would write with python-control on the same loop matrices:
   ``feedback`` poles, eigenvectors for labels, ``stability_margins``, ``nyquist_response`` count.
 * (b) the floor: bare batched ``numpy.linalg.eigvals`` of the same closed-loop matrices.
@@ -28,6 +29,10 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from dispersion.sampling import draw, variates, variates_to_parameters  # noqa: E402
+try:                                   # labels continued from the nominal (issue 20); older code has none
+    from dispersion.sampling import nominal_parameters  # noqa: E402
+except ImportError:
+    nominal_parameters = None
 from dispersion.scenario import read_scenario  # noqa: E402
 from dispersion.stability import stability_analysis  # noqa: E402
 from dispersion.vehicle import open_loop  # noqa: E402
@@ -38,7 +43,8 @@ def dispersed(n, seed=0):
     c = sc.condition()
     var = variates(sc.tolerances, c, sc.units)
     u = np.random.default_rng(seed).random((n, len(var)))
-    return c, variates_to_parameters(c, var, draw(var, u))
+    nominal = {"nominal": nominal_parameters(c, var)} if nominal_parameters else {}
+    return c, variates_to_parameters(c, var, draw(var, u)), nominal
 
 
 def per_sample_loop(loop, count):
@@ -62,12 +68,12 @@ def main(argv=None):
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
 
-    c, p = dispersed(args.samples)
+    c, p, nominal = dispersed(args.samples)
     # best of repeated runs for both, so a busy moment on the machine does not skew the ratio
     t_batch = np.inf
     for _ in range(args.repeat):
         t0 = time.perf_counter()
-        res = stability_analysis(c.structure, p)
+        res = stability_analysis(c.structure, p, **nominal)
         t_batch = min(t_batch, time.perf_counter() - t0)
 
     A_cl = np.concatenate([open_loop(c.structure, {k: v[i:i + 4096] for k, v in p.items()}).closed_loop()

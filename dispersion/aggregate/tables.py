@@ -94,11 +94,15 @@ def summary(path, memory_mb=128, nominal=None):
     -------
     pandas.DataFrame
         One row per (sweep, output): the sweep ``point`` (:func:`sweep_points`), ``n`` finite
-        samples, ``mean``, ``std``, ``min``,
+        samples and ``n_missing`` samples without a value (NaN: a margin with no crossing, a
+        mode with no root), ``n_true`` for a flag (stable, a mode's ``label_ambiguous``: in
+        how many samples it holds; -1 for a number), ``mean``, ``std``, ``min``,
         ``p0.135`` ... ``p99.865``, ``max``; where the campaign has a limit for the output,
         ``limit`` and ``limit_kind`` (``max``: exceeding fails, ``below``: reaching it fails, as an
         engine held at its stop does, ``min``: falling below fails),
         the ``failures`` count (-1 without a limit) and their probability ``p_fail`` with its 95 % Wilson interval
+        (a margin missing because the closed loop is unstable fails; one with no crossing passes
+        a ``min`` criterion; both count among the samples judged)
         ``p_fail_low``, ``p_fail_high``; and ``n_required``, the samples the 99.865 % point
         needs at 95 % confidence (order statistics), with ``sufficient``; and ``nominal``
         from ``nominal``, a mapping (sweep, output) -> the nominal vehicle's value (the
@@ -112,13 +116,16 @@ def summary(path, memory_mb=128, nominal=None):
     per_group = max(1, int(memory_mb * 2**20 // (8 * max(n_rows, 1))))
     n_required = samples_for_percentile(*CLAIM)
     rows = []
+    names = set(samples_dataset(parts).schema.names)
     for g in range(0, len(outputs), per_group):
         cols = outputs[g:g + per_group]
-        frame = read_columns(parts, cols)
+        reasons = [f"{c}_reason" for c in cols if f"{c}_reason" in names]
+        frame = read_columns(parts, cols + reasons)
         for sweep, sub in frame.groupby("sweep", sort=True):
             for col in cols:
+                why = sub[f"{col}_reason"].to_numpy() if f"{col}_reason" in names else None
                 rows.append(_row(int(sweep), col, sub[col].to_numpy(), units.get(col, ""), limits.get(col),
-                                 n_required))
+                                 n_required, why))
     out = pd.DataFrame(rows)
     out.insert(1, "point", [sweep_points(manifest)[i] for i in out.sweep])
     out.insert(5, "nominal", [(nominal or {}).get((s, o), np.nan) for s, o in zip(out.sweep, out.output)])
@@ -127,17 +134,24 @@ def summary(path, memory_mb=128, nominal=None):
                            kind="stable").reset_index(drop=True)
 
 
-def _row(sweep, col, x, unit, limit, n_required):
+def _row(sweep, col, x, unit, limit, n_required, reason=None):
+    n_true = int(np.sum(x == True)) if x.dtype == bool or x.dtype == object else -1   # noqa: E712 (pandas' nullable)
     x = x.astype(float)
     n, mean, std, lo, hi = moments(x)
-    row = {"sweep": sweep, "output": col, "unit": unit, "n": n, "mean": mean, "std": std, "min": lo,
+    row = {"sweep": sweep, "output": col, "unit": unit, "n": n, "n_missing": int(x.size - n), "n_true": n_true,
+           "mean": mean, "std": std, "min": lo,
            **{f"p{p:g}": v for p, v in zip(PERCENTILES, percentiles(x))}, "max": hi}
     if limit:
         kind, value = next(iter(limit.items()))
         finite = np.isfinite(x)
         fail = int(np.sum(FAILS[kind](x[finite], value)))
-        low, high = binomial_interval(fail, n)
-        row.update(limit=float(value), limit_kind=kind, failures=fail, p_fail=fail / n if n else np.nan,
+        judged = n
+        if reason is not None:        # a missing margin counts by what it means (MARGIN_REASONS)
+            unstable = int(np.sum(reason == "unstable"))
+            unlimited = int(np.sum(reason == "no_crossing")) if kind == "min" else 0
+            fail, judged = fail + unstable, judged + unstable + unlimited
+        low, high = binomial_interval(fail, judged)
+        row.update(limit=float(value), limit_kind=kind, failures=fail, p_fail=fail / judged if judged else np.nan,
                    p_fail_low=float(low), p_fail_high=float(high))
     else:
         row.update(limit=np.nan, limit_kind="", failures=-1, p_fail=np.nan, p_fail_low=np.nan, p_fail_high=np.nan)
@@ -292,10 +306,16 @@ def zones(path, probability=THREE_SIGMA, max_samples=ZONE_SAMPLES, scenario=None
         ``root_real``, ``root_imag``, ``analytic_sigma_x``, ``analytic_sigma_y``,
         ``analytic_correlation``, ``analytic_semi_major``, ``analytic_semi_minor``,
         ``analytic_angle_deg`` and ``analytic_coverage`` (the fraction of the samples inside
-        eq 97's ellipse).
+        eq 97's ellipse); and both ellipses in eq 103's form, ``a d^2 + b d phi + c phi^2 = 1``
+        (d [dB], phi [deg]) with eq 94's rotation gamma of the principal axes in the (u nepers,
+        v rad) plane, as ``dispersion analyze`` gives them
+        (:func:`~dispersion.aggregate.zones.eq103_ellipse`): ``ellipse_a``, ``ellipse_b``,
+        ``ellipse_c`` and ``gamma_deg`` of the Monte Carlo zone, about its centre
+        (``centre_x``, ``centre_y``), and ``analytic_ellipse_a`` ... ``analytic_gamma_deg`` of
+        eq 97's, about the nominal.
     """
 
-    from dispersion.aggregate.zones import compare_zones, zone_coordinates
+    from dispersion.aggregate.zones import EQ103_COLUMNS, compare_zones, zone_coordinates
     from dispersion.sampling.distributions import variates_to_parameters
     from dispersion.sampling.plan import sampled_variates
     from dispersion.stability.analysis import stability_analysis, statistical_zone
@@ -340,7 +360,9 @@ def zones(path, probability=THREE_SIGMA, max_samples=ZONE_SAMPLES, scenario=None
                              "analytic_semi_major": z["analytic_semi_major"],
                              "analytic_semi_minor": z["analytic_semi_minor"],
                              "analytic_angle_deg": z["analytic_angle_deg"],
-                             "analytic_coverage": z["analytic_coverage"]})
+                             "analytic_coverage": z["analytic_coverage"],
+                             **{k: z[f"mc_{k}"] for k in EQ103_COLUMNS},
+                             **{f"analytic_{k}": z[f"analytic_{k}"] for k in EQ103_COLUMNS}})
     return pd.DataFrame(rows)
 
 
@@ -451,6 +473,7 @@ def levels(path, reference=REFERENCE_PERCENTILES, profiles=None, scenario=None):
     """
 
     from dispersion.loads.flythrough import in_plane_winds
+    from dispersion.sampling.distributions import nominal_parameters
     from dispersion.sampling.plan import sampled_variates
 
     manifest, parts = campaign_parts(path)
@@ -463,7 +486,8 @@ def levels(path, reference=REFERENCE_PERCENTILES, profiles=None, scenario=None):
     for name in definition["conditions"]:
         var = sampled_variates(sc, name)
         for sweep, point in enumerate(definition["sweeps"]):
-            phi = _outputs(lambda p: _stability_outputs(sc, name, p), sc.condition(name), var, point)
+            phi = _outputs(lambda p: _stability_outputs(sc, name, p, nominal_parameters(sc.condition(name), var, point)),
+                           sc.condition(name), var, point)
             _level_rows(phi, var, sc.correlations, name, sweep, "", parts, False, rss_rows, share_rows)
     if flown:
         a = sc.ascent
@@ -518,11 +542,11 @@ def _outputs(columns, condition, var, point):
     return phi
 
 
-def _stability_outputs(sc, name, p):
+def _stability_outputs(sc, name, p, nominal):
     from dispersion.campaign.chunk import stability_columns
     from dispersion.stability.analysis import stability_analysis
 
-    return stability_columns(name, stability_analysis(sc.condition(name).structure, p))[0]
+    return stability_columns(name, stability_analysis(sc.condition(name).structure, p, nominal=nominal))[0]
 
 
 def _flythrough_outputs(sc, p, winds):

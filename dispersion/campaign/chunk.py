@@ -10,8 +10,9 @@ Columns (SI units and radians; the part's metadata has each column's unit):
   ``profile_station`` and ``profile_month``;
 * ``input.<condition>.<variate>``: every drawn vehicle value at each
   condition, ``input.gust.*`` and ``input.sweep.<path>``;
-* ``<condition>.*``: stability at each analysed condition (stable, margins,
-  Nyquist consistency, complex gain margin, each mode's frequency and damping);
+* ``<condition>.*``: stability at each analysed condition (stable and marginal, margins with
+  the reason any is missing, Nyquist consistency, complex gain margin, each mode's frequency,
+  damping and label ambiguity);
 * ``loads.*``: the fly-through's peaks, flags and pass/fail per criterion;
 * ``passed``: stable at every analysed condition and every loads criterion met.
 """
@@ -32,6 +33,7 @@ from dispersion.campaign.results import META_KEY, failure_path, part_is_valid, w
 from dispersion.errors import DispersionError
 from dispersion.loads import add_gusts, condition_reference, dispersion_factors, fly_through, in_plane_winds
 from dispersion.loads.trajectory import relative_paths
+from dispersion.sampling.distributions import nominal_parameters
 from dispersion.sampling.plan import draw_samples
 from dispersion.scenario.load import parameter_dimension
 from dispersion.stability.analysis import stability_analysis
@@ -121,7 +123,9 @@ def samples_table(job, d):
         cols[f"input.{key}"] = value
         units[f"input.{key}"] = input_unit(key)
     for name in sc.campaign.conditions:
-        out, u = stability_columns(name, stability_analysis(sc.condition(name).structure, d.params[name]))
+        nominal = nominal_parameters(sc.condition(name), plan.conditions[name], plan.sweeps[d.sweep])
+        out, u = stability_columns(name, stability_analysis(sc.condition(name).structure, d.params[name],
+                                                            nominal=nominal))
         cols.update(out)
         units.update(u)
         passed &= out[f"{name}.stable"]
@@ -193,17 +197,12 @@ def input_unit(key):
 
 def stability_columns(name, res):
     """Columns ``<name>.*`` of a StabilityResult, and their units."""
-    m = res.margins
     out = {
-        "stable": res.stable, "closed_loop_rhp_roots": res.closed_loop_rhp_roots.astype(np.int32),
-        "nyquist_consistent": res.nyquist_consistent,
-        "gain_margin_low_db": m.gain_margin_low_db, "gain_margin_low_omega": m.gain_margin_low_omega,
-        "gain_margin_high_db": m.gain_margin_high_db, "gain_margin_high_omega": m.gain_margin_high_omega,
-        "phase_margin_deg": m.phase_margin_deg, "phase_margin_omega": m.phase_margin_omega,
-        "complex_gain_margin": res.complex_gain_margin, "complex_gain_margin_omega": res.complex_gain_margin_omega,
+        "stable": res.stable, "marginal": res.marginal, "closed_loop_rhp_roots": res.closed_loop_rhp_roots.astype(np.int32),
+        "nyquist_consistent": res.nyquist_consistent, **res.margin_table(),
     }
     out.update(res.mode_table(drop_missing=False))          # the same columns in every chunk
-    unit = lambda k: ("dB" if k.endswith("_db") else "deg" if k.endswith("_deg") else
+    unit = lambda k: ("" if k.endswith("_reason") else "dB" if k.endswith("_db") else "deg" if k.endswith("_deg") else
                       "rad/s" if k.endswith(("omega", "frequency")) else "1")
     return {f"{name}.{k}": v for k, v in out.items()}, {f"{name}.{k}": unit(k) for k in out}
 

@@ -1,7 +1,9 @@
-"""``dispersion fly SCENARIO --profile ID_OR_FILE``: the nominal vehicle through one wind profile."""
+"""``dispersion fly SCENARIO --profile ID_OR_FILE | --step-wind SPEED``: the nominal vehicle through one wind."""
 import json
 import sys
 from pathlib import Path
+
+import numpy as np
 
 from dispersion.cli.winds import DEFAULT_STORE
 
@@ -14,8 +16,18 @@ def register(sub):
                                    "integrator limits): peak q-alpha, angle of attack, engine deflection, bending "
                                    "moment per station and the pass/fail of each criterion.")
     p.add_argument("scenario", help="scenario TOML file with an [ascent] table")
-    p.add_argument("--profile", required=True, metavar="ID_OR_FILE",
-                   help="a profile id in the wind store, or a sounding file in any supported format")
+    wind = p.add_mutually_exclusive_group(required=True)
+    wind.add_argument("--profile", metavar="ID_OR_FILE",
+                      help="a profile id in the wind store, or a sounding file in any supported format")
+    wind.add_argument("--step-wind", type=float, metavar="SPEED",
+                      help="instead of a profile, calm below --step-altitude and SPEED above (the step input of "
+                           "eqs 17-19), in the scenario's velocity unit (ft/s for US, m/s for SI); cross-track "
+                           "toward the right, or along-track with --step-plane pitch; negative the other way")
+    p.add_argument("--step-altitude", type=float, metavar="ALT",
+                   help="altitude of the step wind, in the scenario's length unit (default: the [ascent] "
+                        "table's altitude at maximum dynamic pressure)")
+    p.add_argument("--step-plane", choices=("yaw", "pitch"), default="yaw",
+                   help="plane of the step wind: yaw (cross-track, default) or pitch (along-track)")
     p.add_argument("--index", type=int, metavar="K", help="which profile of a file holding several (0-based)")
     p.add_argument("--store", default=DEFAULT_STORE, help=f"wind store for profile ids (default: {DEFAULT_STORE})")
     p.add_argument("--condition", help="fly this condition instead of the ascent's own (e.g. one with bending)")
@@ -58,6 +70,23 @@ def load_profile(spec, store, index=None):
     return z, u, v, spec, spec
 
 
+def step_input(ascent, units, speed, altitude, plane):
+    """The step wind of ``--step-wind`` (file units in, SI winds out), what was flown, and a label."""
+    from dispersion.errors import DispersionError
+    from dispersion.loads.flythrough import step_wind
+
+    length, velocity = units.factor("length"), units.factor("velocity")
+    if altitude is None:               # where the vehicle is most sensitive to it: maximum dynamic pressure
+        altitude = float(ascent.columns["altitude"][np.argmax(ascent.columns["dynamic_pressure"])]) / length
+    for flag, value in (("--step-wind", speed), ("--step-altitude", altitude)):
+        if not np.isfinite(value):
+            raise DispersionError(f"{flag} must be a finite number, got {value}")
+    winds = step_wind(speed * velocity, altitude * length, plane=plane)
+    label = (f"step wind {speed:g} {units.symbol('velocity')} ({plane}) at {altitude:.0f} "
+             f"{units.symbol('length')}")
+    return winds, {"speed": speed, "altitude": altitude, "plane": plane}, label
+
+
 def store_snapshot(spec, store):
     """The wind-store snapshot a store id was read from (None for a file)."""
     from dispersion.winds.store import WindStore
@@ -76,11 +105,24 @@ def run(args):
     condition = scenario.condition(args.condition or ascent.condition)
     if args.plot and (Path(args.plot).is_dir() or not Path(args.plot).parent.is_dir()):
         raise DispersionError(f"cannot write {args.plot}: not a file in an existing directory")
-    z, u, v, profile_id, label = load_profile(args.profile, args.store, args.index)
-    winds = in_plane_winds(z, u, v, ascent.azimuth_deg)
+    if args.step_wind is None:
+        if args.step_altitude is not None or args.step_plane != "yaw":
+            raise DispersionError("--step-altitude and --step-plane apply to --step-wind, not to --profile")
+        z, u, v, profile_id, label = load_profile(args.profile, args.store, args.index)
+        winds = in_plane_winds(z, u, v, ascent.azimuth_deg)
+        snapshot = store_snapshot(args.profile, args.store)
+    else:
+        if args.index is not None:
+            raise DispersionError("--index applies to a profile file, not to --step-wind")
+        winds, step, label = step_input(ascent, scenario.units, args.step_wind, args.step_altitude, args.step_plane)
+        profile_id, snapshot = label, None
     result = fly_through(ascent, condition, winds, histories=[0] if args.plot else ())
     doc = summary(result, scenario, condition.name, profile_id)
-    doc["wind_store_snapshot"] = store_snapshot(args.profile, args.store)
+    doc["wind_store_snapshot"] = snapshot
+    if args.step_wind is not None:
+        doc["step_wind"] = step
+        doc["units"]["step_wind"] = {"speed": scenario.units.symbol("velocity"),
+                                     "altitude": scenario.units.symbol("length")}
     if args.plot:
         from dispersion.report.flythrough import plot_flythrough
         plot_flythrough(result, winds, scenario.units, f"{scenario.name} / {condition.name} through {label}", args.plot)

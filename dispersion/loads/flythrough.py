@@ -15,7 +15,9 @@ nonlinearities:
 
 * engine deflection limit: a (sample, plane) whose command is beyond the
   limit takes that step with the limit as a constant engine input, exactly
-  (:class:`_LimitedSteps`); the engine also stops at the limit;
+  (:class:`_LimitedSteps`); the engine also stops at the limit (an ideal
+  actuator's deflection, the command itself, :mod:`~dispersion.loads.system`,
+  included);
 * integrator limit: at its limit and pushed outward the integrator holds
   still, again an exact step; it moves back the step its input changes sign
   (section 3.2.2, no memory);
@@ -43,7 +45,7 @@ from dispersion.loads.kernel import (
 from dispersion.loads.lanes import LANES
 from dispersion.loads.system import flythrough_system
 from dispersion.loads.trajectory import (
-    apply_dispersion, flight_path, interpolate_rows, nominal_parameters, start_time,
+    apply_dispersion, flight_path, interpolate_rows, nominal_parameters, start_time, stated_moments,
 )
 from dispersion.vehicle.assembly import filter_realization
 from dispersion.winds.gusts import in_plane_components
@@ -111,6 +113,53 @@ def in_plane_winds(altitude_m, u_ms, v_ms, azimuth_deg):
     """:class:`Winds` from east/north components (N, G) for a flight at ``azimuth_deg``."""
     along, cross = in_plane_components(np.atleast_2d(u_ms), np.atleast_2d(v_ms), azimuth_deg)
     return Winds(np.asarray(altitude_m, float), along, cross)
+
+
+#: altitude over which :func:`step_wind` rises [m]: less than any step climbs, so a step to the kernel
+STEP_RISE_M = 1e-3
+
+
+def step_wind(speed_ms, altitude_m, n=1, plane="yaw"):
+    """Calm below ``altitude_m``, a constant wind of ``speed_ms`` above: the step input of eqs 17-19.
+
+    Parameters
+    ----------
+    speed_ms : float
+        Wind speed above the step [m/s]: in ``"yaw"`` cross-track (toward the right, the
+        monograph's beta_w = w / V of eq 17), in ``"pitch"`` along-track (toward the flight
+        direction; its part normal to the path is ``w sin(gamma)``). Negative: the other way.
+    altitude_m : float
+        Geometric altitude of the step [m].
+    n : int
+        Samples (each the same wind).
+    plane : {"yaw", "pitch"}
+
+    Returns
+    -------
+    Winds
+        The wind rises over :data:`STEP_RISE_M`; the fly-through reads it at each step's altitude,
+        linear in between (its notes), so it takes the step within one time step.
+
+    Examples
+    --------
+    >>> w = step_wind(10.0, 5000.0)
+    >>> w.altitude_m[:4].tolist(), w.cross[0, :4].tolist(), float(w.along.max())
+    ([0.0, 5000.0, 5000.001, 6000.001], [0.0, 0.0, 10.0, 10.0], 0.0)
+    """
+    if plane not in ("yaw", "pitch"):
+        raise ModelError(f"step wind: plane must be 'yaw' or 'pitch', not {plane!r}")
+    for name, value in (("speed", speed_ms), ("altitude", altitude_m)):
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
+                or not np.isfinite(value):
+            raise ModelError(f"step wind: the {name} must be a finite number, got {value!r}")
+    if not isinstance(n, (int, np.integer)) or n < 1:
+        raise ModelError(f"step wind: n must be a positive integer, got {n!r}")
+    h = float(altitude_m)
+    above = h + STEP_RISE_M + 1e3 * np.arange(0, 101)     # levels every km, so a plot shows the wind aloft
+    z = np.r_[min(0.0, h - 1.0), h, above]
+    w = np.tile(np.r_[0.0, 0.0, np.full(above.size, float(speed_ms))], (n, 1))
+    calm = np.zeros_like(w)
+    return Winds(z, calm, w) if plane == "yaw" else Winds(z, w, calm)
 
 
 def add_gusts(winds, base_m, amplitude_ms, half_wavelength_m, yaw_plane, sign=1.0):
@@ -241,12 +290,13 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
     peaks = _Peaks(N, len(ascent.stations), histories, K + 1)
     x = zpk_prev = last = None
     spare = []                            # a flown segment's start matrices, to be written over
+    stated = stated_moments(condition)
 
     def end(t, structure):
         """Parameters, closed loop and step matrix at schedule time t (the previous segment's end is reused)."""
         if last is not None and last[0] == t and last[1] == structure.filter_zpk:
             return last[2]
-        p = apply_dispersion(nominal_parameters(ascent, condition, t), factors, N)
+        p = apply_dispersion(nominal_parameters(ascent, condition, t), factors, N, stated)
         sysm = flythrough_system(structure, p, rows)
         return p, sysm, _step_matrix(sysm, rows, h, spare.pop() if spare else None)
 
@@ -305,8 +355,16 @@ def _lane_blocks(flown):
 
 
 def _kernel_index(sysm):
-    """State indices (psi, v, xi, xi_dot, integrator, y) of :func:`~dispersion.loads.kernel.fly_segment`."""
-    return tuple(int(sysm.index.get(k, -1)) for k in ("psi", "v", "xi", "xi_dot", "integrator", "y"))
+    """State indices (psi, v, xi, xi_dot, integrator, y) of :func:`~dispersion.loads.kernel.fly_segment`.
+
+    The ideal actuator's deflection stops at the engine limit as a servo's does, but has no rate
+    to stop with it: its rate index is the deflection's own, which the kernel's stop zeroes and
+    then sets to the limit (kernel: "the engine stops at its limit").
+    """
+    index = [int(sysm.index.get(k, -1)) for k in ("psi", "v", "xi", "xi_dot", "integrator", "y")]
+    if sysm.ideal_actuator:
+        index[3] = index[2]
+    return tuple(index)
 
 
 def _carry_filter_state(x, sysm, old, new):
@@ -377,7 +435,27 @@ def _step_matrix(sysm, rows, h, out=None):
     Mt = out if out is not None and out.shape == shape else np.zeros(shape)
     outputs = np.stack([np.column_stack(sysm.outputs[r]) for r in rows], axis=2)      # [C, D_w] (N, n + 1, r)
     step_matrices(sysm.A, sysm.B_w, h, Mt, outputs=outputs)     # the free loop: no engine-limit input
+    if sysm.ideal_actuator:
+        # sample i at block i // LANES, lane i % LANES, as Mt holds them (padding lanes: unread)
+        lanes = lambda a: np.concatenate([a, np.zeros((-N % LANES,) + a.shape[1:])]).reshape(-1, LANES, *a.shape[1:])
+        Cu, Cu_w = sysm.outputs["command"]
+        _deflection_is_command(np.moveaxis(Mt, 3, 1), lanes(Cu), lanes(Cu_w), sysm.index["xi"])
     return Mt
+
+
+def _deflection_is_command(T, Cu, Cu_w, ix):
+    """Make state ``ix`` of transposed step matrices the command at the step's end: the ideal actuator.
+
+    ``x_{k+1}[ix] = Cu x_{k+1} + Cu_w w_{k+1}``: the step's Phi^T, G0, G1 (and G_d) composed with the
+    command row ``Cu`` (..., n) and its wind feedthrough ``Cu_w`` (...,), exact for the loop frozen
+    over the step; done to the matrices at each segment end, which the kernel interpolates like the
+    rest. ``T`` (..., n + 2 or n + 3, P >= n) is written in place (a view); its inputs are the n
+    states, the wind at the step's start and end, and the engine's held input. Nothing reads state
+    ``ix`` (its column of Cu is zero), so the other states do not change.
+    """
+    n = Cu.shape[-1]
+    T[..., ix] = np.einsum("...co,...o->...c", T[..., :n], Cu)
+    T[..., n + 1, ix] += Cu_w
 
 
 class _LimitedSteps:
@@ -412,6 +490,8 @@ class _LimitedSteps:
         A, B_w, b = sysm.limited(*self.MODES[mode])
         out = np.empty((A.shape[0], A.shape[1] + 3, A.shape[1]))
         step_matrices(A, B_w, self.h, out, b)
+        if sysm.ideal_actuator:               # the command the free loop would give at the step's end
+            _deflection_is_command(out, *sysm.outputs["command"], sysm.index["xi"])
         return out
 
 

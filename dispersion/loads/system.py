@@ -8,6 +8,12 @@ alpha_w (eq 1) and the command excess ``d = xi_c - sat(xi_c)`` that the
 engine deflection limit removes (section 3.2.1), so the plant sees
 ``xi_c - d``. With the drift terms of eq 1 a lateral displacement state
 ``y`` (y' = v) is appended.
+
+An ideal actuator (xi = xi_c, eq 17) gives the plant no deflection state, but the
+fly-through reads the deflection as a state. It gets one, ``xi``, without dynamics
+(a zero row and column of A: nothing depends on it): the step matrices set it to the
+command at each step's end (:attr:`FlySystem.ideal_actuator`), and the kernel stops it
+at the engine limit, so that it is the deflection ``sat(xi_c)``.
 """
 from dataclasses import dataclass
 
@@ -34,6 +40,10 @@ class FlySystem:
         States read directly: ``psi``, ``xi``, ``xi_dot`` (servo), ``v``,
         ``y``, ``integrator`` (when K_I != 0); ``filter`` is the (start, stop)
         range of the filter's states.
+    ideal_actuator : bool
+        The deflection is the command (xi = xi_c): state ``xi`` has no
+        dynamics in ``A``; the step matrices make it the command at the
+        step's end (module notes).
     """
 
     A: np.ndarray
@@ -43,12 +53,13 @@ class FlySystem:
     index: dict
     names: tuple
     command_d: np.ndarray = None         # (N,) feedthrough of d into the command
+    ideal_actuator: bool = False
 
     def take(self, idx):
         """The loop of samples ``idx`` only."""
         return FlySystem(self.A[idx], self.B_w[idx], self.B_d[idx],
                          {k: (C[idx], D[idx]) for k, (C, D) in self.outputs.items()}, self.index, self.names,
-                         None if self.command_d is None else self.command_d[idx])
+                         None if self.command_d is None else self.command_d[idx], self.ideal_actuator)
 
     def limited(self, engine, integrator):
         """The loop with the engine held at its limit and/or the integrator held still.
@@ -94,7 +105,8 @@ def flythrough_system(structure, p, outputs=OUTPUTS):
     N, n_p = Ap.shape[:2]
     m = k.A.shape[-1]
     drift = "v" in desc.layout.names
-    n = n_p + m + drift                   # + drift y
+    ideal = "xi" not in desc.layout.names          # the ideal actuator: the deflection is the command
+    n = n_p + m + ideal + drift                    # + the ideal actuator's xi (module notes), + drift y
     # e = -(cp xp + dp u + dwp aw), u = Ck xk + Dk e - d  =>  e = g (-(cp xp + dp Ck xk + dwp aw) + dp d)
     g = 1.0 / (1.0 + dp * k.D)
     Ce = np.zeros((N, n))
@@ -112,7 +124,7 @@ def flythrough_system(structure, p, outputs=OUTPUTS):
     A = np.empty((N, n, n))
     drive = np.flatnonzero(np.any(Bp != 0, axis=0))              # the engine command drives the actuator's rows
     _closed_loop_matrix(Ap, k.A, Bp, k.B, Cu, Ce, drive, desc.layout.index("v") if drift else -1, A)
-    names = desc.layout.names + tuple(f"{lab}_{i}" for i, lab in enumerate(k.labels)) + ("y",) * drift
+    names = desc.layout.names + tuple(f"{lab}_{i}" for i, lab in enumerate(k.labels)) + ("xi",) * ideal + ("y",) * drift
     B_w = np.zeros((N, n))
     B_w[:, :n_p] = Bwp
     B_w += Bp_full * Cu_w[:, None] + Bk_full * Ce_w[:, None]
@@ -134,7 +146,7 @@ def flythrough_system(structure, p, outputs=OUTPUTS):
         "angular_acceleration": lambda: closed(Ap[:, psi_d], Bp[:, psi_d], Bwp[:, psi_d]),
     }
     outputs = {name: form[name]() for name in dict.fromkeys(("command", *outputs))}
-    index = {"psi": desc.layout.index("psi"), "xi": desc.layout.index("xi")}
+    index = {"psi": desc.layout.index("psi"), "xi": n_p + m if ideal else desc.layout.index("xi")}
     if drift:
         index.update(v=desc.layout.index("v"), y=n - 1)
     if "xi_dot" in desc.layout.names:
@@ -143,7 +155,7 @@ def flythrough_system(structure, p, outputs=OUTPUTS):
         index["integrator"] = n_p + k.labels.index("integrator")
     if "filter" in k.labels:
         index["filter"] = (n_p + k.labels.index("filter"), n_p + len(k.labels))
-    return FlySystem(A, B_w, B_d, outputs, index, names, Cu_d)
+    return FlySystem(A, B_w, B_d, outputs, index, names, Cu_d, ideal)
 
 
 @numba.njit(cache=True)

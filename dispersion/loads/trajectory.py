@@ -6,12 +6,16 @@ the rows with slope ``V sin(gamma)``, so the wind is read at heights
 consistent with the velocity history. ``F_alpha = q S C_N_alpha``,
 ``mu_alpha = F_alpha l_alpha / I`` and ``mu_c = T_c l_c / I`` are derived
 per row (eq 4's definitions), which keeps the aerodynamic and control
-moments consistent with forces, arms and inertia along the whole flight.
+moments consistent with forces, arms and inertia along the whole flight; a
+coefficient the flown condition states scales its derived history to the
+stated value at the condition
+(:func:`~dispersion.vehicle.parameters.moment_coefficients`), so that the
+fly-through flies the vehicle the stability analysis analyses.
 """
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
-from dispersion.vehicle.parameters import rigid_body_coefficients
+from dispersion.vehicle.parameters import MOMENTS, moment_coefficients, moment_from_arm
 
 #: parameters derived per row; a tolerance on them scales the derived history
 DERIVED = ("rigid_body.F_alpha", "rigid_body.mu_alpha", "rigid_body.mu_c")
@@ -79,7 +83,9 @@ def nominal_parameters(ascent, condition, t):
     -------
     dict of str to float
         Every parameter of the condition, table columns replacing constants,
-        with F_alpha (when C_N_alpha is scheduled), mu_alpha and mu_c derived.
+        with F_alpha (when C_N_alpha is scheduled), mu_alpha and mu_c derived
+        (:func:`~dispersion.vehicle.parameters.moment_coefficients` anchored at the
+        condition: force x arm / inertia, scaled to the value the condition states).
     """
     p = dict(condition.params)
     scheduled = [k for k in ascent.parameter_columns() if k in p]
@@ -90,20 +96,18 @@ def nominal_parameters(ascent, condition, t):
     p.update({k: at[k] for k in scheduled})
     if "C_N_alpha" in at:
         p["rigid_body.F_alpha"] = at["dynamic_pressure"] * ascent.reference_area * at["C_N_alpha"]
-    p.pop("rigid_body.mu_alpha", None)
-    p.pop("rigid_body.mu_c", None)
-    rb = rigid_body_coefficients({k: np.asarray(v) for k, v in p.items()})
-    p["rigid_body.mu_alpha"] = float(rb.mu_alpha)
-    p["rigid_body.mu_c"] = float(rb.mu_c)
+    # p holds the condition's stated coefficients as constants: the rows' forces, arms and inertia decide
+    mu = moment_coefficients({k: np.asarray(v) for k, v in p.items() if k not in MOMENTS}, anchor=condition.params)
+    p.update({k: float(v) for k, v in mu.items()})
     return p
 
 
 def condition_reference(condition):
     """The condition's own values of every parameter, with mu_alpha and mu_c derived when absent."""
     ref = dict(condition.params)
-    rb = rigid_body_coefficients({k: np.asarray(v) for k, v in ref.items()})
-    ref.setdefault("rigid_body.mu_alpha", float(rb.mu_alpha))
-    ref.setdefault("rigid_body.mu_c", float(rb.mu_c))
+    mu = moment_coefficients({k: np.asarray(v) for k, v in ref.items()})
+    for k, v in mu.items():
+        ref.setdefault(k, float(v))
     return ref
 
 
@@ -138,17 +142,19 @@ def dispersion_factors(samples, reference, relative):
     return out
 
 
-#: the moment coefficients and the forces, arms and inertia they are derived from (eq 4)
-MOMENTS = {"rigid_body.mu_alpha": ("rigid_body.F_alpha", "rigid_body.l_alpha", "rigid_body.I"),
-           "rigid_body.mu_c": ("rigid_body.T_c", "rigid_body.l_c", "rigid_body.I")}
+def stated_moments(condition):
+    """The moment coefficients ``condition`` states (paths of :data:`~dispersion.vehicle.parameters.MOMENTS`)."""
+    return tuple(mu for mu in MOMENTS if mu in condition.params)
 
 
-def apply_dispersion(nominal, factors, n):
+def apply_dispersion(nominal, factors, n, stated=()):
     """Batch of parameters at one time: the nominal schedule with each sample's departures.
 
     A dispersed force, arm or inertia re-derives mu_alpha = F_alpha l_alpha / I and
-    mu_c = T_c l_c / I per sample; a tolerance on mu_alpha or mu_c itself then scales (or
-    shifts) the derived value.
+    mu_c = T_c l_c / I per sample, unless the condition states the coefficient (``stated``,
+    :func:`stated_moments`): a stated coefficient wins over its force, arm and inertia here as
+    in the stability analysis (:func:`~dispersion.vehicle.parameters.moment_coefficients`). A
+    tolerance on mu_alpha or mu_c itself then scales (or shifts) the value.
 
     Returns
     -------
@@ -159,9 +165,9 @@ def apply_dispersion(nominal, factors, n):
     for key, (kind, f) in factors.items():
         if key not in MOMENTS:
             p[key] = shift(key, kind, f)
-    for mu, (force, arm, inertia) in MOMENTS.items():
-        if any(k in factors for k in (force, arm, inertia)) and all(k in p for k in (force, arm, inertia)):
-            p[mu] = p[force] * p[arm] / p[inertia]
+    for mu, parts in MOMENTS.items():
+        if mu not in stated and any(k in factors for k in parts) and all(k in p for k in parts):
+            p[mu] = moment_from_arm(p, mu)
         if mu in factors:
             p[mu] = shift(mu, *factors[mu])
     return p

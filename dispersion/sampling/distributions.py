@@ -222,3 +222,9 @@ def variates_to_parameters(condition, variates_, values, dtype=float, fixed=None
         if path in p:
             p[path] = np.full(n, value, dtype)
     return p
+
+
+def nominal_parameters(condition, variates_, fixed=None):
+    """The nominal vehicle of ``condition`` (every variate at its nominal, at sweep point
+    ``fixed``) as a batch of one, with the keys :func:`variates_to_parameters` gives."""
+    return variates_to_parameters(condition, variates_, np.array([[v.nominal for v in variates_]]), fixed=fixed)

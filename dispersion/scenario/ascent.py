@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dispersion.scenario.schema import ASCENT, ASCENT_COLUMNS, REQUIRED, STATION
+from dispersion.scenario.schema import ASCENT, ASCENT_COLUMNS, MOMENTS, REQUIRED, STATION, moment_from_arm
 
 DEG = math.pi / 180.0
 
@@ -126,6 +126,15 @@ def parse_ascent(p, raw, conditions, units, parameter_dimension, parameter_check
     for key in ("rigid_body.mu_alpha", "rigid_body.mu_c"):
         if key in columns:
             p.fail(f"{where}.table.{key}", "derived per row from forces, arms and inertia; schedule those instead")
+    for mu, parts in MOMENTS.items():
+        # a stated coefficient follows its force x arm / inertia through the flight, scaled to the
+        # condition's own (moment_coefficients): without them at the condition it would stay constant
+        # while the table moves them
+        shaped = [k for k in parts + (("C_N_alpha",) if mu == "rigid_body.mu_alpha" else ()) if k in columns]
+        if mu in condition.params and moment_from_arm(condition.params, mu) is None and shaped:
+            missing = ", ".join(k.split(".")[1] for k in parts if k not in condition.params)
+            p.fail(f"{where}.table.{shaped[0]}", f"condition {cname!r} states {mu.split('.')[1]} without {missing}: "
+                   f"give them too, so that the scheduled {shaped[0]} can shape its history")
     v = columns["rigid_body.V"]
     if head["min_velocity"] is None:
         if v[0] <= 0:

@@ -15,8 +15,8 @@ from dispersion.errors import ScenarioError
 from dispersion.scenario.ascent import parse_ascent
 from dispersion.scenario.campaign import parse_campaign
 from dispersion.scenario.schema import (
-    CONDITION_KEYS, CORRELATION, FILTER, LOAD_RELIEF, MODE_SECTIONS, REQUIRED,
-    SECTIONS, TOLERANCE,
+    CONDITION_KEYS, CORRELATION, FILTER, LOAD_RELIEF, MODE_SECTIONS, MOMENT_TOLERANCE, MOMENTS, REQUIRED,
+    RIGID_BODY, SECTIONS, TOLERANCE, moment_from_arm,
 )
 from dispersion.units import UNIT_SYSTEMS, UnitSystem
 
@@ -30,7 +30,7 @@ class Structure:
     """
 
     infinite_velocity: bool
-    actuator: str                      # "first_order" | "servo3"
+    actuator: str                      # "first_order" | "servo3" | "ideal" (xi = xi_c, no state)
     tail_wags_dog: bool
     integrator: bool
     filter_zpk: tuple                  # (zeros, poles, gain), complex tuples, rad/s
@@ -340,7 +340,7 @@ class _Parser:
             modes[section] = tuple(names)
 
         act = flags["actuator"]
-        need = ("tau_c",) if act["model"] == "first_order" else ("K_c", "K_0", "omega_c", "zeta_c")
+        need = {"first_order": ("tau_c",), "servo3": ("K_c", "K_0", "omega_c", "zeta_c"), "ideal": ()}[act["model"]]
         for key in need:
             if f"actuator.{key}" not in params:
                 self.fail(f"{where}.actuator.{key}", f"required for model = {act['model']!r}")
@@ -364,6 +364,7 @@ class _Parser:
             slosh_pendulum=tuple(pendulum),
         )
         self.rigid_body(params, structure, where)
+        self.moments_agree(params, where, units)
         return Condition(name, raw.get("description", ""), structure, params)
 
     def rigid_body(self, p, s, where):
@@ -392,6 +393,31 @@ class _Parser:
             for key in ("I", "M", "l_c", "T_c"):
                 if f"rigid_body.{key}" not in p:
                     self.fail(f"{rb}.{key}", "required when slosh, bending or engine inertia are modelled")
+
+    def moments_agree(self, p, where, units):
+        """A moment coefficient stated with its force, arm and inertia must agree with them (eq 4).
+
+        The stated value wins (:func:`~dispersion.vehicle.parameters.moment_coefficients`), in the
+        stability analysis and the fly-through alike; beyond
+        :data:`~dispersion.scenario.schema.MOMENT_TOLERANCE` the two cannot both describe the
+        vehicle, and the scenario is refused.
+        """
+        rb = f"{where}.rigid_body"
+        for mu, parts in MOMENTS.items():
+            stated, derived = p.get(mu), moment_from_arm(p, mu)
+            if stated is None or derived is None:
+                continue
+            gap = abs(stated - derived) / max(abs(stated), abs(derived), 1e-300)
+            if gap <= MOMENT_TOLERANCE:
+                continue
+            name = mu.split(".")[1]
+            force, arm, inertia = keys = [k.split(".")[1] for k in parts]
+            file_value = lambda k: f"{p[f'rigid_body.{k}'] / units.factor(RIGID_BODY[k].dim):.6g} {units.symbol(RIGID_BODY[k].dim)}"
+            given = ", ".join(f"{rb}.{k} = {file_value(k)}" for k in keys)
+            self.fail(f"{rb}.{name}",
+                      f"{stated:.6g} 1/s^2 disagrees with {force} {arm} / {inertia} = {derived:.6g} 1/s^2 "
+                      f"({given}) by {100 * gap:.2g} %, more than the {100 * MOMENT_TOLERANCE:g} % rounding "
+                      f"allows; correct one of them, or give {name} or {force}, {arm} and {inertia}, not both")
 
     def filter(self, spec, where):
         import numpy as np

@@ -49,13 +49,49 @@ RIGID_BODY = {
     "T_f": Field("force", "fixed (non-gimballed) thrust T_f [eq 125]", 0.0, "nonnegative"),
     "V": Field("velocity", "flight velocity V [eq 1]", None, "positive"),
     "A_x": Field("acceleration", "axial acceleration A_x [eq 1]", None, "positive"),
-    "mu_alpha": Field("1/time^2", "aerodynamic moment coefficient mu_alpha = F_alpha l_alpha / I [eq 4]", None, "finite"),
-    "mu_c": Field("1/time^2", "control moment coefficient mu_c = T_c l_c / I (mu_xi) [eq 4]", None, "positive"),
+    "mu_alpha": Field("1/time^2", "aerodynamic moment coefficient mu_alpha = F_alpha l_alpha / I [eq 4]; given with "
+                      "F_alpha, l_alpha and I, it must agree with them to MOMENT_TOLERANCE and wins", None, "finite"),
+    "mu_c": Field("1/time^2", "control moment coefficient mu_c = T_c l_c / I (mu_xi) [eq 4]; given with T_c, l_c "
+                  "and I, it must agree with them to MOMENT_TOLERANCE and wins", None, "positive"),
     "infinite_velocity": Field(None, "use the V -> infinity simplification of eq 4/5 (no drift terms)", False, "bool"),
 }
 
+#: each moment coefficient of eq 4 and the force, arm and inertia it follows from; a condition gives
+#: the coefficient, or the three, or both (then they must agree: the loader's check)
+MOMENTS = {"rigid_body.mu_alpha": ("rigid_body.F_alpha", "rigid_body.l_alpha", "rigid_body.I"),
+           "rigid_body.mu_c": ("rigid_body.T_c", "rigid_body.l_c", "rigid_body.I")}
+
+#: largest relative disagreement the scenario loader allows between a stated moment coefficient
+#: and its force x arm / inertia. The monograph's own tables differ by up to 0.35 % (Table 1:
+#: mu_beta = 3.407, F_beta l_beta / I = 3.4189 with I = T_c l_c / mu_xi), the rounding of
+#: four-figure values; a wrong unit, arm or station is far more than 1 %.
+MOMENT_TOLERANCE = 0.01
+
+
+def moment_from_arm(p, mu):
+    """Force x arm / inertia of moment coefficient ``mu`` (eq 4), or None where ``p`` lacks one of them.
+
+    Parameters
+    ----------
+    p : dict of str to array_like
+        SI parameters, each (N,) or a scalar.
+    mu : str
+        ``"rigid_body.mu_alpha"`` (F_alpha l_alpha / I) or ``"rigid_body.mu_c"`` (T_c l_c / I).
+
+    Returns
+    -------
+    ndarray or None
+        [1/s^2], the shape of ``p``'s values.
+    """
+    force, arm, inertia = (p.get(k) for k in MOMENTS[mu])
+    if force is None or arm is None or inertia is None:
+        return None
+    return force * arm / inertia
+
+
 ACTUATOR = {
-    "model": Field(None, "'first_order' (lag tau_c, Figure 2) or 'servo3' (eqs 127, 148)", REQUIRED, "choice:first_order|servo3"),
+    "model": Field(None, "'first_order' (lag tau_c, Figure 2), 'servo3' (eqs 127, 148) or 'ideal' (xi = xi_c, the "
+                   "tau_c -> 0 limit of eq 17)", REQUIRED, "choice:first_order|servo3|ideal"),
     "tau_c": Field("time", "first-order actuation lag tau_c [eq 5]", None, "positive"),
     "K_c": Field("1/time", "servo loop gain K_c [eq 127]", None, "positive"),
     "K_0": Field("1/time", "load-torque feedback corner K_0 [eq 127]", None, "nonnegative"),

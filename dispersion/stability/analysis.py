@@ -13,13 +13,29 @@ from dispersion.stability.frequency import frequency_grid, frequency_response, i
 from dispersion.stability.margins import (
     Margins, find_crossings, nyquist_encirclements, stability_margins,
 )
-from dispersion.stability.roots import Roots, closed_loop_modes
+from dispersion.stability.roots import Roots, closed_loop_modes, damping_ratio, relabel_from_nominal
 from dispersion.stability.zone import complex_gain_margin, zone_from_sensitivities
 from dispersion.sampling.distributions import covariance, variates_to_parameters
 from dispersion.vehicle.assembly import open_loop
 
 #: samples per internal block: bounds memory at about 100 MB for 20 states
 BLOCK = 2048
+#: why a margin is missing, and whether that fails a margin criterion
+MARGIN_REASONS = {"": "defined", "no_crossing": "unlimited: passes", "unstable": "closed loop unstable: fails"}
+#: backward-error multiple that puts a root on the jw axis (:func:`axis_tolerance`)
+AXIS_FACTOR = 100.0
+
+
+def axis_tolerance(A_cl):
+    """Real part [rad/s] below which a closed-loop root is on the jw axis, (N,).
+
+    ``AXIS_FACTOR n eps ||A||_1``: LAPACK's eigenvalues are exact for a matrix within
+    ``n eps ||A||`` of ``A``, so a root's real part is known to about that for a
+    well-conditioned root (the drift root of a minimum-drift vehicle, exactly at the
+    origin, comes out at +2.8e-15 with ||A|| ~ 1e4).
+    """
+    n = A_cl.shape[-1]
+    return AXIS_FACTOR * n * np.finfo(float).eps * np.max(np.sum(np.abs(A_cl), axis=-2), axis=-1)
 
 
 @dataclass
@@ -41,6 +57,9 @@ class StabilityResult:
     complex_gain_margin, complex_gain_margin_omega : ndarray, (N,)
         Smallest normalised distance of GH(j omega) from the zone of
         exclusion (> 1: clear of it) and where [rad/s].
+    axis_tolerance : ndarray, (N,)
+        Roots with |Re s| up to this [rad/s] lie on the jw axis as far as rounding can tell
+        (:func:`axis_tolerance`).
     omega, response : ndarray or None
         The frequency grid (N, K) [rad/s] and GH(j omega), when kept.
     """
@@ -53,20 +72,68 @@ class StabilityResult:
     encirclements: np.ndarray
     complex_gain_margin: np.ndarray
     complex_gain_margin_omega: np.ndarray
+    axis_tolerance: np.ndarray
     omega: object = None
     response: object = None
 
     @property
     def stable(self):
-        return self.roots.stable
+        """No closed-loop root right of the jw axis beyond :attr:`axis_tolerance`, (N,)."""
+        return ~np.any(self.roots.values.real > self.axis_tolerance[:, None], axis=-1)
+
+    @property
+    def nyquist_stable(self):
+        """The Nyquist count's verdict: Z = N + P = 0 (eq 76), (N,)."""
+        return self.encirclements + self.open_loop_rhp_poles == 0
+
+    @property
+    def marginal(self):
+        """A root within :attr:`axis_tolerance` of the jw axis, or the roots' verdict and the
+        Nyquist count's disagree: the verdict is not decided silently, (N,)."""
+        on_axis = np.any(np.abs(self.roots.values.real) <= self.axis_tolerance[:, None], axis=-1)
+        return on_axis | (self.stable != self.nyquist_stable)
+
+    def margin_table(self):
+        """Every margin with the reason it is missing, as the campaigns write them.
+
+        A margin of an unstable closed loop is NaN with reason ``unstable``: it fails every
+        margin criterion (:data:`MARGIN_REASONS`). A gain margin with no phase crossover on
+        its side, or a phase margin with no gain crossover, is NaN with reason
+        ``no_crossing``: that margin is unlimited. Elsewhere the reason is ``""``.
+
+        Returns
+        -------
+        dict of str to ndarray (N,)
+            ``gain_margin_low_db``, ``gain_margin_high_db`` [dB], ``phase_margin_deg`` [deg],
+            ``complex_gain_margin`` [-], their ``*_omega`` [rad/s], and ``<margin>_reason``.
+        """
+        m = self.margins
+        values = {"gain_margin_low_db": m.gain_margin_low_db, "gain_margin_low_omega": m.gain_margin_low_omega,
+                  "gain_margin_high_db": m.gain_margin_high_db, "gain_margin_high_omega": m.gain_margin_high_omega,
+                  "phase_margin_deg": m.phase_margin_deg, "phase_margin_omega": m.phase_margin_omega,
+                  "complex_gain_margin": self.complex_gain_margin,
+                  "complex_gain_margin_omega": self.complex_gain_margin_omega}
+        unstable = ~self.stable
+        out = {}
+        for key in ("gain_margin_low_db", "gain_margin_high_db", "phase_margin_deg", "complex_gain_margin"):
+            omega = key.removesuffix("_db").removesuffix("_deg") + "_omega"
+            reason = np.where(unstable, "unstable", np.where(np.isnan(values[key]), "no_crossing", ""))
+            out[key] = np.where(unstable, np.nan, values[key])
+            out[omega] = np.where(unstable, np.nan, values[omega])
+            out[f"{key}_reason"] = reason.astype(object)
+        return out
 
     @property
     def nyquist_consistent(self):
         return self.encirclements == self.closed_loop_rhp_roots - self.open_loop_rhp_poles
 
     def mode_table(self, drop_missing=True):
-        """Per-sample frequency [rad/s] and damping [-] of each mode's least damped root.
+        """Per sample and mode: frequency [rad/s], damping [-] and label ambiguity of the
+        mode's least damped root (:meth:`~dispersion.stability.roots.Roots.mode`).
 
+        Keys ``<mode>.frequency``, ``<mode>.damping`` (NaN where the mode has no root, never
+        another value), ``<mode>.label_ambiguity`` (the root's
+        :attr:`~dispersion.stability.roots.Roots.ambiguity`) and ``<mode>.label_ambiguous``.
         ``drop_missing`` leaves out modes no sample of the batch has; False keeps them (NaN),
         so that batches of one structure always give the same keys.
 
@@ -79,14 +146,13 @@ class StabilityResult:
             r = self.roots.mode(name)
             if drop_missing and np.all(np.isnan(r)):
                 continue
-            w = np.abs(r)
-            out[f"{name}.frequency"] = w
-            with np.errstate(invalid="ignore", divide="ignore"):
-                out[f"{name}.damping"] = np.where(w > 0, -r.real / w, 1.0)
+            out[f"{name}.frequency"] = np.abs(r)
+            out[f"{name}.damping"] = damping_ratio(r)
+            out[f"{name}.label_ambiguity"], out[f"{name}.label_ambiguous"] = self.roots.mode_ambiguity(name)
         return out
 
 
-def stability_analysis(structure, params, zone="eq79", keep_response=False):
+def stability_analysis(structure, params, zone="eq79", keep_response=False, nominal=None):
     """Stability analysis of a batch of parameter sets (vectorised).
 
     Parameters
@@ -99,6 +165,10 @@ def stability_analysis(structure, params, zone="eq79", keep_response=False):
         Zone of exclusion for the complex gain margin test.
     keep_response : bool
         Keep the frequency grid and GH(j omega) (memory: N x ~300 complex).
+    nominal : dict of str to float or ndarray (1,), optional
+        The nominal vehicle's parameters (the keys of ``params``). Mode labels are then
+        continued from its roots (:func:`~dispersion.stability.roots.relabel_from_nominal`);
+        without it they come from the participation assignment alone.
 
     Returns
     -------
@@ -107,14 +177,31 @@ def stability_analysis(structure, params, zone="eq79", keep_response=False):
     n = next(iter(params.values())).shape[0]
     if n == 0:
         raise ValueError("stability_analysis needs at least one parameter set")
-    parts = [_analyze_block(structure, {k: v[i:i + BLOCK] for k, v in params.items()}, zone, keep_response)
+    start = None
+    if nominal is not None:
+        nominal = {k: np.reshape(np.asarray(nominal[k], float), (1,)) for k in params}
+        loop = open_loop(structure, nominal)
+        start = (nominal, closed_loop_modes(loop.closed_loop(), loop.layout)[0])
+    parts = [_analyze_block(structure, {k: v[i:i + BLOCK] for k, v in params.items()}, zone, keep_response, start)
              for i in range(0, n, BLOCK)]
     return _concatenate(parts)
 
 
-def _analyze_block(structure, p, zone, keep_response):
+def homotopy_roots(structure, nominal, params):
+    """``roots_at(t, rows)``: closed-loop roots of samples ``rows`` at ``nominal + t (params - nominal)``."""
+    def roots_at(t, rows):
+        p = {k: nominal[k] + t * (v[rows] - nominal[k]) for k, v in params.items()}
+        return np.linalg.eigvals(open_loop(structure, p).closed_loop())
+    return roots_at
+
+
+def _analyze_block(structure, p, zone, keep_response, start):
     loop = open_loop(structure, p)
-    roots, wb, cv = closed_loop_modes(loop.closed_loop(), loop.layout, loop.B, loop.C)
+    A_cl = loop.closed_loop()
+    roots, share, wb, cv = closed_loop_modes(A_cl, loop.layout, loop.B, loop.C)
+    if start is not None:
+        roots, order = relabel_from_nominal(roots, share, start[1], homotopy_roots(structure, start[0], p))
+        wb, cv = np.take_along_axis(wb, order, axis=-1), np.take_along_axis(cv, order, axis=-1)
     residues = modal_residues(wb, cv, loop.D)
     n_p = loop.n_plant
     # A_ol is block triangular: vehicle poles, then the autopilot's (integrator at 0, filter poles)
@@ -136,7 +223,8 @@ def _analyze_block(structure, p, zone, keep_response):
         open_loop_rhp_poles=np.sum(indented.real > 0, axis=-1),
         closed_loop_rhp_roots=np.sum(roots_i.real > 0, axis=-1),
         encirclements=enc, complex_gain_margin=cgm, complex_gain_margin_omega=cgm_w,
-        omega=omega if keep_response else None, response=gh if keep_response else None)
+        axis_tolerance=axis_tolerance(A_cl), omega=omega if keep_response else None,
+        response=gh if keep_response else None)
 
 
 def oscillatory_pairs(structure):
@@ -151,14 +239,15 @@ def _concatenate(parts):
         return parts[0]
     cat = lambda xs: np.concatenate(xs, axis=0)
     first = parts[0]
-    roots = Roots(cat([p.roots.values for p in parts]), cat([p.roots.labels for p in parts]), first.roots.names)
+    roots = Roots(**{f: first.roots.names if f == "names" else cat([getattr(p.roots, f) for p in parts])
+                     for f in Roots.__dataclass_fields__})
     margins = Margins(*[cat([getattr(p.margins, f) for p in parts]) for f in Margins.__dataclass_fields__])
     keep = first.omega is not None          # every block has the same grid width (frequency_grid)
     return StabilityResult(
         roots, cat([p.open_loop_poles for p in parts]), margins,
         cat([p.open_loop_rhp_poles for p in parts]), cat([p.closed_loop_rhp_roots for p in parts]),
         cat([p.encirclements for p in parts]), cat([p.complex_gain_margin for p in parts]),
-        cat([p.complex_gain_margin_omega for p in parts]),
+        cat([p.complex_gain_margin_omega for p in parts]), cat([p.axis_tolerance for p in parts]),
         cat([p.omega for p in parts]) if keep else None,
         cat([p.response for p in parts]) if keep else None)
 

@@ -1,7 +1,9 @@
 """Nominal analysis of every flight condition of a scenario (``dispersion analyze``).
 
 Roots by mode, margins, the Nyquist count, the vehicle transfer function
-psi/xi and, where the scenario gives tolerances, the statistical zone of
+psi/xi, the ultimate-state response (eqs 11-16), the root locus in K_A with the
+departure angles of the lightly damped poles (eq 41), a D-decomposition (eqs
+117-122) and, where the scenario gives tolerances, the statistical zone of
 exclusion of each oscillatory mode, as one JSON-ready document.
 """
 import numpy as np
@@ -11,6 +13,11 @@ from dispersion.sampling.distributions import variates
 from dispersion.scenario.load import parameter_dimension
 from dispersion.errors import ModelError
 from dispersion.stability.analysis import ineffective_variates, stability_analysis, statistical_zone
+from dispersion.stability.locus import (
+    LIGHTLY_DAMPED, axis_crossings, d_decomposition, departure_angles, root_locus, stable_range,
+)
+from dispersion.stability.ultimate import OUTPUTS, ultimate_state_response
+from dispersion.vehicle.assembly import open_loop
 from dispersion.vehicle.parameters import batch_parameters
 from dispersion.vehicle.transfer import vehicle_transfer
 
@@ -40,9 +47,11 @@ def analyze_condition(scenario, name):
     -------
     dict
         Keys ``name``, ``stable``, ``roots``, ``margins``, ``nyquist``,
-        ``complex_gain_margin``, ``vehicle_transfer``, ``zone_of_exclusion``.
+        ``complex_gain_margin``, ``vehicle_transfer``, ``ultimate_state``
+        (:func:`ultimate_state_document`), ``root_locus`` (:func:`root_locus_document`),
+        ``d_decomposition`` (:func:`d_decomposition_document`), ``zone_of_exclusion``.
         Roots, frequencies and margins do not depend on the unit system;
-        sigmas and sensitivities are in the scenario file's units.
+        sigmas, sensitivities, drift and parameter values are in the scenario file's units.
     """
     cond = scenario.condition(name)
     p = batch_parameters(cond, 1)
@@ -105,8 +114,118 @@ def analyze_condition(scenario, name):
                              "poles": [_pair(z) for z in tf.poles[0]],
                              "zeros": [_pair(z) for z in tf.zeros[0]],
                              "gain": float(np.real(tf.gain[0]))},
+        "ultimate_state": ultimate_state_document(scenario, cond, p),
+        "root_locus": root_locus_document(cond, p, bool(res.stable[0])),
+        "d_decomposition": d_decomposition_document(scenario, cond, res),
         "zone_of_exclusion": zones,
     }
+
+
+def ultimate_state_document(scenario, cond, p):
+    """Steady state under a constant wind and ramp following (eqs 11-16), per rad of input.
+
+    ``wind`` and ``command`` map each output (``psi``, ``alpha``, ``xi`` and, with finite V,
+    ``drift_rate``) to ``A1`` (the step's final value, the ramp's slope) and ``A2`` (the ramp
+    response's offset: ``A1 t + A2``); ``units`` gives theirs in the file's system. ``reason``
+    is null where the final value theorem applies, else why some or all are null.
+    """
+    u = ultimate_state_response(cond.structure, p)
+    factor = lambda dim: scenario.units.factor(dim)
+    symbol = lambda dim: {"-": "rad", "time": "rad s"}.get(dim) or scenario.units.symbol(dim)
+    doc = {"reason": u.reason[0] or None,
+           "units": {name: {a: f"{symbol(dim)} per rad" for a, dim in zip(("A1", "A2"), OUTPUTS[name])}
+                     for name in u.outputs}}
+    for input_ in u.inputs:
+        doc[input_] = {name: {a: _num(u.coefficient(name, input_, a)[0] / factor(dim))
+                              for a, dim in zip(("A1", "A2"), OUTPUTS[name])} for name in u.outputs}
+    return doc
+
+
+#: gains of the root locus shown, in dB about the nominal K_A (Figure 6 spans about this)
+LOCUS_DB = np.arange(-40.0, 40.1, 4.0)
+
+
+def root_locus_document(cond, p, stable):
+    """The root locus in K_A (Figure 6) and its departure angles from the lightly damped poles.
+
+    ``values`` (K_A, at :data:`LOCUS_DB` about the nominal) with each value's closed-loop
+    ``roots`` ([re, im] rad/s) and their ``modes``; ``crossings`` of the imaginary axis
+    (:func:`~dispersion.stability.locus.axis_crossings`: ``value``, ``factor_db`` about the
+    nominal, ``omega`` and the right-half-plane roots below and above); ``stable_range``
+    [low, high] of K_A through the nominal (null for no bound; the whole entry null when the
+    nominal is unstable); ``departure_angles`` (eq 41) of the open-loop poles with damping
+    below ``lightly_damped``.
+    """
+    k0 = float(cond.params["autopilot.K_A"])
+    values = k0 * 10 ** (LOCUS_DB / 20)
+    loc = root_locus(cond, "autopilot.K_A", values)
+    doc = {"parameter": "autopilot.K_A", "nominal": k0, "values": [float(v) for v in values],
+           "roots": [[_pair(z) for z in row] for row in loc.values],
+           "modes": [[loc.names[k] for k in row] for row in loc.labels]}
+    try:
+        cross = axis_crossings(cond, "autopilot.K_A")
+    except ModelError as e:
+        doc.update(crossings=None, stable_range=None, crossings_reason=str(e))
+    else:
+        doc["crossings"] = [{**c, "factor_db": _num(20 * np.log10(c["value"] / k0)) if c["value"] > 0 else None}
+                            for c in cross]
+        doc["stable_range"] = _range(stable_range(cross, k0, stable))
+    doc["lightly_damped"] = LIGHTLY_DAMPED
+    doc["departure_angles"] = [{"mode": d["mode"], "pole": _pair(d["pole"]), "damping": d["damping"],
+                                "angle_deg": _num(d["angle_deg"])}
+                               for d in departure_angles(open_loop(cond.structure, p))[0]]
+    return doc
+
+
+def d_decomposition_pair(cond):
+    """The two gains a D-decomposition shows: K_psi against the load-relief gain (eq 120), else K_R."""
+    relief = {"angle_of_attack": "autopilot.load_relief.K_beta", "accelerometer": "autopilot.load_relief.K_y"}
+    second = relief.get(cond.structure.load_relief)
+    return "autopilot.K_psi", second if second in cond.params else "autopilot.K_R"
+
+
+def d_decomposition_document(scenario, cond, res, points=400):
+    """D-decomposition (eqs 117-122) of :func:`d_decomposition_pair`, in the file's units.
+
+    ``parameters``, their ``units`` and ``nominal``; the boundary curve ``omega``, ``k1``,
+    ``k2`` (eq 119, over ``points`` frequencies spanning the closed-loop roots; empty when
+    degenerate) and the straight ``lines`` ``k1 = intercept + slope k2`` (eqs 121, 122); and
+    ``stable_range`` of each parameter with the other at its nominal (the D(n, 0) region cut
+    through the nominal point; null when the nominal is unstable, a null bound for none).
+    """
+    paths = d_decomposition_pair(cond)
+    f1, f2 = (scenario.units.factor(parameter_dimension(x)) for x in paths)
+    w = np.abs(res.roots.values[0])
+    w = w[w > 1e-9]
+    omega = np.geomspace(0.1 * w.min(), 10 * w.max(), points) if w.size else np.geomspace(0.01, 100, points)
+    doc = {"parameters": list(paths), "units": [scenario.units.symbol(parameter_dimension(x)) for x in paths],
+           "nominal": [cond.params[paths[0]] / f1, cond.params[paths[1]] / f2]}
+    try:
+        dd = d_decomposition(cond, *paths, omega)
+        ranges = {x: _range(stable_range(axis_crossings(cond, x), cond.params[x], bool(res.stable[0])), f)
+                  for x, f in zip(paths, (f1, f2))}
+    except ModelError as e:
+        return {**doc, "reason": str(e)}
+    curve = dd.k1.size > 0
+    doc.update({
+        "omega": [float(x) for x in dd.omega] if curve else [],
+        "k1": [_num(x / f1) for x in dd.k1], "k2": [_num(x / f2) for x in dd.k2],
+        "lines": [_line(ln, f1, f2, *doc["nominal"]) for ln in dd.lines],
+        "stable_range": ranges})
+    return doc
+
+
+def _line(ln, f1, f2, k1, k2):
+    """A boundary line in file units; an intercept or slope that is rounding about the nominal is 0."""
+    a, b = ln["intercept"] / f1, ln["slope"] * f2 / f1
+    size = max(abs(k1), abs(a), 1.0)
+    return {"omega": float(ln["omega"]), "intercept": 0.0 if abs(a) <= 1e-12 * size else float(a),
+            "slope": 0.0 if abs(b) * (abs(k2) or 1.0) <= 1e-12 * size else float(b)}
+
+
+def _range(r, factor=1.0):
+    """A (low, high) SI range in file units, infinite bounds as None; None stays None."""
+    return None if r is None else [_num(x / factor) for x in r]
 
 
 def analyze_scenario(scenario, condition=None):

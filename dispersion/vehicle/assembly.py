@@ -85,7 +85,9 @@ class Descriptor:
 
     ``outputs`` maps a name to ``(C, C_dot, D_w)``: the output is
     ``C z + C_dot z' + D_w alpha_w`` (accelerations enter through ``C_dot``,
-    the wind angle of attack directly through ``D_w``).
+    the wind angle of attack directly through ``D_w``). ``feedthrough`` maps a
+    name to ``D_u`` (N,), the input's direct part of that output, where the
+    input is the engine deflection itself (the ideal actuator); absent: none.
     """
 
     E: np.ndarray
@@ -94,6 +96,7 @@ class Descriptor:
     B_w: np.ndarray
     layout: StateLayout
     outputs: dict
+    feedthrough: dict = None
 
     def standard(self):
         """State-space ``(A, B_u, B_w)`` with ``E`` solved out, (N, n, n) and (N, n)."""
@@ -110,6 +113,8 @@ class Descriptor:
         C, C_dot, D_w = self.outputs[name]
         c = C + np.einsum("ki,kij->kj", C_dot, A)
         d_u = np.einsum("ki,ki->k", C_dot, B_u)
+        if self.feedthrough and name in self.feedthrough:
+            d_u = d_u + self.feedthrough[name]
         d_w = D_w + np.einsum("ki,ki->k", C_dot, B_w)
         return c, d_u, d_w
 
@@ -178,7 +183,9 @@ def plant_descriptor(structure, p, actuator="model"):
     p : dict of str to ndarray
         Batch of SI parameters, each (N,); may be complex (complex step).
     actuator : {"model", "input"}
-        ``"model"``: the scenario's actuator, input is the command xi_c.
+        ``"model"``: the scenario's actuator, input is the command xi_c (with
+        the ideal actuator, xi = xi_c: the input is the deflection and the
+        model has no actuator state, eq 17's tau_c -> 0).
         ``"input"``: no actuator; the input is the engine angular
         acceleration xi'' (so the vehicle transfer psi/xi is the response
         over s^2).
@@ -187,7 +194,8 @@ def plant_descriptor(structure, p, actuator="model"):
     -------
     Descriptor
         Outputs: ``feedback`` (the signal the autopilot subtracts: position,
-        rate, load relief; eqs 107, 110, 128, 133), ``psi``, ``alpha``, ``xi``,
+        rate, load relief; eqs 107, 110, 128, 133), ``psi``, ``alpha``, ``xi``
+        (not with the ideal actuator, whose input it is),
         ``lateral_acceleration`` (y_b, body axes) and ``drift_rate`` (v, when
         modelled).
     """
@@ -209,7 +217,7 @@ def plant_descriptor(structure, p, actuator="model"):
         act = b.block("actuator", "xi", "xi_dot")
     elif structure.actuator == "servo3":
         act = b.block("actuator", "xi", "xi_dot", "p")
-    else:
+    else:                                  # first order; ideal: a state here, the input in the end
         act = b.block("actuator", "xi")
     xi = act[0]
     xi_d = act[1] if len(act) > 1 else None
@@ -290,13 +298,15 @@ def plant_descriptor(structure, p, actuator="model"):
             if i != k:
                 A[:, qd, qi] += (rb.T_c + rb.T_f) * bk.phi_T * bi.sigma_T / bk.m
 
-    # actuator: first-order lag (Figure 2) or engine-position servo (eq 127)
+    # actuator: first-order lag (Figure 2), engine-position servo (eq 127) or none (ideal, eq 17)
     if actuator == "input":
         A[:, xi, xi_d] = 1.0
         B_u[:, xi_d] = 1.0
     elif structure.actuator == "first_order":
         A[:, xi, xi] = -1.0 / p["actuator.tau_c"]
         B_u[:, xi] = 1.0 / p["actuator.tau_c"]
+    elif structure.actuator == "ideal":
+        pass                               # xi is the command: see _deflection_as_input
     else:
         _servo3(structure, p, eng, bend, qs, psi_d, act, E, A, B_u)
 
@@ -321,7 +331,32 @@ def plant_descriptor(structure, p, actuator="model"):
     }
     if v is not None:
         outputs["drift_rate"] = (_unit(N, n, v, dtype), none, zero)
-    return Descriptor(E, A, B_u, B_w, layout, outputs)
+    desc = Descriptor(E, A, B_u, B_w, layout, outputs)
+    if actuator == "model" and structure.actuator == "ideal":
+        return _deflection_as_input(desc, xi)
+    return desc
+
+
+def _deflection_as_input(desc, xi):
+    """The ideal actuator: the engine deflection xi is the command xi_c (eq 17, tau_c -> 0).
+
+    The model is assembled with xi as a state without dynamics of its own; its column, what
+    the deflection does to every state, becomes the input vector, and its part of each output
+    the output's ``feedthrough`` (the lateral force -T_c/M xi, the accelerometer's share of it).
+    Nothing couples to xi' (no engine inertia without a servo), so E has no column for it. The
+    deflection, being the input, is no output of the plant (``xi`` is dropped): a reader of
+    ``outputs`` that takes them for combinations of the states would get it wrong.
+    """
+    n = desc.A.shape[-1]
+    keep = [i for i in range(n) if i != xi]
+    cut = lambda M: M[:, keep][:, :, keep]
+    kept = {name: out for name, out in desc.outputs.items() if name != "xi"}
+    outputs = {name: (C[:, keep], C_dot[:, keep], D_w) for name, (C, C_dot, D_w) in kept.items()}
+    feedthrough = {name: C[:, xi] for name, (C, _, _) in kept.items()}
+    shift = lambda idx: tuple(i - (i > xi) for i in idx)
+    layout = StateLayout(tuple(desc.layout.names[i] for i in keep),
+                         tuple((label, shift(idx)) for label, idx in desc.layout.blocks if label != "actuator"))
+    return Descriptor(cut(desc.E), cut(desc.A), desc.A[:, keep, xi], desc.B_w[:, keep], layout, outputs, feedthrough)
 
 
 def _servo3(structure, p, eng, bend, qs, psi_d, act, E, A, B_u):

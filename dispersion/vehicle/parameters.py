@@ -1,11 +1,15 @@
 """Resolve a batch of parameter sets into the coefficients the equations use.
 
 All functions are complex-safe (no ``abs``, no comparisons on values) so the
-assembly can be differentiated by complex step (zones of exclusion, RSS).
+assembly can be differentiated by complex step (zones of exclusion, RSS); the one
+comparison, in :func:`moment_coefficients`, is on its ``anchor``, the condition's
+own real values.
 """
 from types import SimpleNamespace
 
 import numpy as np
+
+from dispersion.scenario.schema import MOMENTS, moment_from_arm
 
 
 def batch_parameters(condition, n=1, overrides=None):
@@ -32,20 +36,70 @@ def batch_parameters(condition, n=1, overrides=None):
     return out
 
 
+def moment_coefficients(p, anchor=None):
+    """The moment coefficients mu_alpha and mu_c of eq 4: the one derivation of them.
+
+    The stability analysis (through :func:`rigid_body_coefficients`) and the fly-through (through
+    :func:`~dispersion.loads.trajectory.nominal_parameters`) both take them from here, so that
+    they analyse and fly the same vehicle.
+
+    Parameters
+    ----------
+    p : dict of str to array_like
+        SI parameters, each (N,) or a scalar.
+    anchor : dict of str to float, optional
+        The condition's own parameters, when ``p`` is that condition scheduled at one time of its
+        ascent (where every coefficient is derived, as the table cannot hold them).
+
+    Returns
+    -------
+    dict of str to ndarray
+        ``rigid_body.mu_alpha`` and ``rigid_body.mu_c`` [1/s^2]; None where neither stated nor
+        derivable.
+
+    Notes
+    -----
+    Precedence: a coefficient ``p`` states wins over its force, arm and inertia, which the
+    scenario loader holds to within
+    :data:`~dispersion.scenario.schema.MOMENT_TOLERANCE` of it; one not stated is
+    ``F_alpha l_alpha / I`` or ``T_c l_c / I`` (eq 4). A dispersed force, arm or inertia then
+    moves a stated coefficient in neither analysis: disperse the coefficient itself (Table 3).
+
+    With ``anchor``, a coefficient the condition states follows force x arm / inertia through
+    the flight, scaled to the stated value at the condition:
+
+        mu(t) = mu_stated [F l / I](t) / [F l / I]_condition
+
+    so that the fly-through, frozen at the condition, is the stability analysis' vehicle exactly,
+    and the table still shapes the history. Where the condition cannot derive the coefficient
+    (a force, arm or inertia missing) the stated value holds throughout.
+    """
+    out = {}
+    for mu in MOMENTS:
+        derived = moment_from_arm(p, mu)
+        if anchor is None:
+            stated = p.get(mu)
+            out[mu] = derived if stated is None else stated
+            continue
+        stated, at_condition = anchor.get(mu), moment_from_arm(anchor, mu)
+        if stated is None or (at_condition is not None and at_condition == 0):
+            out[mu] = derived          # nothing stated, or a zero agreeing with its zero force
+        elif derived is None or at_condition is None:
+            out[mu] = stated
+        else:
+            out[mu] = stated * (derived / at_condition)
+    return out
+
+
 def rigid_body_coefficients(p):
     """Moment and force coefficients of the rigid body, eq 1.
 
-    Returns mu_alpha, mu_c [1/s^2]; F_alpha/M, T_c/M [m/s^2 per rad]; and I, M
-    where known. Explicit values win over derived ones: mu_alpha is
-    F_alpha l_alpha / I only when mu_alpha is not given.
+    Returns mu_alpha, mu_c [1/s^2] (:func:`moment_coefficients`: stated values win over
+    force x arm / inertia); F_alpha/M, T_c/M [m/s^2 per rad]; and I, M where known.
     """
     g = p.get
-    mu_alpha = g("rigid_body.mu_alpha")
-    if mu_alpha is None:
-        mu_alpha = g("rigid_body.F_alpha") * g("rigid_body.l_alpha") / g("rigid_body.I")
-    mu_c = g("rigid_body.mu_c")
-    if mu_c is None:
-        mu_c = g("rigid_body.T_c") * g("rigid_body.l_c") / g("rigid_body.I")
+    mu = moment_coefficients(p)
+    mu_alpha, mu_c = mu["rigid_body.mu_alpha"], mu["rigid_body.mu_c"]
     M = g("rigid_body.M")
     inertia = g("rigid_body.I")
     if inertia is None and M is not None and g("rigid_body.T_c") is not None:

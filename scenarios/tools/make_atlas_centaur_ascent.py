@@ -36,6 +36,13 @@ LIFTOFF = dict(M=9407.0, I=3.96e6, T_c=326000.0, T_f=57760.0, l_c=35.40, mu_c=2.
 MAXQ = dict(F_alpha=298000.0, l_alpha=36.3, l_c=34.1, M=5720.0, mu_alpha=3.407, mu_c=3.901,
             T_c=362000.0, V=1709.0, A_x=69.3)                                              # T1
 MAXQ["I"] = 3.164e6                                   # T_c l_c / mu_c of T1 = 3,164,400, rounded
+# The loader derives mu_alpha and mu_c per row from forces, arms and inertia and scales each history
+# by the max-q condition's stated coefficient over its own force x arm / inertia, so that the
+# fly-through flies T1's mu_alpha = 3.407 (F_alpha l_alpha / I = 3.4189: T1 disagrees with itself by
+# 0.35 %) at max-q, the vehicle the stability analysis analyses
+# (dispersion.vehicle.parameters.moment_coefficients).
+K_MU_ALPHA = MAXQ["mu_alpha"] / (MAXQ["F_alpha"] * MAXQ["l_alpha"] / MAXQ["I"])
+K_MU_C = MAXQ["mu_c"] / (MAXQ["T_c"] * MAXQ["l_c"] / MAXQ["I"])
 STAGING = dict(M_0=1998.0, I=1.875e6, l_c=47.61, l_alpha=15.01, mu_c=9.539, mu_alpha=0.1064,
                T_c=375300.0, A_x=174.3)                                                    # T7
 # Table 7 prints I_0 = 1,857,000; its r^2 = 938.5 ft^2 and mu_xi need 1,875,000 (transposed digits).
@@ -397,7 +404,7 @@ def jet_fly_through(fine, stations):
                           (start, t[-1]), [0.0], dense_output=True, max_step=0.25)
         v = drift.sol(np.maximum(t, start))[0]
         alpha[plane] = np.where(t >= start, alpha_w - v / V, 0.0)
-        xi[plane] = -F_alpha * fine["l_alpha"] / (fine["T_c"] * fine["l_c"]) * alpha[plane]
+        xi[plane] = -K_MU_ALPHA * F_alpha * fine["l_alpha"] / (K_MU_C * fine["T_c"] * fine["l_c"]) * alpha[plane]
         for name, (A, B) in stations.items():
             bm[name] = np.hypot(bm[name], A * fine["q"] * alpha[plane] + B * xi[plane])
     return np.hypot(alpha["pitch"], alpha["yaw"]), np.hypot(xi["pitch"], xi["yaw"]), bm
@@ -435,7 +442,9 @@ def main():
 
     iq, i_s = int(np.argmin(abs(t_rows - t_q_row))), len(t_rows) - 1
     F_alpha = rows["q"] * S * rows["C_N_alpha"]
-    mu_alpha, mu_c = F_alpha * rows["l_alpha"] / rows["I"], rows["T_c"] * rows["l_c"] / rows["I"]
+    # as the loader flies them (K_MU_ALPHA, K_MU_C)
+    mu_alpha = K_MU_ALPHA * F_alpha * rows["l_alpha"] / rows["I"]
+    mu_c = K_MU_C * rows["T_c"] * rows["l_c"] / rows["I"]
 
     # load indicators per station and row; allowables from the quasi-static jet fly-through
     per_row = lambda tr: [{k: (v[i] if k != "slosh" else {n: v[n][i] for n in v}) for k, v in tr.items()}
@@ -504,7 +513,11 @@ def main():
     w("# p x exit area, mass flow = vacuum thrust / Isp, a drag curve and C_N_alpha(Mach) and c.p.(Mach)")
     w("# through the anchors, tuned so that M = 5720 slug (T1) is reached with V = 1709 ft/s at the")
     w("# peak of dynamic pressure. The generator documents every derivation.")
-    w(f"# Derived at the anchors (loader: F_alpha = q S C_N_alpha, mu_alpha = F_alpha l_alpha/I, mu_c = T_c l_c/I):")
+    w("# Flown at the anchors (loader: F_alpha = q S C_N_alpha; mu_alpha = k_alpha F_alpha l_alpha/I, mu_c = k_c T_c l_c/I,")
+    w(f"# k the maxq condition's stated value over its own force x arm / inertia: k_alpha = 3.407/"
+      f"{MAXQ['F_alpha'] * MAXQ['l_alpha'] / MAXQ['I']:.4f} = {K_MU_ALPHA:.5f},")
+    w(f"# k_c = 3.901/{MAXQ['T_c'] * MAXQ['l_c'] / MAXQ['I']:.4f} = {K_MU_C:.5f}; so the fly-through flies T1's "
+      "coefficients at max-q, as the stability analysis does):")
     w(f"#   liftoff t = 0:          mu_c = {mu_c[0]:.4f} (T5 2.916); mu_alpha = 0 (q = 0)")
     w(f"#   max-q   t = {t_rows[iq]:.3f} s: mu_alpha = {mu_alpha[iq]:.4f} (T1 3.407), mu_c = {mu_c[iq]:.4f} (T1 3.901), "
       f"F_alpha = {F_alpha[iq]:.0f} lbf/rad (T1 298,000)")

@@ -71,3 +71,84 @@ def test_fly_unwritable_plot_exits_2_before_flying(tmp_path, plot):
 def test_fly_scenario_without_ascent_exits_2():
     r = fly(str(SCENARIOS / "seed_rigid_maxq.toml"), "--profile", "x", "--store", EMBEDDED)
     assert r.returncode == 2 and "no [ascent] table" in r.stderr
+
+
+EQ17 = """
+[scenario]
+name = "eq17"
+units = "US"
+[[condition]]
+name = "maxq"
+[condition.rigid_body]
+infinite_velocity = true
+F_alpha = 298000.0
+l_alpha = 36.3
+l_c = 34.1
+M = 5720.0
+I = 3164000.0
+mu_alpha = 3.407
+mu_c = 3.901
+T_c = 362000.0
+V = 1709.0
+A_x = 69.3
+[condition.actuator]
+model = "ideal"
+[condition.autopilot]
+K_A = 1.75
+K_R = 0.31
+[ascent]
+condition = "maxq"
+engine_deflection_limit_deg = 20.0
+step = 0.001
+[ascent.table]
+t = [0.0, 25.0]
+altitude = [0.0, 42725.0]
+flight_path_angle_deg = [90.0, 90.0]
+"rigid_body.V" = [1709.0, 1709.0]
+dynamic_pressure = [800.0, 800.0]
+"""
+
+
+def test_fly_a_step_wind_reproduces_eq_19(tmp_path, capsys):
+    """``--step-wind 10`` (ft/s, the scenario's units) through Tables 1-2's max-q vehicle frozen, with
+    the ideal actuator, rate and position gain only (eq 17): the peak angle of attack is eq 19's
+    beta_max = 2.10756 (mu_beta = 3.407, mu_xi = 3.901, K_A = 1.75, K_R = 0.31; the scan's eq 19 is
+    garbled, see tests/loads/test_flythrough_numerics.py) times beta_w = 10/1709, in the yaw plane,
+    to 1e-6 (the fly-through's exactness at a 1-ms step, as there)."""
+    import numpy as np
+    from dispersion.cli.main import main
+    path = tmp_path / "eq17.toml"
+    path.write_text(EQ17)
+    assert main(["fly", str(path), "--step-wind", "10", "--step-altitude", "20000", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    w = np.sqrt(1.75 * 3.901 - 3.407)
+    zeta = 1.75 * 3.901 * 0.31 / (2 * w)
+    beta_max = 1 + 3.407 / w**2 * (1 + np.exp(-zeta * np.pi / np.sqrt(1 - zeta**2)))
+    assert doc["max_alpha_plane"]["yaw"] == pytest.approx(beta_max * np.degrees(10.0 / 1709.0), rel=1e-6)
+    assert doc["max_alpha_plane"]["pitch"] == 0.0
+    assert doc["step_wind"] == {"speed": 10.0, "altitude": 20000.0, "plane": "yaw"}
+    assert doc["units"]["step_wind"] == {"speed": "ft/s", "altitude": "ft"}
+    assert doc["profile"] == "step wind 10 ft/s (yaw) at 20000 ft" and doc["wind_store_snapshot"] is None
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--step-wind", "nan"], "--step-wind must be a finite number"),
+    (["--step-wind", "10", "--step-altitude", "inf"], "--step-altitude must be a finite number"),
+    (["--step-wind", "10", "--index", "1"], "--index applies to a profile file"),
+    (["--profile", "x", "--step-plane", "pitch"], "apply to --step-wind"),
+])
+def test_fly_bad_step_wind_exits_2_with_one_line(tmp_path, capsys, args, message):
+    from dispersion.cli.main import main
+    path = tmp_path / "eq17.toml"
+    path.write_text(EQ17)
+    assert main(["fly", str(path), *args]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_fly_needs_a_profile_or_a_step_wind(tmp_path):
+    path = tmp_path / "eq17.toml"
+    path.write_text(EQ17)
+    for args in ([], ["--profile", "x", "--step-wind", "3"]):
+        r = fly(str(path), *args)
+        assert r.returncode == 2 and "--profile" in r.stderr and "Traceback" not in r.stderr

@@ -25,6 +25,7 @@ I = 3164000.0
 T_c = 362000.0
 V = 1709.0
 A_x = 69.3
+{rigid}
 [condition.actuator]
 {actuator}
 [condition.autopilot]
@@ -59,12 +60,14 @@ l_s = -43.97
 
 
 def _constant_scenario(infinite="false", tau_c=0.054, K_R=0.45, K_I=0.185, extra="", limit=20.0,
-                      ascent_extra="", t_end=60.0, stations="", actuator=None):
+                      ascent_extra="", t_end=60.0, stations="", actuator=None, rigid=""):
     """A scenario whose ascent holds Table 1's vehicle at q = 800 psf, climbing vertically at V;
-    a first-order actuator of lag ``tau_c``, or the ``actuator`` table given (its TOML lines)."""
+    a first-order actuator of lag ``tau_c``, or the ``actuator`` table given (its TOML lines);
+    ``rigid``: more lines of the rigid-body table (e.g. Table 1's stated mu_alpha and mu_c)."""
     actuator = actuator or f'model = "first_order"\ntau_c = {tau_c}'
     text = RIGID.format(infinite=infinite, actuator=actuator, K_R=K_R, K_I=K_I, extra=extra, limit=limit,
-                        ascent_extra=ascent_extra, t_end=t_end, h_end=1709.0 * t_end, stations=stations)
+                        ascent_extra=ascent_extra, t_end=t_end, h_end=1709.0 * t_end, stations=stations,
+                        rigid=rigid)
     return parse_scenario(tomllib.loads(text), "constant.toml")
 
 
@@ -89,3 +92,13 @@ def step_wind():
 def full_constant():
     """Drift, one spring-mass slosh mode, integrator and the eq 146 filter, held constant."""
     return _constant_scenario(extra=FILTER)
+
+
+#: Table 1's stated moment coefficients: its forces, arms and inertia give 3.4189 and 3.9015
+STATED = "mu_alpha = 3.407\nmu_c = 3.901"
+
+
+@pytest.fixture
+def full_constant_stated():
+    """:func:`full_constant` stating Table 1's mu_alpha and mu_c as well (:data:`STATED`)."""
+    return _constant_scenario(extra=FILTER, rigid=STATED)

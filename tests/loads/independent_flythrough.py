@@ -6,6 +6,9 @@ reading dispersion/loads or dispersion/vehicle: it reads the TOML itself and int
 plane with classical fixed-step RK4. Only the sounding reader and the 50-m gridding come from
 `dispersion` (dispersion.winds.formats.read_profiles, dispersion.winds.qc.to_grid).
 At 1 ms its results change by less than 1.5e-4 when the step is doubled.
+The moment coefficients are eq 4's per row, mu = force x arm / I, scaled by the flown condition's
+stated value over its own force x arm / I where it states one (Table 1's mu_beta = 3.407 against
+F_beta l_beta / I = 3.4189), so that at max-q it flies Table 1's coefficients (issue 20).
 
 usage: python xfly.py SOUNDING [--dt 0.001] [--filter-state output|ccf]
 """
@@ -53,6 +56,10 @@ class Scenario:
         self.int_lim = asc["integrator_limit_deg"] * D2R
         self.vmin = asc["min_velocity"]
         self.K_I = cond["autopilot"]["K_I"]
+        rb = cond["rigid_body"]
+        scale = lambda mu, force, arm: (rb[mu] / (rb[force] * rb[arm] / rb["I"])
+                                        if mu in rb and all(k in rb for k in (force, arm, "I")) else 1.0)
+        self.k_alpha, self.k_c = scale("mu_alpha", "F_alpha", "l_alpha"), scale("mu_c", "T_c", "l_c")
         self.tau_c = cond["actuator"]["tau_c"]
         f = cond["autopilot"]["filter"]
         self.filters = [(-np.inf, f["num"], f["den"])]
@@ -134,8 +141,8 @@ def make_rhs(sc, wind, filter_state="output"):
         A_x = p[I["rigid_body.A_x"]]
         K_A = p[I["autopilot.K_A"]]
         K_R = p[I["autopilot.K_R"]]
-        mu_a = F_a * l_a / Iy
-        mu_c = T_c * l_c / Iy
+        mu_a = sc.k_alpha * F_a * l_a / Iy
+        mu_c = sc.k_c * T_c * l_c / Iy
         ms = np.array([p[I[f"slosh.{n}.M"]] for n in sl_names])
         om = np.array([p[I[f"slosh.{n}.omega"]] for n in sl_names])
         ls = np.array([p[I[f"slosh.{n}.l_s"]] for n in sl_names])

@@ -30,7 +30,10 @@ def test_dynamic_pressure_is_the_standard_atmosphere_along_the_velocity_history(
 
 def test_anchors_reproduce_the_monograph_tables(atlas):
     """Derived per row (F_alpha = q S C_N_alpha, mu = force x arm / I), the max-q row gives Table 1
-    and the liftoff row Table 5 within 1 % (T1's own mu_alpha is 0.35 % below F_alpha l_alpha / I)."""
+    and the liftoff row Table 5 within 1 %. T1's own mu_alpha is 0.35 % below F_alpha l_alpha / I; the
+    maxq condition states it, so the derived history is scaled to it at the condition and the max-q
+    row flies T1's mu_alpha and mu_c, the stability analysis' values, to the row's own departure from
+    the condition (F_alpha = q S C_N_alpha = 298,001 lbf/rad: 3e-6)."""
     a, c = atlas.ascent, atlas.condition("maxq")
     q = a.columns["dynamic_pressure"]
     k = int(np.argmax(q))
@@ -39,8 +42,8 @@ def test_anchors_reproduce_the_monograph_tables(atlas):
     p = nominal_parameters(a, c, t_maxq)
     assert p["rigid_body.V"] * 0.3048 ** -1 == pytest.approx(1709.0, rel=1e-3)
     assert p["rigid_body.F_alpha"] / 4.4482216152605 == pytest.approx(298000.0, rel=5e-3)
-    assert p["rigid_body.mu_alpha"] == pytest.approx(3.407, rel=1e-2)
-    assert p["rigid_body.mu_c"] == pytest.approx(3.901, rel=1e-2)
+    assert p["rigid_body.mu_alpha"] == pytest.approx(3.407, rel=1e-5)
+    assert p["rigid_body.mu_c"] == pytest.approx(3.901, rel=1e-5)
     assert p["rigid_body.A_x"] / 0.3048 == pytest.approx(69.3, rel=1e-2)
     lift = nominal_parameters(a, c, 0.0)
     assert lift["rigid_body.mu_c"] == pytest.approx(2.916, rel=1e-2)
@@ -76,7 +79,7 @@ def test_halving_the_step_changes_the_peaks_by_under_half_a_percent(atlas, name)
 
 
 @needs_data
-@pytest.mark.parametrize("name, q_alpha", list(zip(SOUNDINGS, (2880.6, 2476.5, 1029.2))))
+@pytest.mark.parametrize("name, q_alpha", list(zip(SOUNDINGS, (2875.7, 2465.4, 1030.0))))
 def test_nominal_ascent_through_measured_soundings(atlas, name, q_alpha):
     """Three soundings, three stations: the nominal vehicle passes every criterion with its peak
     q-alpha in the high-q region, equal within 0.5 % to the independent RK4 implementation at 1 ms

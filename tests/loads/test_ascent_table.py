@@ -80,6 +80,8 @@ def test_schedule_interpolates_and_switches_at_a_repeated_time():
     (('[0.0, 100.0, 200.0, 200.0, 300.0]', '[0.0, 100.0, 0.0, 0.0, 300.0]'), "ascent.table.rigid_body.V[2]"),
     (('min_velocity = 30.0', 'min_velocity = 300.0'), "ascent.min_velocity"),
     (('"autopilot.K_A" = [', '"autopilot.K_I" = [0.0, 0.0, 0.0, 0.2, 0.2]\n"autopilot.K_A" = ['), "ascent.table.autopilot.K_I"),
+    # a stated mu_alpha without the condition's F_alpha: the scheduled C_N_alpha could not shape it
+    (('F_alpha = 1.0e6\n', 'mu_alpha = 0.5\n'), "ascent.table.C_N_alpha"),
 ])
 def test_bad_ascent_names_the_key(edit, key):
     old, new = edit
@@ -87,6 +89,17 @@ def test_bad_ascent_names_the_key(edit, key):
     with pytest.raises(ScenarioError) as e:
         scenario(BASE.replace(old, new))
     assert f": {key}:" in str(e.value)
+
+
+def test_a_stated_coefficient_scales_its_derived_history():
+    """The condition states mu_alpha = 0.497 where its F_alpha l_alpha / I is 0.5: every row's
+    F_alpha l_alpha / I is scaled by 0.994, so the fly-through frozen at the condition flies the
+    stated value, the stability analysis' (moment_coefficients); mu_c, not stated, is T_c l_c / I."""
+    sc = scenario(BASE.replace("F_alpha = 1.0e6\n", "F_alpha = 1.0e6\nmu_alpha = 0.497\n"))
+    a, c = sc.ascent, sc.condition()
+    p = nominal_parameters(a, c, 15.0)
+    assert p["rigid_body.mu_alpha"] == pytest.approx(0.497 / 0.5 * 13500.0 * 10.0 * 2.5 * 10.0 / 2.0e7, rel=1e-14)
+    assert p["rigid_body.mu_c"] == 2.0e6 * 10.0 / 2.0e7
 
 
 def test_filter_schedule_must_keep_the_order():

@@ -5,8 +5,11 @@ from numpy.testing import assert_allclose, assert_array_equal
 from scipy import signal
 
 from dispersion.loads.flythrough import Gusts, Winds, add_gusts, fly_through
+from dispersion.loads.flythrough import step_wind as step_input
 from dispersion.loads.system import flythrough_system
 from dispersion.loads.trajectory import nominal_parameters
+from dispersion.vehicle import batch_parameters, open_loop
+from dispersion.vehicle.parameters import rigid_body_coefficients
 from dispersion.winds.gusts import discrete_gust
 
 DEG = np.pi / 180
@@ -33,34 +36,116 @@ def test_one_sample_matches_scipy_lsim(full_constant):
         assert_allclose(h["alpha"][:, 0, plane], y, rtol=0, atol=1e-9 * np.abs(y).max())
 
 
-def test_step_wind_response_eqs_17_to_19(constant_scenario, step_wind):
-    """Rate and position gain only, V -> infinity (eq 17): a step wind gives eq 18, peaking at eq 19.
+def eq19_beta_max(mu_alpha, mu_c, K_A, K_R):
+    """Eq 19: the peak of beta / beta_w for a step wind under eq 17 (rate and position gains only,
+    no actuation lag, no integrator, V -> infinity), with omega_RB and zeta_RB below eq 18.
 
-    Table 1-2's K_A = 1.75, K_R = 0.31 give omega_RB = sqrt(K_A mu_c - mu_alpha) = 1.849 rad/s and
-    zeta_RB = K_A mu_c K_R / (2 omega_RB) = 0.572; eq 19 gives beta_max = 2.1085. The scan of
-    eqs 18-19 garbles the exponent and the peak time; they are rederived here from eq 17: the peak is
-    at t = pi / (omega_RB sqrt(1 - zeta^2)), beta_max = 1 + mu_alpha/omega^2 (1 + exp(-zeta pi / sqrt(1 - zeta^2))).
-    The actuator lag of eq 17's neglect is kept at 0.1 ms (phase 0.01 deg at omega_RB): the
-    tolerance 2e-4 of beta_max allows for it and for the 1-m ramp of the wind step.
+    The scan garbles eq 19's exponent and the peak time; from eq 17, beta/beta_w = 1 + mu_beta /
+    (s^2 + 2 zeta omega s + omega^2), whose step response (eq 18) peaks at t = pi / (omega
+    sqrt(1 - zeta^2)) with beta_max = 1 + mu_beta/omega^2 (1 + exp(-zeta pi / sqrt(1 - zeta^2))).
+    Returns beta_max, omega_RB, zeta_RB.
     """
-    sc = constant_scenario(infinite="true", tau_c=1e-4, K_R=0.31, K_I=0.0, t_end=25.0)
-    a, c = sc.ascent, sc.condition()
-    r = fly_through(a, c, step_wind(6000.0, along=10.0), step=0.001, histories=[0])
+    w = np.sqrt(K_A * mu_c - mu_alpha)
+    zeta = K_A * mu_c * K_R / (2 * w)
+    return 1 + mu_alpha / w**2 * (1 + np.exp(-zeta * np.pi / np.sqrt(1 - zeta**2))), w, zeta
+
+
+#: eq 17's loop: the ideal actuator (tau_c -> 0), Table 2's K_R = 0.31, no integrator, V -> infinity
+EQ17 = dict(infinite="true", actuator='model = "ideal"', K_R=0.31, K_I=0.0, t_end=25.0)
+
+
+def test_step_wind_response_eqs_17_to_19(constant_scenario):
+    """Eq 17's loop (the ideal actuator, rate and position gain only, V -> infinity) through a step
+    wind: the angle of attack follows eq 18 and peaks at eq 19's beta_max (2.1144 for Table 1's
+    forces, arms and inertia, which the scenario gives without mu_alpha or mu_c).
+
+    The step matrices are exact for the loop frozen over a step and the wind linear over it, so the
+    step wind is a ramp over one 1-ms step: a step at its midpoint to O(h^2), and the peak is sampled
+    to within beta'' h^2 / 8 ~ 1e-7. Hence 1e-6 of beta_max for the peak and for eq 18 over the whole
+    history; a 0.1-ms first-order lag instead of the ideal actuator is off by 4e-5 and 2e-4.
+    """
+    sc = constant_scenario(**EQ17)
+    r = fly_through(sc.ascent, sc.condition(), step_input(10.0, 6000.0), step=0.001, histories=[0])
     h = r.histories
-    beta = h["alpha"][:, 0, 0] / h["wind_angle_of_attack"][-1, 0, 0]
-    mu_a, mu_c = 298000.0 * 36.3 / 3164000.0, 362000.0 * 34.1 / 3164000.0
-    w = np.sqrt(1.75 * mu_c - mu_a)
-    zeta = 1.75 * mu_c * 0.31 / (2 * w)
-    wd = w * np.sqrt(1 - zeta**2)
-    beta_max = 1 + mu_a / w**2 * (1 + np.exp(-zeta * np.pi / np.sqrt(1 - zeta**2)))
-    assert beta.max() == pytest.approx(beta_max, rel=2e-4)
-    t_step = h["time"][np.argmax(h["wind_angle_of_attack"][:, 0, 0] > 0.5 * h["wind_angle_of_attack"][-1, 0, 0])]
+    aw = h["wind_angle_of_attack"][:, 0, 1]                 # the yaw plane: the monograph's beta
+    beta = h["alpha"][:, 0, 1] / aw[-1]
+    beta_max, w, zeta = eq19_beta_max(298000.0 * 36.3 / 3164000.0, 362000.0 * 34.1 / 3164000.0, 1.75, 0.31)
+    assert beta_max == pytest.approx(2.1144, abs=5e-5)
+    assert beta.max() == pytest.approx(beta_max, rel=1e-6)
+    t_step = h["time"][np.argmax(aw > 0)] - 0.5 * r.step           # the ramp's midpoint
     tau = h["time"] - t_step
-    after = tau > 0.01
-    eq18 = 1 + mu_a / w**2 * (1 - np.exp(-zeta * w * tau) / np.sqrt(1 - zeta**2)
-                              * np.sin(wd * tau + np.arctan2(np.sqrt(1 - zeta**2), zeta)))
-    assert_allclose(beta[after], eq18[after], atol=2e-3 * beta_max)
-    assert h["time"][np.argmax(beta)] - t_step == pytest.approx(np.pi / wd, abs=0.01)
+    wd = w * np.sqrt(1 - zeta**2)
+    eq18 = 1 + (beta_max - 1) / (1 + np.exp(-zeta * np.pi / np.sqrt(1 - zeta**2))) * (
+        1 - np.exp(-zeta * w * tau) / np.sqrt(1 - zeta**2) * np.sin(wd * tau + np.arctan2(np.sqrt(1 - zeta**2), zeta)))
+    after = tau > 0
+    assert_allclose(beta[after], eq18[after], rtol=0, atol=1e-6 * beta_max)
+    assert h["time"][np.argmax(beta)] - t_step == pytest.approx(np.pi / wd, abs=r.step)
+    # the ideal actuator's deflection is the command, xi = xi_c = -K_A (psi + K_R psi'), to rounding
+    xi, cmd = h["engine_deflection"][:, 0, 1], h["command"][:, 0, 1]
+    assert_allclose(xi, cmd, rtol=0, atol=1e-12 * np.abs(cmd).max())
+
+
+def test_ideal_actuator_at_the_engine_limit_matches_solve_ivp(constant_scenario):
+    """Eq 17's loop with the engine stopped at 2.17 deg: a 10 m/s step wind would need 2.197 deg, so the
+    deflection sits at the limit for 0.78 s and the vehicle recovers. Against scipy's DOP853 (1e-12)
+    of psi'' = mu_alpha (psi + alpha_w) + mu_c sat(-K_A (psi + K_R psi')), from the step at the
+    midpoint of the wind's one-step ramp: the angle of attack and the deflection agree to 1e-6 of their
+    peaks (the limit's onset and release fall between steps: O(h^2), 1.5e-7 measured), and the
+    deflection never passes the limit."""
+    from scipy.integrate import solve_ivp
+    limit = 2.17 * DEG
+    sc = constant_scenario(**EQ17, limit=2.17)
+    r = fly_through(sc.ascent, sc.condition(), step_input(10.0, 6000.0), step=0.001, histories=[0])
+    h = r.histories
+    aw = h["wind_angle_of_attack"][:, 0, 1]
+    assert r.engine_limited[0] and not r.divergent[0]
+    assert r.max_engine_deflection[0] == limit
+    mu_a, mu_c = 298000.0 * 36.3 / 3164000.0, 362000.0 * 34.1 / 3164000.0
+    deflection = lambda psi, rate: np.clip(-1.75 * (psi + 0.31 * rate), -limit, limit)
+    t_step = h["time"][np.argmax(aw > 0)] - 0.5 * r.step
+    ref = solve_ivp(lambda t, x: [x[1], mu_a * (x[0] + aw[-1]) + mu_c * deflection(*x)], (t_step, h["time"][-1]),
+                    [0.0, 0.0], method="DOP853", rtol=1e-12, atol=1e-14, dense_output=True)
+    after = h["time"] > t_step
+    psi, rate = ref.sol(h["time"][after])
+    alpha = psi + aw[-1]
+    assert_allclose(h["alpha"][after, 0, 1], alpha, rtol=0, atol=1e-6 * alpha.max())
+    assert_allclose(h["engine_deflection"][after, 0, 1], deflection(psi, rate), rtol=0, atol=1e-6 * limit)
+    assert np.sum(np.abs(h["engine_deflection"][:, 0, 1]) == limit) > 700
+
+
+def test_frozen_maxq_flythrough_flies_the_stability_vehicle(constant_scenario):
+    """Table 1 states mu_beta = 3.407 and mu_xi = 3.901 with forces, arms and an inertia that give
+    3.4189 and 3.9015 (the monograph disagrees with itself by 0.35 %). The stated values win in the
+    stability analysis; the fly-through of that condition, frozen at it (a constant table), flies
+    them too: eq 17's loop through a step wind peaks at eq 19's beta_max of the stability vehicle,
+    2.1076, where it flew the arms' 2.1144 before. Tolerance as in the eq 17-19 test above."""
+    sc = constant_scenario(**EQ17, rigid="mu_alpha = 3.407\nmu_c = 3.901")
+    c = sc.condition()
+    rb = rigid_body_coefficients(batch_parameters(c, 1))         # the vehicle the stability analysis assembles
+    assert (rb.mu_alpha[0], rb.mu_c[0]) == (3.407, 3.901)
+    beta_max = eq19_beta_max(rb.mu_alpha[0], rb.mu_c[0], 1.75, 0.31)[0]
+    assert beta_max == pytest.approx(2.1076, abs=5e-5)
+    r = fly_through(sc.ascent, c, step_input(10.0, 6000.0), step=0.001, histories=[0])
+    h = r.histories
+    beta = h["alpha"][:, 0, 1] / h["wind_angle_of_attack"][-1, 0, 1]
+    assert beta.max() == pytest.approx(beta_max, rel=1e-6)
+
+
+def test_frozen_flythrough_loop_is_the_stability_loop(full_constant_stated):
+    """Drift, a slosh mode, the actuator lag, the integrator and the eq 146 filter, with Table 1's
+    stated mu_alpha and mu_c: the fly-through's closed loop frozen at the condition has the roots of
+    the stability analysis' closed loop (and the drift's y' = v: one more at the origin), to
+    rounding (1e-12 of the largest root)."""
+    sc = full_constant_stated
+    c = sc.condition()
+    cl = np.linalg.eigvals(open_loop(c.structure, batch_parameters(c, 1)).closed_loop()[0])
+    p = {k: np.array([v]) for k, v in nominal_parameters(sc.ascent, c, 30.0).items()}
+    fly = np.linalg.eigvals(flythrough_system(c.structure, p).A[0])
+    scale = np.abs(cl).max()
+    fly = np.delete(fly, np.argmin(np.abs(fly)))                 # y, the drift's integral
+    for root in cl:
+        assert np.abs(fly - root).min() <= 1e-12 * scale
+    assert p["rigid_body.mu_alpha"][0] == 3.407 and p["rigid_body.mu_c"][0] == 3.901
 
 
 def test_angle_of_attack_feedback_reduces_steady_state_eq_108(constant_scenario, step_wind):
@@ -259,8 +344,11 @@ def test_lanes_fly_as_the_one_sample_loop_bit_for_bit(constant_scenario):
     # to its stop with the command inside the limit
     servo = constant_scenario(limit=3.8, actuator='model = "servo3"\nK_c = 23.6\nK_0 = 67.5\nomega_c = 15.0\n'
                                                   'zeta_c = 0.15')
+    # the ideal actuator, whose deflection (the command at each step's end) stops at the limit
+    ideal = constant_scenario(limit=3.8, actuator='model = "ideal"')
     cases = ((sc, {}, winds, (True, True)), (engine_only, {}, winds, (True, False)),
-             (servo, {}, winds, (True, False)), (unstable, factors, light, (False, False)))
+             (servo, {}, winds, (True, False)), (ideal, {}, winds, (True, False)),
+             (unstable, factors, light, (False, False)))
     for scenario, f, w, limited in cases:
         a, c = scenario.ascent, scenario.condition()
         side_by_side, alone = fly_through(a, c, w, f), fly_through(a, c, w, f, histories=range(n))

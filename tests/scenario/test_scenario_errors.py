@@ -17,7 +17,7 @@ mu_alpha = 3.407
 mu_c = 3.901
 infinite_velocity = true
 M = 5720.0
-I = 3.2e6
+I = 3.164e6
 T_c = 362000.0
 l_c = 34.1
 l_alpha = 36.3
@@ -61,7 +61,7 @@ def test_good_scenario_loads(tmp_path):
     ("tau_c = 0.054", 'tau_c = "fast"', "condition.c.actuator.tau_c", "must be a number"),
     ("tau_c = 0.054", "tau_c = nan", "condition.c.actuator.tau_c", "must be finite"),
     ("M = 5720.0", "M = -5720.0", "condition.c.rigid_body.M", "must be > 0"),
-    ("I = 3.2e6", "I = 0.0", "condition.c.rigid_body.I", "must be > 0"),
+    ("I = 3.164e6", "I = 0.0", "condition.c.rigid_body.I", "must be > 0"),
     ("zeta = 0.01", "zeta = -0.01", "condition.c.slosh.lox.zeta", "must be >= 0"),
     ('distribution = "normal"', 'distribution = "gaussian"', "tolerances.autopilot.K_A.distribution", "must be one of"),
     ('model = "first_order"', 'model = "second_order"', "condition.c.actuator.model", "must be one of"),
@@ -170,3 +170,46 @@ def test_tolerances_without_effect_or_past_zero_are_refused(tolerances, message)
     doc["tolerances"] = tolerances
     with pytest.raises(ModelError, match=message):
         analyze_scenario(parse_scenario(doc, "x.toml"))
+
+
+@pytest.mark.parametrize("old, new, key, values", [
+    # T1's mu_beta = 3.407 with F_beta l_beta / I = 3.4189: 0.35 % apart, loads; 3.2 is 6.4 % off
+    ("mu_alpha = 3.407", "mu_alpha = 3.2\nF_alpha = 298000.0", "condition.c.rigid_body.mu_alpha",
+     ("3.2 1/s^2", "F_alpha l_alpha / I = 3.4189 1/s^2", "condition.c.rigid_body.F_alpha = 298000 lbf/rad",
+      "condition.c.rigid_body.l_alpha = 36.3 ft", "condition.c.rigid_body.I = 3.164e+06 slug*ft^2", "6.4 %")),
+    # an inertia in the wrong unit (kg m^2 for slug ft^2)
+    ("I = 3.164e6", "I = 4.29e6", "condition.c.rigid_body.mu_c",
+     ("3.901 1/s^2", "T_c l_c / I = 2.87744 1/s^2", "condition.c.rigid_body.T_c = 362000 lbf",
+      "condition.c.rigid_body.l_c = 34.1 ft", "condition.c.rigid_body.I = 4.29e+06 slug*ft^2", "26 %")),
+])
+def test_stated_moment_coefficient_must_agree_with_force_arm_and_inertia(tmp_path, old, new, key, values):
+    """Eq 4: mu_alpha = F_alpha l_alpha / I and mu_c = T_c l_c / I. A condition giving both a coefficient
+    and the three it follows from is refused where they differ by more than 1 %, naming both keys
+    and both values (the monograph's own tables differ by up to 0.35 %)."""
+    path = write(tmp_path, GOOD.replace(old, new, 1))
+    with pytest.raises(ScenarioError) as info:
+        read_scenario(path)
+    assert info.value.key == key
+    for text in values:
+        assert text in str(info.value)
+
+
+def test_a_stated_coefficient_within_the_tolerance_wins(tmp_path):
+    """Table 1 as the shipped max-q scenarios state it (mu_beta 3.407, F_beta l_beta / I = 3.4189) loads,
+    and the stated value is the stability analysis' coefficient."""
+    from dispersion.vehicle import batch_parameters
+    from dispersion.vehicle.parameters import rigid_body_coefficients
+    c = read_scenario(write(tmp_path, GOOD.replace("mu_alpha = 3.407", "mu_alpha = 3.407\nF_alpha = 298000.0"))).condition()
+    rb = rigid_body_coefficients(batch_parameters(c, 1))
+    assert (rb.mu_alpha[0], rb.mu_c[0]) == (3.407, 3.901)
+
+
+def test_validate_refuses_a_disagreeing_coefficient_with_one_line(tmp_path, capsys):
+    """``dispersion validate``: exit status 2, one line naming both keys and both values, no traceback."""
+    from dispersion.cli.main import main
+    text = GOOD + '[[condition]]\nname = "d"\nbased_on = "c"\n[condition.rigid_body]\nmu_c = 3.6\n'
+    assert main(["validate", str(write(tmp_path, text))]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "Traceback" not in err
+    assert "condition.d.rigid_body.mu_c: 3.6 1/s^2 disagrees with T_c l_c / I = 3.90145 1/s^2" in err
+    assert "condition.d.rigid_body.T_c = 362000 lbf" in err

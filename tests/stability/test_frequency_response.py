@@ -117,7 +117,7 @@ def test_loop_gain_from_modes_matches_state_space_off_the_axis(maxq):
     c = maxq.condition("maxq_drift")
     p = batch_parameters(c, 1)
     loop = open_loop(c.structure, p)
-    roots, wb, cv = closed_loop_modes(loop.closed_loop(), loop.layout, loop.B, loop.C)
+    roots, _, wb, cv = closed_loop_modes(loop.closed_loop(), loop.layout, loop.B, loop.C)
     rho = modal_residues(wb, cv, loop.D)
     s = np.array([[0.3 + 2.0j, -0.5 + 0.7j, 5.0 - 1.0j]])
     poles = np.linalg.eigvals(loop.A)

@@ -84,3 +84,52 @@ def test_rate_gyro_dynamics_add_lag(liftoff):
     ideal = stability_analysis(liftoff.condition().structure, batch_parameters(liftoff.condition(), 1))
     # a 25-cps gyro barely moves the rigid-body root
     assert abs(r.roots.mode("rigid_body")[0] - ideal.roots.mode("rigid_body")[0]) < 0.05
+
+
+
+def variant(maxq, actuator, **autopilot):
+    """Table 1-2's max-q condition with another ``actuator`` table and ``autopilot`` changed."""
+    doc = tomllib.loads(open(maxq.path).read())
+    doc["condition"] = [doc["condition"][0]]
+    doc["condition"][0]["actuator"] = actuator
+    doc["condition"][0]["autopilot"].update(autopilot)
+    doc.pop("tolerances", None)
+    return parse_scenario(doc).condition()
+
+
+def closed_loop_roots(c):
+    return np.linalg.eigvals(open_loop(c.structure, batch_parameters(c, 1)).closed_loop()[0])
+
+
+def test_ideal_actuator_closes_eq_17s_loop(maxq):
+    """Eq 17 (rate and position gains, actuation lag and integrator neglected): with the ideal actuator
+    the closed loop of Table 1-2's vehicle has exactly the roots of s^2 + K_A mu_xi K_R s + K_A mu_xi -
+    mu_beta, eq 17's denominator (numpy's roots of it, 1e-12 relative), and the actuator has no state."""
+    c = variant(maxq, {"model": "ideal"}, K_I=0.0)
+    loop = open_loop(c.structure, batch_parameters(c, 1))
+    assert "actuator" not in loop.layout.labels and loop.A.shape[-1] == 2
+    eq17 = np.roots([1.0, 1.75 * 3.901 * 0.310, 1.75 * 3.901 - 3.407])
+    np.testing.assert_allclose(np.sort_complex(closed_loop_roots(c)), np.sort_complex(eq17), rtol=1e-12)
+
+
+def test_ideal_actuator_is_the_limit_of_a_vanishing_lag(maxq):
+    """tau_c -> 0 (eq 5's lag) with the accelerometer loop of eqs 109-111: the first-order actuator's
+    closed-loop roots, less its own near -1/tau_c, approach the ideal actuator's as O(tau_c) (1e-3 of
+    the largest at 0.1 ms, ten times closer at 0.01 ms). The lateral force -T_c/M xi becomes a
+    feedthrough of the deflection, y_b = (F/M) alpha - (T_c/M) xi (eq 1), and with the control moment
+    at the accelerometer's station, y_b + l_a psi'' (eq 109), the loop's D = K_A K_y (l_a mu_xi - T_c/M)."""
+    relief = {"kind": "accelerometer", "K_y": 0.01, "l_a": 54.443}
+    ideal = variant(maxq, {"model": "ideal"}, load_relief=relief)
+    ref = closed_loop_roots(ideal)
+    gaps = []
+    for tau in (1e-4, 1e-5):
+        r = closed_loop_roots(variant(maxq, {"model": "first_order", "tau_c": tau}, load_relief=relief))
+        r = np.delete(r, np.argmin(r.real))
+        gaps.append(max(np.abs(r - x).min() for x in ref) / np.abs(ref).max())
+    assert gaps[0] < 1e-3 and gaps[1] < 0.2 * gaps[0]
+    p = batch_parameters(ideal, 1)
+    desc = plant_descriptor(ideal.structure, p)
+    _, d_u, _ = desc.output("lateral_acceleration", *desc.standard())
+    assert d_u[0] == pytest.approx(-362000.0 / 5720.0 * 0.3048, rel=1e-12)       # T_c/M in m/s^2 per rad
+    assert open_loop(ideal.structure, p).D[0] == pytest.approx(1.75 * 0.01 * (54.443 * 3.901 - 362000.0 / 5720.0),
+                                                                rel=1e-12)      # US units: K_y in rad/(ft/s^2)

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dispersion.stability.frequency import frequency_grid, frequency_response, indent, modal_residues
+from dispersion.stability.frequency import frequency_grid, frequency_response, indent, loop_gain, modal_residues
 from dispersion.stability.margins import (
     Margins, find_crossings, nyquist_encirclements, stability_margins,
 )
@@ -217,7 +217,8 @@ def _analyze_block(structure, p, zone, keep_response, start):
     N = omega.shape[0]
     margins = stability_margins(phase, gain, gh[:, 0], N)
     enc = nyquist_encirclements(phase, gh[:, 0], gh[:, 1], N)
-    cgm, cgm_w = complex_gain_margin(omega, gh, zone)
+    cgm, cgm_w = complex_gain_margin(omega, gh, zone, lambda rows, w: loop_gain(
+        1j * w[:, None], roots_i[rows], residues[rows], loop.D[rows], indented[rows])[:, 0])
     return StabilityResult(
         roots, poles, margins,
         open_loop_rhp_poles=np.sum(indented.real > 0, axis=-1),

@@ -60,7 +60,25 @@ def eq80_distance(gh):
     return np.sqrt(((gh.real + 1.25) / 0.75) ** 2 + (gh.imag / 0.5815) ** 2)
 
 
-def complex_gain_margin(omega, gh, zone="eq79"):
+def zone_distance(gh, zone="eq79"):
+    """Normalised distance of GH values from a zone of exclusion (1 on its boundary)."""
+    if isinstance(zone, str) and zone not in ("eq79", "eq80"):
+        raise ValueError(f"zone must be 'eq79', 'eq80' or an Ellipse, not {zone!r}")
+    if isinstance(zone, str) and zone == "eq80":
+        return eq80_distance(gh)
+    ellipse = Ellipse.from_margins() if isinstance(zone, str) else zone
+    return ellipse.distance(*margin_coordinates(gh))
+
+
+#: local minima of the grid within this factor of the smallest are refined
+CANDIDATE_FACTOR = 1.05
+#: golden-section steps of the refinement: the bracket shrinks to 0.618^12 = 3e-3 of a grid
+#: interval: the distance, quadratic at its minimum, within 4e-8 of the independent reference
+#: on 10,000 maxq_full samples (tests/stability/test_margins_independent.py)
+GOLDEN_STEPS = 12
+
+
+def complex_gain_margin(omega, gh, zone="eq79", gain_at=None):
     """Smallest normalised distance of GH(j omega) from a zone of exclusion.
 
     Parameters
@@ -70,22 +88,49 @@ def complex_gain_margin(omega, gh, zone="eq79"):
     zone : "eq79", "eq80" or Ellipse
         The +-6 dB/+-30 deg ellipse of eq 79 in (dB, deg), its GH-plane
         approximation of eq 80, or any (e.g. statistical, eq 103) ellipse.
+    gain_at : callable, optional
+        ``gain_at(rows, w)``: GH(j w) of samples ``rows`` at frequencies ``w``, (M,). With it,
+        each local minimum of the grid within ``CANDIDATE_FACTOR`` of the smallest is refined
+        by golden-section search between its neighbours; without it, the grid minimum (an
+        upper bound).
 
     Returns
     -------
     distance, omega_min : ndarray, (N,)
         Distance > 1: the curve stays out by that factor; < 1: it enters.
     """
-    if isinstance(zone, str) and zone not in ("eq79", "eq80"):
-        raise ValueError(f"zone must be 'eq79', 'eq80' or an Ellipse, not {zone!r}")
-    if isinstance(zone, str) and zone == "eq80":
-        rho = eq80_distance(gh)
-    else:
-        ellipse = Ellipse.from_margins() if isinstance(zone, str) else zone
-        rho = ellipse.distance(*margin_coordinates(gh))
-    rho = np.where(omega > 0, rho, np.inf)
+    rho = np.where(omega > 0, zone_distance(gh, zone), np.inf)
     k = np.argmin(rho, axis=-1)
-    return np.take_along_axis(rho, k[:, None], -1)[:, 0], np.take_along_axis(omega, k[:, None], -1)[:, 0]
+    best = np.take_along_axis(rho, k[:, None], -1)[:, 0]
+    w_best = np.take_along_axis(omega, k[:, None], -1)[:, 0]
+    if gain_at is None:
+        return best, w_best
+    inner = rho[:, 1:-1]
+    local = (inner <= rho[:, :-2]) & (inner <= rho[:, 2:]) & (inner <= CANDIDATE_FACTOR * best[:, None])
+    row, j = np.nonzero(local)
+    j = j + 1
+    lo, hi = omega[row, j - 1], omega[row, j + 1]
+    f = lambda w: zone_distance(gain_at(row, w), zone)
+    # golden section: each step keeps the part of the bracket that holds the lower point
+    g = (np.sqrt(5.0) - 1.0) / 2.0
+    x1, x2 = hi - g * (hi - lo), lo + g * (hi - lo)
+    f1, f2 = f(x1), f(x2)
+    for _ in range(GOLDEN_STEPS):
+        left = f1 < f2
+        hi = np.where(left, x2, hi)
+        lo = np.where(left, lo, x1)
+        x2n = np.where(left, x1, lo + g * (hi - lo))
+        x1n = np.where(left, hi - g * (hi - lo), x2)
+        fn = f(np.where(left, x1n, x2n))
+        f2, f1 = np.where(left, f1, fn), np.where(left, fn, f2)
+        x1, x2 = x1n, x2n
+    value = np.minimum(f1, f2)
+    at = np.where(f1 <= f2, x1, x2)
+    refined = best.copy()
+    np.minimum.at(refined, row, value)
+    hit = (value == refined[row]) & (value < best[row])
+    w_best[row[hit]] = at[hit]
+    return refined, w_best
 
 
 @dataclass

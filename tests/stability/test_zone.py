@@ -41,4 +41,5 @@ def test_complex_gain_margin_of_the_maxq_vehicle(maxq):
     assert stat.complex_gain_margin[0] > 2.0
     r = stability_analysis(c.structure, p, zone="eq80", keep_response=True)
     rho, w = complex_gain_margin(r.omega, r.response, "eq80")
-    assert rho[0] == pytest.approx(r.complex_gain_margin[0]) and rho[0] < 1.0
+    # the kept grid's minimum is an upper bound of the refined closest approach, and close to it
+    assert r.complex_gain_margin[0] <= rho[0] <= 1.001 * r.complex_gain_margin[0] and rho[0] < 1.0

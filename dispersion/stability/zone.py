@@ -71,11 +71,11 @@ def zone_distance(gh, zone="eq79"):
 
 
 #: local minima of the grid within this factor of the smallest are refined
-CANDIDATE_FACTOR = 1.05
-#: golden-section steps of the refinement: the bracket shrinks to 0.618^12 = 3e-3 of a grid
-#: interval: the distance, quadratic at its minimum, within 4e-8 of the independent reference
+CANDIDATE_FACTOR = 1.03
+#: golden-section steps of the refinement: the bracket shrinks to 0.618^8 = 0.02 of a grid
+#: interval: the distance, quadratic at its minimum, within 2.6e-6 of the independent reference
 #: on 10,000 maxq_full samples (tests/stability/test_margins_independent.py)
-GOLDEN_STEPS = 12
+GOLDEN_STEPS = 8
 
 
 def complex_gain_margin(omega, gh, zone="eq79", gain_at=None):

@@ -199,7 +199,7 @@ def stability_columns(name, res):
     """Columns ``<name>.*`` of a StabilityResult, and their units."""
     out = {
         "stable": res.stable, "marginal": res.marginal, "closed_loop_rhp_roots": res.closed_loop_rhp_roots.astype(np.int32),
-        "nyquist_consistent": res.nyquist_consistent, **res.margin_table(),
+        "nyquist_consistent": res.nyquist_consistent, "margins_settled": res.margins_settled, **res.margin_table(),
     }
     out.update(res.mode_table(drop_missing=False))          # the same columns in every chunk
     unit = lambda k: ("" if k.endswith("_reason") else "dB" if k.endswith("_db") else "deg" if k.endswith("_deg") else

@@ -9,7 +9,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dispersion.stability.frequency import frequency_grid, frequency_response, indent, loop_gain, modal_residues
+from dispersion.stability.bounds import settled_response
+from dispersion.stability.frequency import frequency_grid, indent, loop_gain, modal_residues
 from dispersion.stability.margins import (
     Margins, find_crossings, nyquist_encirclements, stability_margins,
 )
@@ -60,6 +61,10 @@ class StabilityResult:
     axis_tolerance : ndarray, (N,)
         Roots with |Re s| up to this [rad/s] lie on the jw axis as far as rounding can tell
         (:func:`axis_tolerance`).
+    unsettled_intervals : ndarray, int, (N,)
+        Intervals of the frequency grid that could still hide a crossing (or a closer
+        approach) after :func:`~dispersion.stability.bounds.settled_grid` (0 nearly everywhere;
+        a closed-loop root on the jw axis is the usual cause). ``margins_settled`` is this == 0.
     omega, response : ndarray or None
         The frequency grid (N, K) [rad/s] and GH(j omega), when kept.
     """
@@ -73,6 +78,7 @@ class StabilityResult:
     complex_gain_margin: np.ndarray
     complex_gain_margin_omega: np.ndarray
     axis_tolerance: np.ndarray
+    unsettled_intervals: np.ndarray
     omega: object = None
     response: object = None
 
@@ -80,6 +86,11 @@ class StabilityResult:
     def stable(self):
         """No closed-loop root right of the jw axis beyond :attr:`axis_tolerance`, (N,)."""
         return ~np.any(self.roots.values.real > self.axis_tolerance[:, None], axis=-1)
+
+    @property
+    def margins_settled(self):
+        """No grid interval left that could hide a crossing, (N,)."""
+        return self.unsettled_intervals == 0
 
     @property
     def nyquist_stable(self):
@@ -152,7 +163,7 @@ class StabilityResult:
         return out
 
 
-def stability_analysis(structure, params, zone="eq79", keep_response=False, nominal=None):
+def stability_analysis(structure, params, zone="eq79", keep_response=False, nominal=None, zone_tolerance=None):
     """Stability analysis of a batch of parameter sets (vectorised).
 
     Parameters
@@ -169,6 +180,12 @@ def stability_analysis(structure, params, zone="eq79", keep_response=False, nomi
         The nominal vehicle's parameters (the keys of ``params``). Mode labels are then
         continued from its roots (:func:`~dispersion.stability.roots.relabel_from_nominal`);
         without it they come from the participation assignment alone.
+    zone_tolerance : float, optional
+        Also settle the complex gain margin's closest approach to this much of the zone's
+        normalised distance (:func:`~dispersion.stability.bounds.settled_grid`; 1e-3 adds about
+        40 % to the analysis of ``maxq_full``). Without it, the crossings behind the gain and
+        phase margins and the Nyquist count are settled, and the closest approach is refined
+        about the grid's minima (:func:`~dispersion.stability.zone.complex_gain_margin`).
 
     Returns
     -------
@@ -182,7 +199,8 @@ def stability_analysis(structure, params, zone="eq79", keep_response=False, nomi
         nominal = {k: np.reshape(np.asarray(nominal[k], float), (1,)) for k in params}
         loop = open_loop(structure, nominal)
         start = (nominal, closed_loop_modes(loop.closed_loop(), loop.layout)[0])
-    parts = [_analyze_block(structure, {k: v[i:i + BLOCK] for k, v in params.items()}, zone, keep_response, start)
+    parts = [_analyze_block(structure, {k: v[i:i + BLOCK] for k, v in params.items()}, zone, keep_response, start,
+                           zone_tolerance)
              for i in range(0, n, BLOCK)]
     return _concatenate(parts)
 
@@ -195,7 +213,7 @@ def homotopy_roots(structure, nominal, params):
     return roots_at
 
 
-def _analyze_block(structure, p, zone, keep_response, start):
+def _analyze_block(structure, p, zone, keep_response, start, zone_tolerance):
     loop = open_loop(structure, p)
     A_cl = loop.closed_loop()
     roots, share, wb, cv = closed_loop_modes(A_cl, loop.layout, loop.B, loop.C)
@@ -211,7 +229,7 @@ def _analyze_block(structure, p, zone, keep_response, start):
                             np.broadcast_to(fixed, (loop.A.shape[0], fixed.size))], axis=-1)
     roots_i, indented = indent(roots.values, poles)
     omega = frequency_grid(roots_i, indented, pairs=oscillatory_pairs(structure))
-    gh = frequency_response(omega, roots_i, residues, loop.D, indented)
+    omega, gh, unsettled = settled_response(omega, roots_i, residues, loop.D, indented, zone, zone_tolerance)
     phase = find_crossings(omega, gh, roots_i, residues, loop.D, indented, "phase")
     gain = find_crossings(omega, gh, roots_i, residues, loop.D, indented, "gain")
     N = omega.shape[0]
@@ -224,7 +242,7 @@ def _analyze_block(structure, p, zone, keep_response, start):
         open_loop_rhp_poles=np.sum(indented.real > 0, axis=-1),
         closed_loop_rhp_roots=np.sum(roots_i.real > 0, axis=-1),
         encirclements=enc, complex_gain_margin=cgm, complex_gain_margin_omega=cgm_w,
-        axis_tolerance=axis_tolerance(A_cl), omega=omega if keep_response else None,
+        axis_tolerance=axis_tolerance(A_cl), unsettled_intervals=unsettled, omega=omega if keep_response else None,
         response=gh if keep_response else None)
 
 
@@ -243,14 +261,22 @@ def _concatenate(parts):
     roots = Roots(**{f: first.roots.names if f == "names" else cat([getattr(p.roots, f) for p in parts])
                      for f in Roots.__dataclass_fields__})
     margins = Margins(*[cat([getattr(p.margins, f) for p in parts]) for f in Margins.__dataclass_fields__])
-    keep = first.omega is not None          # every block has the same grid width (frequency_grid)
+    keep = first.omega is not None
     return StabilityResult(
         roots, cat([p.open_loop_poles for p in parts]), margins,
         cat([p.open_loop_rhp_poles for p in parts]), cat([p.closed_loop_rhp_roots for p in parts]),
         cat([p.encirclements for p in parts]), cat([p.complex_gain_margin for p in parts]),
         cat([p.complex_gain_margin_omega for p in parts]), cat([p.axis_tolerance for p in parts]),
-        cat([p.omega for p in parts]) if keep else None,
-        cat([p.response for p in parts]) if keep else None)
+        cat([p.unsettled_intervals for p in parts]),
+        _cat_padded([p.omega for p in parts]) if keep else None,
+        _cat_padded([p.response for p in parts]) if keep else None)
+
+
+def _cat_padded(blocks):
+    """Blocks of per-sample grids of different widths, each row padded with its last column
+    (a zero-width interval, which no crossing search uses)."""
+    width = max(b.shape[1] for b in blocks)
+    return np.concatenate([np.concatenate([b, np.repeat(b[:, -1:], width - b.shape[1], 1)], 1) for b in blocks])
 
 
 def _perturbed_loops(condition, variates_, fixed=None):

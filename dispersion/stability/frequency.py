@@ -19,8 +19,10 @@ import numpy as np
 AXIS_SHIFT = 1e-7
 #: local frequency offsets around each lightly damped root, in units of |Re s|
 LOCAL_OFFSETS = np.array([-1.0, 0.0, 1.0])
-#: offsets in units of the distance from a pole to the nearest closed-loop root (and back)
-DIPOLE_OFFSETS = np.array([-2.0, -1.0, -0.5, 0.5, 1.0, 2.0])
+#: offsets in units of the distance from a pole to the nearest closed-loop root (and back); the
+#: crossings need none (dispersion.stability.bounds settles every interval), these place the
+#: complex gain margin's search about a dipole's loop
+DIPOLE_OFFSETS = np.array([-1.0, 1.0])
 
 
 def origin_tolerance(poles):
@@ -63,8 +65,6 @@ def modal_residues(wb, cv, D):
 
 #: above this |GH| the product form is used (S is small there and the modal sum loses digits)
 LARGE_GAIN = 1e3
-#: samples per cache-sized block of the frequency-response sum
-_ROWS = 64
 
 
 def _product_fallback(s, gh, roots, d, poles):
@@ -110,48 +110,6 @@ def loop_gain(s, roots, residues, d, poles):
     return _product_fallback(s, gh, roots, d, poles)
 
 
-def frequency_response(omega, roots, residues, d, poles):
-    """GH(j omega) on a real frequency grid (N, K): :func:`loop_gain` at s = j omega.
-
-    The same sum in real arithmetic, ``rho / (j w - l) = rho (a - j b)/(a^2 + b^2)``
-    with ``a = -Re l``, ``b = w - Im l``, over cache-sized blocks of samples:
-    about twice as fast as complex division on whole arrays.
-    """
-    N, K = omega.shape
-    sr = np.empty((N, K))
-    si = np.empty((N, K))
-    lr, li, pr, pi = roots.real, roots.imag, residues.real, residues.imag
-    b = np.empty((_ROWS, K))
-    t = np.empty((_ROWS, K))
-    inv = np.empty((_ROWS, K))
-    for i in range(0, N, _ROWS):                  # blocks of samples, each vectorised
-        sl = slice(i, i + _ROWS)
-        m = min(_ROWS, N - i)
-        bb, tt, iv, w = b[:m], t[:m], inv[:m], omega[sl]
-        r_, i_ = sr[sl], si[sl]
-        r_[...] = (1.0 / (1.0 + d[sl]))[:, None]
-        i_[...] = 0.0
-        a2 = lr[sl] ** 2
-        pa = pr[sl] * lr[sl]
-        qa = pi[sl] * lr[sl]
-        for k in range(roots.shape[-1]):
-            np.subtract(w, li[sl, k:k + 1], out=bb)
-            np.multiply(bb, bb, out=iv)
-            iv += a2[:, k:k + 1]
-            np.reciprocal(iv, out=iv)
-            np.multiply(bb, pi[sl, k:k + 1], out=tt)
-            tt -= pa[:, k:k + 1]
-            tt *= iv
-            r_ -= tt
-            np.multiply(bb, pr[sl, k:k + 1], out=tt)
-            tt += qa[:, k:k + 1]
-            tt *= iv
-            i_ += tt
-    with np.errstate(divide="ignore", invalid="ignore"):
-        gh = 1.0 / (sr + 1j * si) - 1.0
-    return _product_fallback(1j * omega, gh, roots, d, poles)
-
-
 def lowest_frequency(roots_cl, poles_ol):
     """Bottom of the main log grid: 0.02 x the slowest root or pole off the origin [rad/s], (N,)."""
     mag = np.abs(np.concatenate([roots_cl, poles_ol], axis=-1))
@@ -162,6 +120,9 @@ def lowest_frequency(roots_cl, poles_ol):
 
 def frequency_grid(roots_cl, poles_ol, base_points=96, pairs=None):
     """Per-sample frequencies [rad/s] that resolve every lightly damped root and dipole.
+
+    The grid is where the search starts: :func:`~dispersion.stability.bounds.settled_response`
+    adds the frequencies that leave no crossing between its points.
 
     A log grid of ``base_points`` from well below the slowest to well above
     the fastest root (each sample its own span, so a sample's grid does not

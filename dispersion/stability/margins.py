@@ -61,12 +61,6 @@ def _refine(lo, hi, f_lo, f_hi, fun, iterations=60):
     return x
 
 
-def _per_sample_min(row, key, n):
-    best = np.full(n, np.inf)
-    np.minimum.at(best, row, key)
-    return best
-
-
 def find_crossings(omega, gh, roots, residues, d, poles, kind):
     """Crossings of the sampled response; every one that can decide a result refined.
 
@@ -87,13 +81,8 @@ def find_crossings(omega, gh, roots, residues, d, poles, kind):
 
     Notes
     -----
-    Crossings start at their linear interpolation on the grid. Refined by
-    regula falsi, in rounds until none is left that could change a result,
-    are: gain crossovers whose interpolated phase margin is within 30 deg of
-    the sample's smallest; phase crossovers within 1 neper of the nearest
-    on either side of -1, and any whose side of -1 is not clear from the
-    grid (the Nyquist count needs it). A bracket that refines to Re GH >= 0
-    is no phase crossover and is dropped, and the selection is made again.
+    Every sign change on the grid is refined by regula falsi. A bracket that
+    refines to Re GH >= 0 is no phase crossover and is dropped.
     """
     def quantity(z):
         return z.imag / np.abs(z) if kind == "phase" else np.log(np.abs(z))
@@ -114,32 +103,11 @@ def find_crossings(omega, gh, roots, residues, d, poles, kind):
         return quantity(gain_at(k, x))
 
     f0, f1 = f[row, j], f[row, j + 1]
-    g0, g1 = gh[row, j], gh[row, j + 1]
-    t = f0 / (f0 - f1)
-    w = omega[row, j] + t * (omega[row, j + 1] - omega[row, j])
-    value = g0 + t * (g1 - g0)
-    refined = np.zeros(len(w), bool)
-    alive = np.ones(len(w), bool)
-    unclear = (np.sign(g0.real + 1) != np.sign(g1.real + 1)) if kind == "phase" else np.zeros(len(w), bool)
-    for _ in range(6):
-        if kind == "gain":
-            key = np.abs(np.angle(-value))
-            pick = key <= _per_sample_min(row, key, n)[row] + np.radians(30.0)
-        else:
-            loga = np.log(np.maximum(-value.real, 1e-300))
-            up = np.where(alive & (loga >= 0), loga, np.inf)
-            down = np.where(alive & (loga < 0), -loga, np.inf)
-            pick = ((up <= _per_sample_min(row, up, n)[row] + 1.0)
-                    | (down <= _per_sample_min(row, down, n)[row] + 1.0) | unclear | (np.abs(loga) < 0.5))
-        pick &= alive & ~refined
-        if not pick.any():
-            break
-        k = np.nonzero(pick)[0]
-        w[k] = _refine(omega[row[k], j[k]], omega[row[k], j[k] + 1], f0[k], f1[k], lambda a, x: fun(k[a], x))
-        value[k] = gain_at(k, w[k])
-        refined[k] = True
-        if kind == "phase":
-            alive[k] = value[k].real < 0
+    # every bracket is refined: on a settled grid (dispersion.stability.bounds) each holds one
+    # crossing, whose value the interpolation alone cannot place on its side of -1
+    w = _refine(omega[row, j], omega[row, j + 1], f0, f1, fun)
+    value = gain_at(np.arange(len(w)), w)
+    alive = value.real < 0 if kind == "phase" else np.ones(len(w), bool)
     direction = np.sign(f1 - f0).astype(int)
     return Crossings(row[alive], w[alive], value[alive], direction[alive])
 

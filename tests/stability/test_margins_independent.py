@@ -27,8 +27,10 @@ Seed 1, with the code of d2b646b: of the first 1,000 samples (the default tests)
 0.0073 too high); of 10,000 (``slow``), samples 200, 2243, 9617 and 9732 are 0.11 to 0.21 dB
 too high, and 3,116 complex gain margins (up to 0.0096). The low-side and phase margins agree.
 Since the closest approach is refined (golden section about each near-smallest grid minimum,
-:func:`dispersion.stability.zone.complex_gain_margin`), the complex gain margins agree with the
-reference to 1.2e-13 on all 10,000; the high-side misses remain (issue 20, point 2).
+:func:`dispersion.stability.zone.complex_gain_margin`) and every grid interval that could hide a
+crossing is split (:mod:`dispersion.stability.bounds`), all four margins of all 10,000 agree:
+low side to 3.1e-10 dB, high side to 2.4e-9 dB, phase to 6.6e-9 deg, complex gain margin to
+4e-6 (measured with the final code).
 """
 import importlib.util
 from pathlib import Path
@@ -102,12 +104,7 @@ def _check_margin(res, ref, name):
     assert bad.size == 0, _report(name, bad, proj, r, getattr(res.margins, omega), getattr(ref, omega))
 
 
-#: the margins whose crossings the project's grid can still miss (issue 20, point 2, open): their
-#: comparison is a strict expected failure, which turns into a failure the day the grid is fixed
-MISSED = pytest.mark.xfail(strict=True, reason="issue 20 point 2: the grid misses a pair of phase "
-                                               "crossovers next to the slosh-three dipole")
-CASES = ["gain_margin_low_db", "phase_margin_deg", "complex_gain_margin",
-         pytest.param("gain_margin_high_db", marks=MISSED)]
+CASES = ["gain_margin_low_db", "gain_margin_high_db", "phase_margin_deg", "complex_gain_margin"]
 
 
 @pytest.fixture(scope="module")

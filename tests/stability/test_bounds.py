@@ -1,0 +1,122 @@
+"""The settled grid (dispersion.stability.bounds): no crossing, and on request no closer approach
+to the zone, can hide between its frequencies (issue 20, point 2).
+
+The independent reference is tests/stability/independent_margins.py (crossings from eigenvalue
+problems of the state-space loop, refined on GH solved exactly). To show that the guarantee comes
+from the bounds and not from a fine starting grid, the analysis here starts from a deliberately
+coarse grid, 80 log-spaced frequencies from 1e-3 to 3,000 rad/s that know nothing of the
+vehicle's roots; the same grid without the added frequencies misses margins by far more than
+the tolerance, so the comparison can fail.
+"""
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dispersion.stability import analysis, bounds
+from dispersion.stability.frequency import _product_fallback
+from dispersion.vehicle.assembly import open_loop
+
+
+def _reference_module():
+    path = Path(__file__).with_name("independent_margins.py")
+    spec = importlib.util.spec_from_file_location("independent_margins", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+im = _reference_module()
+N = 300
+#: the issue's tolerances (see test_margins_independent.py)
+TOL = {"gain_margin_low_db": 0.01, "gain_margin_high_db": 0.01, "phase_margin_deg": 0.01}
+
+
+def coarse_grid(roots_cl, poles_ol, pairs=None):
+    w = np.concatenate([[0.0], np.geomspace(1e-3, 3e3, 80)])
+    return np.broadcast_to(w, (roots_cl.shape[0], w.size)).copy()
+
+
+def unsettled_response(omega, roots, residues, d, poles, zone="eq79", zone_tolerance=None):
+    """The coarse grid's response without the added frequencies."""
+    sens = bounds.settled_grid(omega, roots, residues, d, zone)[0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        gh = 1.0 / sens - 1.0
+    return omega, _product_fallback(1j * omega, gh, roots, d, poles), np.zeros(len(omega), int)
+
+
+@pytest.fixture(scope="module")
+def samples():
+    structure, p = im.dispersed_maxq_full(N, 5)
+    return structure, p, im.reference_margins(open_loop(structure, p))
+
+
+def _worst(res, ref):
+    out = {}
+    for name in TOL:
+        a, b = getattr(res.margins, name), getattr(ref, name)
+        assert np.array_equal(np.isfinite(a), np.isfinite(b)), name
+        out[name] = float(np.nanmax(np.abs(a - b)))
+    return out
+
+
+def test_coarse_grid_settled_gives_every_margin(samples, monkeypatch):
+    """300 dispersed maxq_full samples (seed 5) from the coarse grid: every gain and phase margin
+    within the issue's 0.01 dB / 0.01 deg of the reference (measured: 2e-9), every interval
+    settled, the Nyquist count consistent with the roots; unsettled, the same grid is off by
+    more than 1 dB or 1 deg somewhere."""
+    structure, p, ref = samples
+    monkeypatch.setattr(analysis, "frequency_grid", coarse_grid)
+    res = analysis.stability_analysis(structure, p)
+    worst = _worst(res, ref)
+    assert all(worst[k] <= TOL[k] for k in TOL), worst
+    assert res.margins_settled.all()
+    assert res.nyquist_consistent.all()
+    monkeypatch.setattr(analysis, "settled_response", unsettled_response)
+    bare = analysis.stability_analysis(structure, p)
+    off = [np.nanmax(np.abs(getattr(bare.margins, k) - getattr(ref, k))) for k in TOL]
+    assert max(off) > 1.0 or not all(np.array_equal(np.isfinite(getattr(bare.margins, k)), np.isfinite(getattr(ref, k)))
+                                     for k in TOL), off
+
+
+def test_closest_approach_settled_on_request(samples, monkeypatch):
+    """From the coarse grid with ``zone_tolerance=1e-3``: the complex gain margin is never below
+    the reference's minimum (it is the distance of a point on the curve; 1e-9 for rounding) and
+    never more than the tolerance above it (measured: 5e-8, after the golden-section
+    refinement). Without it, the coarse grid's closest approach is off by more than 1e-3."""
+    structure, p, ref = samples
+    monkeypatch.setattr(analysis, "frequency_grid", coarse_grid)
+    res = analysis.stability_analysis(structure, p, zone_tolerance=1e-3)
+    diff = res.complex_gain_margin - ref.complex_gain_margin
+    assert diff.min() >= -1e-9 and diff.max() <= 1e-3, (diff.min(), diff.max())
+    plain = analysis.stability_analysis(structure, p)
+    assert np.max(plain.complex_gain_margin - ref.complex_gain_margin) > 1e-3
+
+
+def test_interval_boxes_hold_the_sensitivity(samples):
+    """Each grid interval's box (per-mode circle ranges summed) holds S = 1/(1 + GH) at 200
+    points inside it, for 50 samples on the coarse grid; S from the plain modal sum in numpy."""
+    structure, p, _ = samples
+    sub = {k: v[:50] for k, v in p.items()}
+    loop = open_loop(structure, sub)
+    res = analysis.stability_analysis(structure, sub, keep_response=True)
+    # the analysis's own (indented) roots and residues, through its public pieces
+    from dispersion.stability.frequency import indent, modal_residues
+    from dispersion.stability.roots import closed_loop_modes
+    roots, _, wb, cv = closed_loop_modes(loop.closed_loop(), loop.layout, loop.B, loop.C)
+    roots_i, _ = indent(roots.values, res.open_loop_poles)
+    residues = modal_residues(wb, cv, loop.D)
+    omega = coarse_grid(roots_i, None)
+    t = np.linspace(0.0, 1.0, 202)[1:-1]
+    for i in range(50):
+        lr, li = roots_i[i].real.copy(), roots_i[i].imag.copy()
+        rr, ri = residues[i].real.copy(), residues[i].imag.copy()
+        ext = np.empty((lr.size, 7))
+        bounds._circle_extremes(lr, li, rr, ri, ext)
+        s0 = 1.0 / (1.0 + loop.D[i])
+        boxes, _ = bounds._grid_boxes(omega[i], lr, li, rr, ri, s0, ext, np.empty(omega.shape[1], complex))
+        w = omega[i, :-1, None] + t * np.diff(omega[i])[:, None]
+        s = s0 - np.sum(residues[i] / (1j * w[..., None] - roots_i[i]), axis=-1)
+        assert np.all(s.real >= boxes[:, :1]) and np.all(s.real <= boxes[:, 1:2]), i
+        assert np.all(s.imag >= boxes[:, 2:3]) and np.all(s.imag <= boxes[:, 3:4]), i

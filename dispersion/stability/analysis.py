@@ -184,8 +184,10 @@ def stability_analysis(structure, params, zone="eq79", keep_response=False, nomi
         Also settle the complex gain margin's closest approach to this much of the zone's
         normalised distance (:func:`~dispersion.stability.bounds.settled_grid`; 1e-3 adds about
         40 % to the analysis of ``maxq_full``). Without it, the crossings behind the gain and
-        phase margins and the Nyquist count are settled, and the closest approach is refined
-        about the grid's minima (:func:`~dispersion.stability.zone.complex_gain_margin`).
+        phase margins and the Nyquist count are settled, and so is the zone verdict (no
+        frequency left that could enter the zone while every point found is clear of it); the
+        closest approach's value is refined about the grid's minima
+        (:func:`~dispersion.stability.zone.complex_gain_margin`).
 
     Returns
     -------
@@ -229,14 +231,14 @@ def _analyze_block(structure, p, zone, keep_response, start, zone_tolerance):
                             np.broadcast_to(fixed, (loop.A.shape[0], fixed.size))], axis=-1)
     roots_i, indented = indent(roots.values, poles)
     omega = frequency_grid(roots_i, indented, pairs=oscillatory_pairs(structure))
-    omega, gh, unsettled = settled_response(omega, roots_i, residues, loop.D, indented, zone, zone_tolerance)
+    omega, gh, rho, unsettled = settled_response(omega, roots_i, residues, loop.D, indented, zone, zone_tolerance)
     phase = find_crossings(omega, gh, roots_i, residues, loop.D, indented, "phase")
     gain = find_crossings(omega, gh, roots_i, residues, loop.D, indented, "gain")
     N = omega.shape[0]
     margins = stability_margins(phase, gain, gh[:, 0], N)
     enc = nyquist_encirclements(phase, gh[:, 0], gh[:, 1], N)
     cgm, cgm_w = complex_gain_margin(omega, gh, zone, lambda rows, w: loop_gain(
-        1j * w[:, None], roots_i[rows], residues[rows], loop.D[rows], indented[rows])[:, 0])
+        1j * w[:, None], roots_i[rows], residues[rows], loop.D[rows], indented[rows])[:, 0], rho)
     return StabilityResult(
         roots, poles, margins,
         open_loop_rhp_poles=np.sum(indented.real > 0, axis=-1),

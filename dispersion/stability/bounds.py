@@ -21,11 +21,13 @@ event cannot occur in it (its box misses ``Im S = 0`` or ``Re S = 1/2``, or ever
 hold is farther from marginal than one already bracketed elsewhere: branch and bound), or the
 quantity is strictly monotone on it, so that it holds at most one crossing and the sign change
 at its ends brackets it. Monotony follows from the derivative at the interval's midpoint and
-the bound ``|d^2 S / d w^2| <= sum 2 |rho_k| / dist(lambda_k, j [w_a, w_b])^3``. On request
-(``zone_tolerance``), the complex gain margin's closest approach is settled too: an interval is
-then also kept while a lower bound of the zone distance on it (first order from the box, then
-third-order Taylor about the midpoint, :func:`_zone_taylor_bound`) is more than the tolerance
-below the smallest distance found so far. Intervals that are not settled are split at their
+the bound ``|d^2 S / d w^2| <= sum 2 |rho_k| / dist(lambda_k, j [w_a, w_b])^3``. The complex gain
+margin's verdict is settled too: while every point found is clear of the zone (distance >= 1),
+an interval stays open while a lower bound of the zone distance on it (first order from the
+box, then third-order Taylor about the midpoint, :func:`_zone_taylor_bound`) is below 1. On
+request (``zone_tolerance``) its value is settled as well: an interval then also stays open
+while that bound is more than the tolerance below the smallest distance found so far.
+Intervals that are not settled are split at their
 midpoint, and the midpoints join the grid, until every interval is settled or ``MAX_DEPTH``
 halvings (or ``MAX_EXTRA`` new points) leave one unsettled (counted: a root on the jw axis,
 where the loop passes through -1, is the usual cause).
@@ -350,8 +352,17 @@ def _grid_boxes(omega, lr, li, rr, ri, s0, ext, s_out):
     return boxes, slack
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _zone_bar(zone_best, tol):
+    """What an interval's zone distance must be able to beat to stay open: the best found less
+    ``tol``, and 1 (the zone's edge) while nothing found is inside, so that the verdict, in the
+    zone or clear of it, is always settled."""
+    return max(zone_best - tol, 1.0 if zone_best >= 1.0 else -np.inf)
+
+
 @njit(cache=True, nogil=True)
-def _settle_sample(omega, lr, li, rr, ri, s0, kind, qa, qb, qc, lip, zq, tol, s_out, extra, s_extra):
+def _settle_sample(omega, lr, li, rr, ri, s0, kind, qa, qb, qc, lip, zq, tol, s_out, rho_out, extra, s_extra,
+                   rho_extra):
     """Sensitivity on one sample's grid, and the midpoints that settle every interval."""
     n = lr.shape[0]
     K = omega.shape[0]
@@ -360,9 +371,9 @@ def _settle_sample(omega, lr, li, rr, ri, s0, kind, qa, qb, qc, lip, zq, tol, s_
     boxes, slack = _grid_boxes(omega, lr, li, rr, ri, s0, ext, s_out)
     # what is already bracketed bounds what an interval must beat to matter
     high, low, y_min, zone_best = _S_HIGH, _S_LOW, 0.0, np.inf
-    for j in range(K if tol < np.inf else 0):
-        if omega[j] > 0:
-            zone_best = min(zone_best, _zone_distance(s_out[j].real, s_out[j].imag, kind, qa, qb, qc))
+    for j in range(K):
+        rho_out[j] = _zone_distance(s_out[j].real, s_out[j].imag, kind, qa, qb, qc) if omega[j] > 0 else np.inf
+        zone_best = min(zone_best, rho_out[j])
     for j in range(K - 1):
         if omega[j + 1] > omega[j]:
             high, low, y_min = _bracketed(s_out[j], s_out[j + 1], boxes[j], high, low, y_min)
@@ -390,7 +401,8 @@ def _settle_sample(omega, lr, li, rr, ri, s0, kind, qa, qb, qc, lip, zq, tol, s_
             _box(wa, wb, lr, li, rr, ri, ext, s0, box)
         phase = (box[2] <= 0.0 <= box[3]) and ((box[1] >= high) or (box[0] <= low))
         gain = (box[0] <= 0.5 <= box[1]) and max(abs(box[2]), abs(box[3])) >= y_min
-        zone = tol < np.inf and _zone_lower_bound(box, kind, qa, qb, qc, lip) < zone_best - tol
+        bar = _zone_bar(zone_best, tol)
+        zone = _zone_lower_bound(box, kind, qa, qb, qc, lip) < bar
         if not (phase or gain or zone):
             continue
         m, sm, ds, dds, m2 = _midpoint(wa, wb, lr, li, rr, ri, s0)
@@ -401,7 +413,7 @@ def _settle_sample(omega, lr, li, rr, ri, s0, kind, qa, qb, qc, lip, zq, tol, s_
             gain = False                        # Re S monotone
         if zone:
             s1, s2, s3 = _slope_bounds(wa, wb, lr, li, rho_abs)
-            zone = _zone_taylor_bound(box, sm, ds, dds, wb - wa, s1, s2, s3, kind, zq) < zone_best - tol
+            zone = _zone_taylor_bound(box, sm, ds, dds, wb - wa, s1, s2, s3, kind, zq) < bar
         if not (phase or gain or zone):
             continue
         if depth >= MAX_DEPTH or used >= extra.shape[0] or not (wa < m < wb):
@@ -409,9 +421,9 @@ def _settle_sample(omega, lr, li, rr, ri, s0, kind, qa, qb, qc, lip, zq, tol, s_
             continue
         extra[used] = m
         s_extra[used] = sm
+        rho_extra[used] = _zone_distance(sm.real, sm.imag, kind, qa, qb, qc)
+        zone_best = min(zone_best, rho_extra[used])
         used += 1
-        if tol < np.inf:
-            zone_best = min(zone_best, _zone_distance(sm.real, sm.imag, kind, qa, qb, qc))
         for lo, hi in ((wa, m), (m, wb)):
             stack_a[top], stack_b[top], stack_d[top] = lo, hi, depth + 1
             top += 1
@@ -435,10 +447,12 @@ def _bracketed(sa, sb, box, high, low, y_min):
 
 
 @njit(cache=True, nogil=True)
-def _settle(omega, lr, li, rr, ri, s0, kind, qa, qb, qc, lip, zq, tol, s_out, extra, s_extra, used, unsettled):
+def _settle(omega, lr, li, rr, ri, s0, kind, qa, qb, qc, lip, zq, tol, s_out, rho_out, extra, s_extra, rho_extra,
+            used, unsettled):
     for i in range(omega.shape[0]):
         used[i], unsettled[i] = _settle_sample(omega[i], lr[i], li[i], rr[i], ri[i], s0[i], kind,
-                                               qa, qb, qc, lip, zq, tol, s_out[i], extra[i], s_extra[i])
+                                               qa, qb, qc, lip, zq, tol, s_out[i], rho_out[i], extra[i],
+                                               s_extra[i], rho_extra[i])
 
 
 def _zone_form(zone):
@@ -469,15 +483,17 @@ def settled_grid(omega, roots, residues, d, zone="eq79", zone_tolerance=None):
     zone : "eq79", "eq80" or Ellipse
         The zone of the complex gain margin.
     zone_tolerance : float, optional
-        Settle the closest approach to the zone to this much of its normalised distance;
-        None leaves it to :func:`~dispersion.stability.zone.complex_gain_margin`'s refinement.
+        Also settle the closest approach to the zone to this much of its normalised distance.
+        Without it only the verdict is settled (no interval is left that could enter the zone
+        while every point found is clear of it) and the value is left to
+        :func:`~dispersion.stability.zone.complex_gain_margin`'s refinement.
 
     Returns
     -------
-    sens : ndarray, complex, (N, K)
-        S(j omega) on the grid.
-    extra, sens_extra : ndarray, (N, E)
-        Added frequencies (NaN beyond each sample's count) and S there.
+    sens, rho : ndarray, (N, K)
+        S(j omega) on the grid, and the zone distance there (inf at omega = 0).
+    extra, sens_extra, rho_extra : ndarray, (N, E)
+        Added frequencies (NaN beyond each sample's count), S and the zone distance there.
     unsettled : ndarray, int, (N,)
         Intervals left unsettled at ``MAX_DEPTH`` or ``MAX_EXTRA``.
     """
@@ -485,15 +501,18 @@ def settled_grid(omega, roots, residues, d, zone="eq79", zone_tolerance=None):
     kind, qa, qb, qc, lip, zq = _zone_form(zone)
     omega = np.ascontiguousarray(omega, float)
     sens = np.empty((N, K), complex)
+    rho = np.empty((N, K))
     extra = np.full((N, MAX_EXTRA), np.nan)
     sens_extra = np.full((N, MAX_EXTRA), np.nan, complex)
+    rho_extra = np.full((N, MAX_EXTRA), np.nan)
     used = np.zeros(N, np.int64)
     unsettled = np.zeros(N, np.int64)
     parts = [np.ascontiguousarray(x, float) for x in (roots.real, roots.imag, residues.real, residues.imag)]
-    _settle(omega, *parts, 1.0 / (1.0 + np.asarray(d, float)), kind, qa, qb, qc, lip, zq,
-            np.inf if zone_tolerance is None else float(zone_tolerance), sens, extra, sens_extra, used, unsettled)
+    tol = np.inf if zone_tolerance is None else float(zone_tolerance)
+    _settle(omega, *parts, 1.0 / (1.0 + np.asarray(d, float)), kind, qa, qb, qc, lip, zq, tol,
+            sens, rho, extra, sens_extra, rho_extra, used, unsettled)
     E = int(used.max()) if N else 0
-    return sens, extra[:, :E], sens_extra[:, :E], unsettled
+    return sens, rho, extra[:, :E], sens_extra[:, :E], rho_extra[:, :E], unsettled
 
 
 def settled_response(omega, roots, residues, d, poles, zone="eq79", zone_tolerance=None):
@@ -514,18 +533,18 @@ def settled_response(omega, roots, residues, d, poles, zone="eq79", zone_toleran
         The grid with the added frequencies, sorted; a sample with fewer than E repeats its
         last frequency (a zero-width interval, which no crossing search uses).
     gh : ndarray, complex, (N, K + E)
+    rho : ndarray, (N, K + E)
+        Zone distance of each point (inf at omega = 0).
     unsettled : ndarray, int, (N,)
     """
-    sens, extra, sens_extra, unsettled = settled_grid(omega, roots, residues, d, zone, zone_tolerance)
+    sens, rho, extra, sens_extra, rho_extra, unsettled = settled_grid(omega, roots, residues, d, zone, zone_tolerance)
     if extra.shape[1]:
         pad = np.isnan(extra)
-        extra = np.where(pad, omega[:, -1:], extra)
-        sens_extra = np.where(pad, sens[:, -1:], sens_extra)
-        omega = np.concatenate([omega, extra], axis=1)
-        sens = np.concatenate([sens, sens_extra], axis=1)
+        omega = np.concatenate([omega, np.where(pad, omega[:, -1:], extra)], axis=1)
+        sens = np.concatenate([sens, np.where(pad, sens[:, -1:], sens_extra)], axis=1)
+        rho = np.concatenate([rho, np.where(pad, rho[:, -1:], rho_extra)], axis=1)
         order = np.argsort(omega, axis=1, kind="stable")
-        omega = np.take_along_axis(omega, order, 1)
-        sens = np.take_along_axis(sens, order, 1)
+        omega, sens, rho = (np.take_along_axis(x, order, 1) for x in (omega, sens, rho))
     with np.errstate(divide="ignore", invalid="ignore"):
         gh = 1.0 / sens - 1.0
-    return omega, _product_fallback(1j * omega, gh, roots, d, poles), unsettled
+    return omega, _product_fallback(1j * omega, gh, roots, d, poles), rho, unsettled

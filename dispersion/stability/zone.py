@@ -78,7 +78,7 @@ CANDIDATE_FACTOR = 1.03
 GOLDEN_STEPS = 8
 
 
-def complex_gain_margin(omega, gh, zone="eq79", gain_at=None):
+def complex_gain_margin(omega, gh, zone="eq79", gain_at=None, rho=None):
     """Smallest normalised distance of GH(j omega) from a zone of exclusion.
 
     Parameters
@@ -93,13 +93,17 @@ def complex_gain_margin(omega, gh, zone="eq79", gain_at=None):
         each local minimum of the grid within ``CANDIDATE_FACTOR`` of the smallest is refined
         by golden-section search between its neighbours; without it, the grid minimum (an
         upper bound).
+    rho : ndarray, (N, K), optional
+        :func:`zone_distance` of ``gh`` where already known (inf at omega = 0), e.g. from
+        :func:`~dispersion.stability.bounds.settled_response`.
 
     Returns
     -------
     distance, omega_min : ndarray, (N,)
         Distance > 1: the curve stays out by that factor; < 1: it enters.
     """
-    rho = np.where(omega > 0, zone_distance(gh, zone), np.inf)
+    if rho is None:
+        rho = np.where(omega > 0, zone_distance(gh, zone), np.inf)
     k = np.argmin(rho, axis=-1)
     best = np.take_along_axis(rho, k[:, None], -1)[:, 0]
     w_best = np.take_along_axis(omega, k[:, None], -1)[:, 0]

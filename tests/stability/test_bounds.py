@@ -43,7 +43,7 @@ def unsettled_response(omega, roots, residues, d, poles, zone="eq79", zone_toler
     sens = bounds.settled_grid(omega, roots, residues, d, zone)[0]
     with np.errstate(divide="ignore", invalid="ignore"):
         gh = 1.0 / sens - 1.0
-    return omega, _product_fallback(1j * omega, gh, roots, d, poles), np.zeros(len(omega), int)
+    return omega, _product_fallback(1j * omega, gh, roots, d, poles), None, np.zeros(len(omega), int)
 
 
 @pytest.fixture(scope="module")
@@ -120,3 +120,23 @@ def test_interval_boxes_hold_the_sensitivity(samples):
         s = s0 - np.sum(residues[i] / (1j * w[..., None] - roots_i[i]), axis=-1)
         assert np.all(s.real >= boxes[:, :1]) and np.all(s.real <= boxes[:, 1:2]), i
         assert np.all(s.imag >= boxes[:, 2:3]) and np.all(s.imag <= boxes[:, 3:4]), i
+
+
+def test_zone_verdict_settled_by_default(samples, monkeypatch):
+    """A zone scaled so that about half of the samples clear it (eq 79's form at +-2.7 dB /
+    +-13.5 deg; the reference's distances come within 1.2e-4 of 1): from the coarse grid and
+    without ``zone_tolerance``, every sample is on the reference's side of the zone's edge
+    (distance >= 1 or < 1); the same grid unsettled puts 5 samples on the wrong side."""
+    from dispersion.stability.zone import Ellipse
+
+    structure, p, _ = samples
+    zone = Ellipse.from_margins(2.7, 13.5)
+    ref = im.reference_margins(open_loop(structure, p), ellipse=(zone.a, zone.b, zone.c))
+    assert 0.2 < np.mean(ref.complex_gain_margin >= 1.0) < 0.8
+    monkeypatch.setattr(analysis, "frequency_grid", coarse_grid)
+    res = analysis.stability_analysis(structure, p, zone=zone)
+    np.testing.assert_array_equal(res.complex_gain_margin >= 1.0, ref.complex_gain_margin >= 1.0)
+    assert np.all(res.complex_gain_margin >= ref.complex_gain_margin - 1e-9)
+    monkeypatch.setattr(analysis, "settled_response", unsettled_response)
+    bare = analysis.stability_analysis(structure, p, zone=zone)
+    assert np.sum((bare.complex_gain_margin >= 1.0) != (ref.complex_gain_margin >= 1.0)) > 0

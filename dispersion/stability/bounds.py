@@ -51,7 +51,7 @@ MAX_DEPTH = 40
 MAX_EXTRA = 400
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", error_model="numpy")
 def _term(w, lr, li, rr, ri):
     """T = -rho / (j w - lambda), as (Re, Im)."""
     a = -lr
@@ -60,7 +60,7 @@ def _term(w, lr, li, rr, ri):
     return -(rr * a + ri * b) / den, -(ri * a - rr * b) / den
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _circle_extremes(lr, li, rr, ri, out):
     """Frequencies at which each T_k reaches its circle's top, bottom, right and left [rad/s].
 
@@ -85,7 +85,7 @@ def _circle_extremes(lr, li, rr, ri, out):
                 out[k, e] = li[k] + (rr[k] * pi - ri[k] * pr) / p2
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", error_model="numpy")
 def _box_add(wa, wb, ar, ai, br, bi, ext_k, box):
     """Widen ``box`` (re_lo, re_hi, im_lo, im_hi, size) by one term's range over [wa, wb]."""
     lo_r, hi_r = min(ar, br), max(ar, br)
@@ -105,14 +105,14 @@ def _box_add(wa, wb, ar, ai, br, bi, ext_k, box):
     box[4] += max(abs(lo_r), abs(hi_r)) + max(abs(lo_i), abs(hi_i))
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", error_model="numpy")
 def _box_start(box, s0):
     box[0] = box[1] = s0
     box[2] = box[3] = 0.0
     box[4] = abs(s0)
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", error_model="numpy")
 def _box_close(box):
     slack = 1e-13 * box[4]                      # rounding of the sums
     box[0] -= slack
@@ -121,7 +121,7 @@ def _box_close(box):
     box[3] += slack
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _box(wa, wb, lr, li, rr, ri, ext, s0, box):
     """Box (re_lo, re_hi, im_lo, im_hi) that holds S(j w) for every w in [wa, wb]."""
     _box_start(box, s0)
@@ -132,7 +132,7 @@ def _box(wa, wb, lr, li, rr, ri, ext, s0, box):
     _box_close(box)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _midpoint(wa, wb, lr, li, rr, ri, s0):
     """S, dS/dw and d^2 S/dw^2 at the midpoint m of [wa, wb], and the bound on |d^2 S/dw^2|
     over the interval (``dT/dw = j rho/(j w - lambda)^2``, ``d^2 T/dw^2 = 2 rho/(j w - lambda)^3``)."""
@@ -153,7 +153,7 @@ def _midpoint(wa, wb, lr, li, rr, ri, s0):
     return m, s, ds, dds, m2
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _zone_distance(sr, si, kind, qa, qb, qc):
     """Normalised zone distance of GH = 1/S - 1 (kind 0: ellipse in (dB, deg) of ln(-1/GH); 1: eq 80)."""
     s2 = sr * sr + si * si
@@ -168,7 +168,7 @@ def _zone_distance(sr, si, kind, qa, qb, qc):
     return np.sqrt(max(qa * u * u + qb * u * v + qc * v * v, 0.0))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _zone_lower_bound(box, kind, qa, qb, qc, lip):
     """Lower bound of the zone distance over a box of S values.
 
@@ -209,7 +209,7 @@ def _zone_lower_bound(box, kind, qa, qb, qc, lip):
     return best - lip * dz
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _slope_bounds(wa, wb, lr, li, rho_abs):
     """Bounds on |S'|, |S''| and |S'''| (d/dw) over [wa, wb]: sums of ``|rho| / d^2``,
     ``2 |rho| / d^3`` and ``6 |rho| / d^4``, d the distance from each root to j [wa, wb]."""
@@ -224,7 +224,7 @@ def _slope_bounds(wa, wb, lr, li, rho_abs):
     return s1, s2, s3
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _zone_taylor_bound(box, s, ds, dds, h, s1, s2, s3, kind, zq):
     """Lower bound of the zone distance over an interval of width ``h`` about its midpoint m.
 
@@ -289,7 +289,7 @@ def _zone_taylor_bound(box, s, ds, dds, h, s1, s2, s3, kind, zq):
     return best
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _grid_boxes(omega, lr, li, rr, ri, s0, ext, s_out):
     """S on the grid and the box of every grid interval, mode by mode (the inner loops vectorise).
 
@@ -352,7 +352,7 @@ def _grid_boxes(omega, lr, li, rr, ri, s0, ext, s_out):
     return boxes, slack
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", error_model="numpy")
 def _zone_bar(zone_best, tol):
     """What an interval's zone distance must be able to beat to stay open: the best found less
     ``tol``, and 1 (the zone's edge) while nothing found is inside, so that the verdict, in the
@@ -360,7 +360,7 @@ def _zone_bar(zone_best, tol):
     return max(zone_best - tol, 1.0 if zone_best >= 1.0 else -np.inf)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _settle_sample(omega, lr, li, rr, ri, s0, kind, qa, qb, qc, lip, zq, tol, s_out, rho_out, extra, s_extra,
                    rho_extra):
     """Sensitivity on one sample's grid, and the midpoints that settle every interval."""
@@ -402,7 +402,7 @@ def _settle_sample(omega, lr, li, rr, ri, s0, kind, qa, qb, qc, lip, zq, tol, s_
         phase = (box[2] <= 0.0 <= box[3]) and ((box[1] >= high) or (box[0] <= low))
         gain = (box[0] <= 0.5 <= box[1]) and max(abs(box[2]), abs(box[3])) >= y_min
         bar = _zone_bar(zone_best, tol)
-        zone = _zone_lower_bound(box, kind, qa, qb, qc, lip) < bar
+        zone = bar > -np.inf and _zone_lower_bound(box, kind, qa, qb, qc, lip) < bar
         if not (phase or gain or zone):
             continue
         m, sm, ds, dds, m2 = _midpoint(wa, wb, lr, li, rr, ri, s0)
@@ -430,7 +430,7 @@ def _settle_sample(omega, lr, li, rr, ri, s0, kind, qa, qb, qc, lip, zq, tol, s_
     return used, unsettled
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _bracketed(sa, sb, box, high, low, y_min):
     """Tighten the thresholds with the crossings that an interval's end values bracket."""
     if sa.imag * sb.imag < 0.0:                 # a phase crossover with Re S in the box
@@ -446,7 +446,7 @@ def _bracketed(sa, sb, box, high, low, y_min):
     return high, low, y_min
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _settle(omega, lr, li, rr, ri, s0, kind, qa, qb, qc, lip, zq, tol, s_out, rho_out, extra, s_extra, rho_extra,
             used, unsettled):
     for i in range(omega.shape[0]):
@@ -502,9 +502,9 @@ def settled_grid(omega, roots, residues, d, zone="eq79", zone_tolerance=None):
     omega = np.ascontiguousarray(omega, float)
     sens = np.empty((N, K), complex)
     rho = np.empty((N, K))
-    extra = np.full((N, MAX_EXTRA), np.nan)
-    sens_extra = np.full((N, MAX_EXTRA), np.nan, complex)
-    rho_extra = np.full((N, MAX_EXTRA), np.nan)
+    extra = np.empty((N, MAX_EXTRA))
+    sens_extra = np.empty((N, MAX_EXTRA), complex)
+    rho_extra = np.empty((N, MAX_EXTRA))
     used = np.zeros(N, np.int64)
     unsettled = np.zeros(N, np.int64)
     parts = [np.ascontiguousarray(x, float) for x in (roots.real, roots.imag, residues.real, residues.imag)]
@@ -512,7 +512,32 @@ def settled_grid(omega, roots, residues, d, zone="eq79", zone_tolerance=None):
     _settle(omega, *parts, 1.0 / (1.0 + np.asarray(d, float)), kind, qa, qb, qc, lip, zq, tol,
             sens, rho, extra, sens_extra, rho_extra, used, unsettled)
     E = int(used.max()) if N else 0
-    return sens, rho, extra[:, :E], sens_extra[:, :E], rho_extra[:, :E], unsettled
+    beyond = np.arange(E) >= used[:, None]
+    extra, sens_extra, rho_extra = (np.where(beyond, np.nan, x[:, :E]) for x in (extra, sens_extra, rho_extra))
+    return sens, rho, extra, sens_extra, rho_extra, unsettled
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _merge(omega, sens, rho, extra, s_extra, rho_extra, used, w_out, gh_out, rho_out):
+    """Each sample's grid and added frequencies in one sorted row, with GH = 1/S - 1; the rest
+    of the row repeats its last frequency."""
+    N, K = omega.shape
+    for i in range(N):
+        order = np.argsort(extra[i, :used[i]])
+        a, b, out = 0, 0, 0
+        while a < K or b < used[i]:
+            if b >= used[i] or (a < K and omega[i, a] <= extra[i, order[b]]):
+                w, s, r = omega[i, a], sens[i, a], rho[i, a]
+                a += 1
+            else:
+                k = order[b]
+                w, s, r = extra[i, k], s_extra[i, k], rho_extra[i, k]
+                b += 1
+            den = s.real * s.real + s.imag * s.imag       # S = 0 at an open-loop pole: inf, replaced later
+            w_out[i, out], gh_out[i, out], rho_out[i, out] = w, complex(s.real / den - 1.0, -s.imag / den), r
+            out += 1
+        for j in range(out, w_out.shape[1]):
+            w_out[i, j], gh_out[i, j], rho_out[i, j] = w_out[i, out - 1], gh_out[i, out - 1], rho_out[i, out - 1]
 
 
 def settled_response(omega, roots, residues, d, poles, zone="eq79", zone_tolerance=None):
@@ -538,13 +563,10 @@ def settled_response(omega, roots, residues, d, poles, zone="eq79", zone_toleran
     unsettled : ndarray, int, (N,)
     """
     sens, rho, extra, sens_extra, rho_extra, unsettled = settled_grid(omega, roots, residues, d, zone, zone_tolerance)
-    if extra.shape[1]:
-        pad = np.isnan(extra)
-        omega = np.concatenate([omega, np.where(pad, omega[:, -1:], extra)], axis=1)
-        sens = np.concatenate([sens, np.where(pad, sens[:, -1:], sens_extra)], axis=1)
-        rho = np.concatenate([rho, np.where(pad, rho[:, -1:], rho_extra)], axis=1)
-        order = np.argsort(omega, axis=1, kind="stable")
-        omega, sens, rho = (np.take_along_axis(x, order, 1) for x in (omega, sens, rho))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        gh = 1.0 / sens - 1.0
-    return omega, _product_fallback(1j * omega, gh, roots, d, poles), rho, unsettled
+    N, K = omega.shape
+    E = extra.shape[1]
+    w_out, gh, rho_out = np.empty((N, K + E)), np.empty((N, K + E), complex), np.empty((N, K + E))
+    _merge(np.ascontiguousarray(omega, float), sens, rho, np.ascontiguousarray(extra),
+               np.ascontiguousarray(sens_extra), np.ascontiguousarray(rho_extra),
+               np.sum(np.isfinite(extra), axis=1), w_out, gh, rho_out)
+    return w_out, _product_fallback(1j * w_out, gh, roots, d, poles), rho_out, unsettled

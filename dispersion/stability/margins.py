@@ -61,6 +61,62 @@ def _refine(lo, hi, f_lo, f_hi, fun, iterations=60):
     return x
 
 
+def chord_error(wa, wb, roots, residues):
+    """Bound on how far S = 1/(1 + GH) strays from its chord over [wa, wb] [-], (M,).
+
+    ``|S - chord| <= max|S''| (w - wa)(wb - w)/2 <= M2 h^2/8``, with
+    ``M2 = sum 2 |rho_k| / dist(lambda_k, j [wa, wb])^3`` from the modal form
+    (:mod:`dispersion.stability.frequency`).
+    """
+    gap = np.maximum(0.0, np.maximum(wa[:, None] - roots.imag, roots.imag - wb[:, None]))
+    dist2 = roots.real ** 2 + gap ** 2
+    m2 = np.sum(2.0 * np.abs(residues) / (dist2 * np.sqrt(dist2)), axis=-1)
+    return m2 * (wb - wa) ** 2 / 8.0
+
+
+def _per_sample(row, key, n, reduce):
+    out = np.full(n, np.inf if reduce is np.minimum else -np.inf)
+    reduce.at(out, row, key)
+    return out[row]
+
+
+def _to_refine(kind, row, sa, sb, err, n):
+    """Brackets whose crossing could decide a result, from the range its S can take.
+
+    At a phase crossover GH = -a, S = 1/(1 - a) is real: > 1 on the high side (the largest
+    S is the nearest margin), < 0 on the low side (the most negative; these are also the
+    crossings of (-inf, -1) that the Nyquist count needs). At a gain crossover Re S = 1/2 and
+    the phase margin shrinks as |Im S| grows. The crossing's S lies within ``err`` of the
+    chord between the bracket's end values (:func:`chord_error`). A bracket is refined where
+    that range leaves its side of -1 open, or where it could beat the worst case of a bracket
+    whose range is clear (within the margins' limits, HUGE).
+    """
+    if kind == "gain":
+        lo = np.minimum(sa.imag, sb.imag) - err
+        hi = np.maximum(sa.imag, sb.imag) + err
+        far = np.maximum(np.abs(lo), np.abs(hi))
+        near = np.where(lo * hi > 0, np.minimum(np.abs(lo), np.abs(hi)), 0.0)
+        return far >= _per_sample(row, near, n, np.maximum)
+    lo = np.minimum(sa.real, sb.real) - err
+    hi = np.maximum(sa.real, sb.real) + err
+    s_huge = 1.0 / (1.0 - HUGE)                     # a = HUGE: S just below 0
+    s_tiny = 1.0 / (1.0 - 1.0 / HUGE)               # a = 1/HUGE: S just above 1
+    best_high = _per_sample(row, np.where(lo > s_tiny, lo, -np.inf), n, np.maximum)
+    best_low = _per_sample(row, np.where(hi < s_huge, hi, np.inf), n, np.minimum)
+    side_open = (lo <= 0.0) & (hi >= 0.0)
+    return side_open | ((hi > s_tiny) & (hi >= best_high)) | ((lo < s_huge) & (lo <= best_low))
+
+
+def _chord_value(kind, sa, sb, t):
+    """GH at a crossing left unrefined, from the chord of S at ``t``: on the crossing's curve
+    (real for a phase crossover, |GH| = 1 for a gain crossover) and inside its bracket's
+    range, so that it cannot beat a refined one."""
+    s = sa + t * (sb - sa)
+    s = s.real + 0j if kind == "phase" else 0.5 + 1j * s.imag
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return 1.0 / s - 1.0
+
+
 def find_crossings(omega, gh, roots, residues, d, poles, kind):
     """Crossings of the sampled response; every one that can decide a result refined.
 
@@ -81,8 +137,11 @@ def find_crossings(omega, gh, roots, residues, d, poles, kind):
 
     Notes
     -----
-    Every sign change on the grid is refined by regula falsi. A bracket that
-    refines to Re GH >= 0 is no phase crossover and is dropped.
+    Crossings start at their linear interpolation on the grid. Refined by regula falsi are
+    those that could decide a margin or the Nyquist count, judged from the range the
+    crossing's S = 1/(1 + GH) can take in its bracket (:func:`_to_refine`); on a settled grid
+    (:mod:`dispersion.stability.bounds`) each bracket that matters holds one crossing. A
+    bracket that refines to Re GH >= 0 is no phase crossover and is dropped.
     """
     def quantity(z):
         return z.imag / np.abs(z) if kind == "phase" else np.log(np.abs(z))
@@ -91,9 +150,14 @@ def find_crossings(omega, gh, roots, residues, d, poles, kind):
     n = omega.shape[0]
     # omega = 0 is a crossing of its own (see nyquist_encirclements), not a bracket
     change = (np.sign(f[:, :-1]) * np.sign(f[:, 1:]) < 0) & (omega[:, 1:] > omega[:, :-1]) & (omega[:, :-1] > 0)
-    if kind == "phase":
-        change &= (gh.real[:, :-1] < 0) | (gh.real[:, 1:] < 0)
     row, j = np.nonzero(change)
+    wa, wb = omega[row, j], omega[row, j + 1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sa, sb = 1.0 / (1.0 + gh[row, j]), 1.0 / (1.0 + gh[row, j + 1])
+    err = chord_error(wa, wb, roots[row], residues[row])
+    if kind == "phase":          # S in (0, 1) all along: GH crosses the positive real axis
+        keep = ~((np.maximum(sa.real, sb.real) + err < 1.0) & (np.minimum(sa.real, sb.real) - err > 0.0))
+        row, j, wa, wb, sa, sb, err = (x[keep] for x in (row, j, wa, wb, sa, sb, err))
     rc, rr, dd, pp = roots[row], residues[row], d[row], poles[row]
 
     def gain_at(k, x):
@@ -103,10 +167,12 @@ def find_crossings(omega, gh, roots, residues, d, poles, kind):
         return quantity(gain_at(k, x))
 
     f0, f1 = f[row, j], f[row, j + 1]
-    # every bracket is refined: on a settled grid (dispersion.stability.bounds) each holds one
-    # crossing, whose value the interpolation alone cannot place on its side of -1
-    w = _refine(omega[row, j], omega[row, j + 1], f0, f1, fun)
-    value = gain_at(np.arange(len(w)), w)
+    t = f0 / (f0 - f1)
+    w = wa + t * (wb - wa)
+    value = _chord_value(kind, sa, sb, t)
+    k = np.nonzero(_to_refine(kind, row, sa, sb, err, n))[0]
+    w[k] = _refine(wa[k], wb[k], f0[k], f1[k], lambda a, x: fun(k[a], x))
+    value[k] = gain_at(k, w[k])
     alive = value.real < 0 if kind == "phase" else np.ones(len(w), bool)
     direction = np.sign(f1 - f0).astype(int)
     return Crossings(row[alive], w[alive], value[alive], direction[alive])

@@ -231,14 +231,15 @@ def _analyze_block(structure, p, zone, keep_response, start, zone_tolerance):
                             np.broadcast_to(fixed, (loop.A.shape[0], fixed.size))], axis=-1)
     roots_i, indented = indent(roots.values, poles)
     omega = frequency_grid(roots_i, indented, pairs=oscillatory_pairs(structure))
-    omega, gh, rho, unsettled = settled_response(omega, roots_i, residues, loop.D, indented, zone, zone_tolerance)
+    omega, gh, rho, closest, unsettled = settled_response(omega, roots_i, residues, loop.D, indented, zone,
+                                                          zone_tolerance)
     phase = find_crossings(omega, gh, roots_i, residues, loop.D, indented, "phase")
     gain = find_crossings(omega, gh, roots_i, residues, loop.D, indented, "gain")
     N = omega.shape[0]
     margins = stability_margins(phase, gain, gh[:, 0], N)
     enc = nyquist_encirclements(phase, gh[:, 0], gh[:, 1], N)
     cgm, cgm_w = complex_gain_margin(omega, gh, zone, lambda rows, w: loop_gain(
-        1j * w[:, None], roots_i[rows], residues[rows], loop.D[rows], indented[rows])[:, 0], rho)
+        1j * w[:, None], roots_i[rows], residues[rows], loop.D[rows], indented[rows])[:, 0], rho, closest)
     return StabilityResult(
         roots, poles, margins,
         open_loop_rhp_poles=np.sum(indented.real > 0, axis=-1),

@@ -362,8 +362,10 @@ def _zone_bar(zone_best, tol):
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def _settle_sample(omega, lr, li, rr, ri, s0, kind, qa, qb, qc, lip, zq, tol, s_out, rho_out, extra, s_extra,
-                   rho_extra):
-    """Sensitivity on one sample's grid, and the midpoints that settle every interval."""
+                   rho_extra, closest):
+    """Sensitivity on one sample's grid, the midpoints that settle its crossings (returned in
+    ``extra``), and the closest approach found (``closest``: distance, frequency and the
+    bracket about it); midpoints that only the zone needed stay out of the grid."""
     n = lr.shape[0]
     K = omega.shape[0]
     ext = np.empty((n, 7))
@@ -371,24 +373,30 @@ def _settle_sample(omega, lr, li, rr, ri, s0, kind, qa, qb, qc, lip, zq, tol, s_
     boxes, slack = _grid_boxes(omega, lr, li, rr, ri, s0, ext, s_out)
     # what is already bracketed bounds what an interval must beat to matter
     high, low, y_min, zone_best = _S_HIGH, _S_LOW, 0.0, np.inf
+    j_best = 0
     for j in range(K):
         rho_out[j] = _zone_distance(s_out[j].real, s_out[j].imag, kind, qa, qb, qc) if omega[j] > 0 else np.inf
-        zone_best = min(zone_best, rho_out[j])
+        if rho_out[j] < zone_best:
+            zone_best, j_best = rho_out[j], j
+    closest[0], closest[1] = zone_best, omega[j_best]
+    closest[2], closest[3] = omega[max(j_best - 1, 0)], omega[min(j_best + 1, K - 1)]
     for j in range(K - 1):
         if omega[j + 1] > omega[j]:
             high, low, y_min = _bracketed(s_out[j], s_out[j + 1], boxes[j], high, low, y_min)
     # depth-first over the intervals that are not settled; a grid interval's box is at hand
-    size = K + extra.shape[0] + 2
+    size = K + 2 * extra.shape[0] + 2
     stack_a = np.empty(size)
     stack_b = np.empty(size)
     stack_d = np.empty(size, np.int64)
+    stack_c = np.empty(size, np.bool_)         # the interval's crossings are still open
     rho_abs = np.hypot(rr, ri)
     top = 0
     for j in range(K - 2, -1, -1):              # low frequencies first, where the margins are
         if omega[j + 1] > omega[j]:
-            stack_a[top], stack_b[top], stack_d[top] = omega[j], omega[j + 1], -1 - j
+            stack_a[top], stack_b[top], stack_d[top], stack_c[top] = omega[j], omega[j + 1], -1 - j, True
             top += 1
     used = 0
+    zone_used = 0
     unsettled = 0
     box = np.empty(5)
     while top > 0:
@@ -399,8 +407,9 @@ def _settle_sample(omega, lr, li, rr, ri, s0, kind, qa, qb, qc, lip, zq, tol, s_
             depth = 0
         else:
             _box(wa, wb, lr, li, rr, ri, ext, s0, box)
-        phase = (box[2] <= 0.0 <= box[3]) and ((box[1] >= high) or (box[0] <= low))
-        gain = (box[0] <= 0.5 <= box[1]) and max(abs(box[2]), abs(box[3])) >= y_min
+        crossings = stack_c[top]
+        phase = crossings and (box[2] <= 0.0 <= box[3]) and ((box[1] >= high) or (box[0] <= low))
+        gain = crossings and (box[0] <= 0.5 <= box[1]) and max(abs(box[2]), abs(box[3])) >= y_min
         bar = _zone_bar(zone_best, tol)
         zone = bar > -np.inf and _zone_lower_bound(box, kind, qa, qb, qc, lip) < bar
         if not (phase or gain or zone):
@@ -416,16 +425,22 @@ def _settle_sample(omega, lr, li, rr, ri, s0, kind, qa, qb, qc, lip, zq, tol, s_
             zone = _zone_taylor_bound(box, sm, ds, dds, wb - wa, s1, s2, s3, kind, zq) < bar
         if not (phase or gain or zone):
             continue
-        if depth >= MAX_DEPTH or used >= extra.shape[0] or not (wa < m < wb):
+        crossings = phase or gain
+        full = used >= extra.shape[0] if crossings else zone_used >= extra.shape[0]
+        if depth >= MAX_DEPTH or full or not (wa < m < wb):
             unsettled += 1
             continue
-        extra[used] = m
-        s_extra[used] = sm
-        rho_extra[used] = _zone_distance(sm.real, sm.imag, kind, qa, qb, qc)
-        zone_best = min(zone_best, rho_extra[used])
-        used += 1
+        rho_m = _zone_distance(sm.real, sm.imag, kind, qa, qb, qc)
+        if crossings:
+            extra[used], s_extra[used], rho_extra[used] = m, sm, rho_m
+            used += 1
+        else:
+            zone_used += 1
+        if rho_m < zone_best:
+            zone_best = rho_m
+            closest[0], closest[1], closest[2], closest[3] = rho_m, m, wa, wb
         for lo, hi in ((wa, m), (m, wb)):
-            stack_a[top], stack_b[top], stack_d[top] = lo, hi, depth + 1
+            stack_a[top], stack_b[top], stack_d[top], stack_c[top] = lo, hi, depth + 1, crossings
             top += 1
     return used, unsettled
 
@@ -448,11 +463,11 @@ def _bracketed(sa, sb, box, high, low, y_min):
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def _settle(omega, lr, li, rr, ri, s0, kind, qa, qb, qc, lip, zq, tol, s_out, rho_out, extra, s_extra, rho_extra,
-            used, unsettled):
+            closest, used, unsettled):
     for i in range(omega.shape[0]):
         used[i], unsettled[i] = _settle_sample(omega[i], lr[i], li[i], rr[i], ri[i], s0[i], kind,
                                                qa, qb, qc, lip, zq, tol, s_out[i], rho_out[i], extra[i],
-                                               s_extra[i], rho_extra[i])
+                                               s_extra[i], rho_extra[i], closest[i])
 
 
 def _zone_form(zone):
@@ -493,7 +508,12 @@ def settled_grid(omega, roots, residues, d, zone="eq79", zone_tolerance=None):
     sens, rho : ndarray, (N, K)
         S(j omega) on the grid, and the zone distance there (inf at omega = 0).
     extra, sens_extra, rho_extra : ndarray, (N, E)
-        Added frequencies (NaN beyond each sample's count), S and the zone distance there.
+        Frequencies added for the crossings (NaN beyond each sample's count), S and the zone
+        distance there.
+    closest : ndarray, (N, 4)
+        The smallest zone distance found, its frequency, and the interval about it [rad/s]
+        (from the grid or from a midpoint only the zone needed, which is not returned in
+        ``extra``).
     unsettled : ndarray, int, (N,)
         Intervals left unsettled at ``MAX_DEPTH`` or ``MAX_EXTRA``.
     """
@@ -505,16 +525,17 @@ def settled_grid(omega, roots, residues, d, zone="eq79", zone_tolerance=None):
     extra = np.empty((N, MAX_EXTRA))
     sens_extra = np.empty((N, MAX_EXTRA), complex)
     rho_extra = np.empty((N, MAX_EXTRA))
+    closest = np.empty((N, 4))
     used = np.zeros(N, np.int64)
     unsettled = np.zeros(N, np.int64)
     parts = [np.ascontiguousarray(x, float) for x in (roots.real, roots.imag, residues.real, residues.imag)]
     tol = np.inf if zone_tolerance is None else float(zone_tolerance)
     _settle(omega, *parts, 1.0 / (1.0 + np.asarray(d, float)), kind, qa, qb, qc, lip, zq, tol,
-            sens, rho, extra, sens_extra, rho_extra, used, unsettled)
+            sens, rho, extra, sens_extra, rho_extra, closest, used, unsettled)
     E = int(used.max()) if N else 0
     beyond = np.arange(E) >= used[:, None]
     extra, sens_extra, rho_extra = (np.where(beyond, np.nan, x[:, :E]) for x in (extra, sens_extra, rho_extra))
-    return sens, rho, extra, sens_extra, rho_extra, unsettled
+    return sens, rho, extra, sens_extra, rho_extra, closest, unsettled
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -560,13 +581,16 @@ def settled_response(omega, roots, residues, d, poles, zone="eq79", zone_toleran
     gh : ndarray, complex, (N, K + E)
     rho : ndarray, (N, K + E)
         Zone distance of each point (inf at omega = 0).
+    closest : ndarray, (N, 4)
+        As for :func:`settled_grid`.
     unsettled : ndarray, int, (N,)
     """
-    sens, rho, extra, sens_extra, rho_extra, unsettled = settled_grid(omega, roots, residues, d, zone, zone_tolerance)
+    sens, rho, extra, sens_extra, rho_extra, closest, unsettled = settled_grid(omega, roots, residues, d, zone,
+                                                                                zone_tolerance)
     N, K = omega.shape
     E = extra.shape[1]
     w_out, gh, rho_out = np.empty((N, K + E)), np.empty((N, K + E), complex), np.empty((N, K + E))
     _merge(np.ascontiguousarray(omega, float), sens, rho, np.ascontiguousarray(extra),
                np.ascontiguousarray(sens_extra), np.ascontiguousarray(rho_extra),
                np.sum(np.isfinite(extra), axis=1), w_out, gh, rho_out)
-    return w_out, _product_fallback(1j * w_out, gh, roots, d, poles), rho_out, unsettled
+    return w_out, _product_fallback(1j * w_out, gh, roots, d, poles), rho_out, closest, unsettled

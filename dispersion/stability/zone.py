@@ -78,7 +78,7 @@ CANDIDATE_FACTOR = 1.03
 GOLDEN_STEPS = 8
 
 
-def complex_gain_margin(omega, gh, zone="eq79", gain_at=None, rho=None):
+def complex_gain_margin(omega, gh, zone="eq79", gain_at=None, rho=None, closest=None):
     """Smallest normalised distance of GH(j omega) from a zone of exclusion.
 
     Parameters
@@ -96,6 +96,9 @@ def complex_gain_margin(omega, gh, zone="eq79", gain_at=None, rho=None):
     rho : ndarray, (N, K), optional
         :func:`zone_distance` of ``gh`` where already known (inf at omega = 0), e.g. from
         :func:`~dispersion.stability.bounds.settled_response`.
+    closest : ndarray, (N, 4), optional
+        A closest approach found off the grid: distance, frequency and the interval about it
+        (:func:`~dispersion.stability.bounds.settled_grid`); its interval is refined too.
 
     Returns
     -------
@@ -114,6 +117,11 @@ def complex_gain_margin(omega, gh, zone="eq79", gain_at=None, rho=None):
     row, j = np.nonzero(local)
     j = j + 1
     lo, hi = omega[row, j - 1], omega[row, j + 1]
+    if closest is not None:
+        off = closest[:, 0] < best
+        best, w_best = np.where(off, closest[:, 0], best), np.where(off, closest[:, 1], w_best)
+        row = np.concatenate([row, np.nonzero(off)[0]])
+        lo, hi = np.concatenate([lo, closest[off, 2]]), np.concatenate([hi, closest[off, 3]])
     f = lambda w: zone_distance(gain_at(row, w), zone)
     # golden section: each step keeps the part of the bracket that holds the lower point
     g = (np.sqrt(5.0) - 1.0) / 2.0

@@ -43,7 +43,7 @@ def unsettled_response(omega, roots, residues, d, poles, zone="eq79", zone_toler
     sens = bounds.settled_grid(omega, roots, residues, d, zone)[0]
     with np.errstate(divide="ignore", invalid="ignore"):
         gh = 1.0 / sens - 1.0
-    return omega, _product_fallback(1j * omega, gh, roots, d, poles), None, np.zeros(len(omega), int)
+    return omega, _product_fallback(1j * omega, gh, roots, d, poles), None, None, np.zeros(len(omega), int)
 
 
 @pytest.fixture(scope="module")

@@ -18,7 +18,8 @@ over the modes, these give a box that holds ``S`` on the whole interval, without
 
 An interval of the grid is *settled* when, for every margin it could still change, either the
 event cannot occur in it (its box misses ``Im S = 0`` or ``Re S = 1/2``, or every crossing it could
-hold is farther from marginal than one already bracketed elsewhere: branch and bound), or the
+hold is farther from marginal than one already bracketed elsewhere: branch and bound; for the
+Nyquist count, a box of S wholly below 0 or wholly above it, where crossings cancel in pairs), or the
 quantity is strictly monotone on it, so that it holds at most one crossing and the sign change
 at its ends brackets it. Monotony follows from the derivative at the interval's midpoint and
 the bound ``|d^2 S / d w^2| <= sum 2 |rho_k| / dist(lambda_k, j [w_a, w_b])^3``. The complex gain
@@ -408,7 +409,9 @@ def _settle_sample(omega, lr, li, rr, ri, s0, kind, qa, qb, qc, lip, zq, tol, s_
         else:
             _box(wa, wb, lr, li, rr, ri, ext, s0, box)
         crossings = stack_c[top]
-        phase = crossings and (box[2] <= 0.0 <= box[3]) and ((box[1] >= high) or (box[0] <= low))
+        # a phase crossover that could beat the bracketed margins, or that the Nyquist count
+        # needs: one with S < 0 paired with one of S > 0 leaves no sign change at the ends
+        phase = crossings and (box[2] <= 0.0 <= box[3]) and (box[1] >= high or box[0] <= low or box[0] <= 0.0 <= box[1])
         gain = crossings and (box[0] <= 0.5 <= box[1]) and max(abs(box[2]), abs(box[3])) >= y_min
         bar = _zone_bar(zone_best, tol)
         zone = bar > -np.inf and _zone_lower_bound(box, kind, qa, qb, qc, lip) < bar

@@ -140,3 +140,34 @@ def test_zone_verdict_settled_by_default(samples, monkeypatch):
     monkeypatch.setattr(analysis, "settled_response", unsettled_response)
     bare = analysis.stability_analysis(structure, p, zone=zone)
     assert np.sum((bare.complex_gain_margin >= 1.0) != (ref.complex_gain_margin >= 1.0)) > 0
+
+
+def test_nyquist_count_sees_a_pair_of_crossings_either_side_of_the_origin_of_s():
+    """A loop given by its modal form (four lightly damped closed-loop pairs and two real roots,
+    three open-loop poles in the right half-plane), on the coarse grid: one grid interval holds
+    a crossing of (-inf, -1) (S = -1.55 at 10.08 rad/s) and one of the positive real axis
+    (S = +0.002 at 9.86), with no sign change of Im S at its ends. The count must still be
+    N = Z - P (eq 76), with P from the roots of the numerator of S (the open-loop poles),
+    computed apart from the project. (Found by an independent review; before the fix the
+    interval was left unsplit and N came out -1 for Z - P = -3.)"""
+    from dispersion.stability.margins import find_crossings, nyquist_encirclements
+
+    s0 = 0.14477919387629667
+    lam = np.array([-6.2791122930678997e-02 + 9.850339292457665j, -5.1615511471462547e-03 + 1.8719520904765337j,
+                    -1.9766372254234291e-02 + 1.2961877634467551j])
+    rho = np.array([-1.0864944820965422e-01 + 0.00891816141642091j, -4.8884298451180039e-03 + 0.00147542349215514j,
+                    1.1161680830856039e-02 + 0.02899381981148259j])
+    lam = np.concatenate([lam, lam.conj(), [-8.1426017272036063e+01, -1.2971483951471786e+01]])
+    rho = np.concatenate([rho, rho.conj(), [1.1649291266656012e+02, 7.7191216033892331e+00]])
+    num = s0 * np.poly(lam)                          # S = num / prod(s - lambda)
+    for k in range(lam.size):
+        num = np.polysub(num, rho[k] * np.poly(np.delete(lam, k)))
+    poles = np.roots(num)
+    Z, P = int(np.sum(lam.real > 0)), int(np.sum(poles.real > 0))
+    assert (Z, P) == (0, 3)
+    roots, res, pl, d = lam[None], rho[None], poles[None], np.array([1.0 / s0 - 1.0])
+    grid = coarse_grid(roots, pl)
+    w, gh, _, _, unsettled = bounds.settled_response(grid, roots, res, d, pl)
+    count = nyquist_encirclements(find_crossings(w, gh, roots, res, d, pl, "phase"), gh[:, 0], gh[:, 1], 1)
+    assert unsettled[0] == 0
+    assert count[0] == Z - P

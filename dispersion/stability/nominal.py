@@ -40,6 +40,11 @@ def _file_units(scenario, path, partner):
     return f
 
 
+#: the nominal's complex gain margin is proven to this much of the zone's distance (one vehicle:
+#: the cost does not matter, see dispersion.stability.bounds)
+NOMINAL_ZONE_TOLERANCE = 1e-4
+
+
 def analyze_condition(scenario, name):
     """Nominal analysis of condition ``name``.
 
@@ -55,7 +60,7 @@ def analyze_condition(scenario, name):
     """
     cond = scenario.condition(name)
     p = batch_parameters(cond, 1)
-    res = stability_analysis(cond.structure, p)
+    res = stability_analysis(cond.structure, p, zone_tolerance=NOMINAL_ZONE_TOLERANCE)
     roots = [{"mode": res.roots.names[k], "real": float(z.real), "imag": float(z.imag),
               "frequency": float(abs(z)), "damping": float(-z.real / abs(z)) if abs(z) > 0 else 1.0}
              for z, k in zip(res.roots.values[0], res.roots.labels[0])]
@@ -94,6 +99,7 @@ def analyze_condition(scenario, name):
         "stable": bool(res.stable[0]),
         "roots": roots,
         "margins": {
+            "settled": bool(res.margins_settled[0]),
             "gain_margin_low_db": _num(m.gain_margin_low_db[0]),
             "gain_margin_low_omega": _num(m.gain_margin_low_omega[0]),
             "gain_margin_high_db": _num(m.gain_margin_high_db[0]),
@@ -109,7 +115,8 @@ def analyze_condition(scenario, name):
         },
         "complex_gain_margin": {"zone": "eq79 (+-6 dB, +-30 deg)",
                                 "distance": _num(res.complex_gain_margin[0]),
-                                "omega": _num(res.complex_gain_margin_omega[0])},
+                                "omega": _num(res.complex_gain_margin_omega[0]),
+                                "proven_to": NOMINAL_ZONE_TOLERANCE},
         "vehicle_transfer": {"output": "psi", "input": "xi",
                              "poles": [_pair(z) for z in tf.poles[0]],
                              "zeros": [_pair(z) for z in tf.zeros[0]],

@@ -17,21 +17,25 @@ widened to the circle's extreme where the interval holds the frequency that reac
 over the modes, these give a box that holds ``S`` on the whole interval, without sampling it.
 
 An interval of the grid is *settled* when, for every margin it could still change, either the
-event cannot occur in it (its box misses ``Im S = 0`` or ``Re S = 1/2``, or every crossing it could
-hold is farther from marginal than one already bracketed elsewhere: branch and bound; for the
-Nyquist count, a box of S wholly below 0 or wholly above it, where crossings cancel in pairs), or the
-quantity is strictly monotone on it, so that it holds at most one crossing and the sign change
-at its ends brackets it. Monotony follows from the derivative at the interval's midpoint and
-the bound ``|d^2 S / d w^2| <= sum 2 |rho_k| / dist(lambda_k, j [w_a, w_b])^3``. The complex gain
-margin's verdict is settled too: while every point found is clear of the zone (distance >= 1),
-an interval stays open while a lower bound of the zone distance on it (first order from the
-box, then third-order Taylor about the midpoint, :func:`_zone_taylor_bound`) is below 1. On
-request (``zone_tolerance``) its value is settled as well: an interval then also stays open
-while that bound is more than the tolerance below the smallest distance found so far.
-Intervals that are not settled are split at their
-midpoint, and the midpoints join the grid, until every interval is settled or ``MAX_DEPTH``
-halvings (or ``MAX_EXTRA`` new points) leave one unsettled (counted: a root on the jw axis,
-where the loop passes through -1, is the usual cause).
+event cannot occur in it (its box misses ``Im S = 0`` or ``Re S = 1/2``, or every crossing it
+could hold is farther from marginal than one already bracketed elsewhere: branch and bound; for
+the Nyquist count, a box of S wholly below 0 or wholly above it, where crossings cancel in
+pairs or do not count), or the quantity is strictly monotone on it, so that it holds at most
+one crossing and the sign change at its ends brackets it. Monotony follows from the derivative
+at the interval's midpoint and the bound
+``|d^2 S / d w^2| <= sum 2 |rho_k| / dist(lambda_k, j [w_a, w_b])^3``.
+
+The complex gain margin's verdict is settled too: while every point found is clear of the zone
+(distance >= 1), an interval stays open while a lower bound of the zone distance on it (first
+order from the box, then third-order Taylor about the midpoint, :func:`_zone_taylor_bound`) is
+below 1. On request (``zone_tolerance``) its value is settled as well: an interval then also
+stays open while that bound is more than the tolerance below the smallest distance found.
+
+Intervals that are not settled are split at their midpoint until every interval is settled or
+``MAX_DEPTH`` halvings (or ``MAX_EXTRA`` new points) leave one unsettled (counted: a root on
+the jw axis, where the loop passes through -1, is the usual cause). Midpoints the crossings
+needed join the grid; those only the zone needed do not, and the closest approach found is
+returned with the interval about it.
 
 A pair of crossings between two grid points, the way a margin used to be missed next to a
 lightly damped pole-zero dipole, is therefore impossible: any interval that could hold one is
@@ -86,36 +90,30 @@ def _circle_extremes(lr, li, rr, ri, out):
                 out[k, e] = li[k] + (rr[k] * pi - ri[k] * pr) / p2
 
 
-@njit(cache=True, nogil=True, inline="always", error_model="numpy")
-def _box_add(wa, wb, ar, ai, br, bi, ext_k, box):
-    """Widen ``box`` (re_lo, re_hi, im_lo, im_hi, size) by one term's range over [wa, wb]."""
-    lo_r, hi_r = min(ar, br), max(ar, br)
-    lo_i, hi_i = min(ai, bi), max(ai, bi)
-    if wa < ext_k[0] < wb:
-        hi_i = ext_k[5] + ext_k[6]
-    if wa < ext_k[1] < wb:
-        lo_i = ext_k[5] - ext_k[6]
-    if wa < ext_k[2] < wb:
-        hi_r = ext_k[4] + ext_k[6]
-    if wa < ext_k[3] < wb:
-        lo_r = ext_k[4] - ext_k[6]
-    box[0] += lo_r
-    box[1] += hi_r
-    box[2] += lo_i
-    box[3] += hi_i
-    box[4] += max(abs(lo_r), abs(hi_r)) + max(abs(lo_i), abs(hi_i))
+@njit(cache=True, nogil=True, error_model="numpy")
+def _box(wa, wb, lr, li, rr, ri, ext, s0, box):
+    """Box (re_lo, re_hi, im_lo, im_hi) that holds S(j w) for every w in [wa, wb].
 
-
-@njit(cache=True, nogil=True, inline="always", error_model="numpy")
-def _box_start(box, s0):
+    Each term's range is the hull of its end values, widened to its circle's extreme where
+    the interval holds the frequency that reaches it (``ext``, :func:`_circle_extremes`).
+    """
     box[0] = box[1] = s0
     box[2] = box[3] = 0.0
-    box[4] = abs(s0)
-
-
-@njit(cache=True, nogil=True, inline="always", error_model="numpy")
-def _box_close(box):
-    slack = 1e-13 * box[4]                      # rounding of the sums
+    size = abs(s0)
+    for k in range(lr.shape[0]):
+        ar, ai = _term(wa, lr[k], li[k], rr[k], ri[k])
+        br, bi = _term(wb, lr[k], li[k], rr[k], ri[k])
+        e = ext[k]
+        lo_r = e[4] - e[6] if wa < e[3] < wb else min(ar, br)
+        hi_r = e[4] + e[6] if wa < e[2] < wb else max(ar, br)
+        lo_i = e[5] - e[6] if wa < e[1] < wb else min(ai, bi)
+        hi_i = e[5] + e[6] if wa < e[0] < wb else max(ai, bi)
+        box[0] += lo_r
+        box[1] += hi_r
+        box[2] += lo_i
+        box[3] += hi_i
+        size += max(abs(lo_r), abs(hi_r)) + max(abs(lo_i), abs(hi_i))
+    slack = 1e-13 * size                        # rounding of the sums
     box[0] -= slack
     box[1] += slack
     box[2] -= slack
@@ -123,35 +121,20 @@ def _box_close(box):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _box(wa, wb, lr, li, rr, ri, ext, s0, box):
-    """Box (re_lo, re_hi, im_lo, im_hi) that holds S(j w) for every w in [wa, wb]."""
-    _box_start(box, s0)
-    for k in range(lr.shape[0]):
-        ar, ai = _term(wa, lr[k], li[k], rr[k], ri[k])
-        br, bi = _term(wb, lr[k], li[k], rr[k], ri[k])
-        _box_add(wa, wb, ar, ai, br, bi, ext[k], box)
-    _box_close(box)
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
 def _midpoint(wa, wb, lr, li, rr, ri, s0):
-    """S, dS/dw and d^2 S/dw^2 at the midpoint m of [wa, wb], and the bound on |d^2 S/dw^2|
-    over the interval (``dT/dw = j rho/(j w - lambda)^2``, ``d^2 T/dw^2 = 2 rho/(j w - lambda)^3``)."""
+    """S, dS/dw and d^2 S/dw^2 at the midpoint m of [wa, wb]
+    (``dT/dw = j rho/(j w - lambda)^2``, ``d^2 T/dw^2 = 2 rho/(j w - lambda)^3``)."""
     m = 0.5 * (wa + wb)
     s = complex(s0, 0.0)
     ds = 0j
     dds = 0j
-    m2 = 0.0
     for k in range(lr.shape[0]):
         rho = complex(rr[k], ri[k])
         inv = 1.0 / complex(-lr[k], m - li[k])
         s -= rho * inv
         ds += 1j * rho * inv * inv
         dds += 2.0 * rho * inv * inv * inv
-        gap = max(0.0, wa - li[k], li[k] - wb)
-        dist2 = lr[k] * lr[k] + gap * gap
-        m2 += 2.0 * abs(rho) / (dist2 * np.sqrt(dist2))
-    return m, s, ds, dds, m2
+    return m, s, ds, dds
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -350,7 +333,7 @@ def _grid_boxes(omega, lr, li, rr, ri, s0, ext, s_out):
         boxes[j, 1] += slack
         boxes[j, 2] -= slack
         boxes[j, 3] += slack
-    return boxes, slack
+    return boxes
 
 
 @njit(cache=True, nogil=True, inline="always", error_model="numpy")
@@ -371,7 +354,7 @@ def _settle_sample(omega, lr, li, rr, ri, s0, kind, qa, qb, qc, lip, zq, tol, s_
     K = omega.shape[0]
     ext = np.empty((n, 7))
     _circle_extremes(lr, li, rr, ri, ext)
-    boxes, slack = _grid_boxes(omega, lr, li, rr, ri, s0, ext, s_out)
+    boxes = _grid_boxes(omega, lr, li, rr, ri, s0, ext, s_out)
     # what is already bracketed bounds what an interval must beat to matter
     high, low, y_min, zone_best = _S_HIGH, _S_LOW, 0.0, np.inf
     j_best = 0
@@ -399,12 +382,12 @@ def _settle_sample(omega, lr, li, rr, ri, s0, kind, qa, qb, qc, lip, zq, tol, s_
     used = 0
     zone_used = 0
     unsettled = 0
-    box = np.empty(5)
+    box = np.empty(4)
     while top > 0:
         top -= 1
         wa, wb, depth = stack_a[top], stack_b[top], stack_d[top]
         if depth < 0:
-            box[:4] = boxes[-1 - depth]
+            box[:] = boxes[-1 - depth]
             depth = 0
         else:
             _box(wa, wb, lr, li, rr, ri, ext, s0, box)
@@ -417,14 +400,14 @@ def _settle_sample(omega, lr, li, rr, ri, s0, kind, qa, qb, qc, lip, zq, tol, s_
         zone = bar > -np.inf and _zone_lower_bound(box, kind, qa, qb, qc, lip) < bar
         if not (phase or gain or zone):
             continue
-        m, sm, ds, dds, m2 = _midpoint(wa, wb, lr, li, rr, ri, s0)
-        half = 0.5 * (wb - wa) * m2 * (1.0 + 1e-12)
+        m, sm, ds, dds = _midpoint(wa, wb, lr, li, rr, ri, s0)
+        s1, s2, s3 = _slope_bounds(wa, wb, lr, li, rho_abs)
+        half = 0.5 * (wb - wa) * s2 * (1.0 + 1e-12)
         if phase and abs(ds.imag) > half:
             phase = False                       # Im S monotone: one crossing at most
         if gain and abs(ds.real) > half:
             gain = False                        # Re S monotone
         if zone:
-            s1, s2, s3 = _slope_bounds(wa, wb, lr, li, rho_abs)
             zone = _zone_taylor_bound(box, sm, ds, dds, wb - wa, s1, s2, s3, kind, zq) < bar
         if not (phase or gain or zone):
             continue

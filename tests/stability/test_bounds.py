@@ -115,7 +115,7 @@ def test_interval_boxes_hold_the_sensitivity(samples):
         ext = np.empty((lr.size, 7))
         bounds._circle_extremes(lr, li, rr, ri, ext)
         s0 = 1.0 / (1.0 + loop.D[i])
-        boxes, _ = bounds._grid_boxes(omega[i], lr, li, rr, ri, s0, ext, np.empty(omega.shape[1], complex))
+        boxes = bounds._grid_boxes(omega[i], lr, li, rr, ri, s0, ext, np.empty(omega.shape[1], complex))
         w = omega[i, :-1, None] + t * np.diff(omega[i])[:, None]
         s = s0 - np.sum(residues[i] / (1j * w[..., None] - roots_i[i]), axis=-1)
         assert np.all(s.real >= boxes[:, :1]) and np.all(s.real <= boxes[:, 1:2]), i

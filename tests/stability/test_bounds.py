@@ -8,9 +8,6 @@ coarse grid, 80 log-spaced frequencies from 1e-3 to 3,000 rad/s that know nothin
 vehicle's roots; the same grid without the added frequencies misses margins by far more than
 the tolerance, so the comparison can fail.
 """
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -18,16 +15,9 @@ from dispersion.stability import analysis, bounds
 from dispersion.stability.frequency import _product_fallback
 from dispersion.vehicle.assembly import open_loop
 
-
-def _reference_module():
-    path = Path(__file__).with_name("independent_margins.py")
-    spec = importlib.util.spec_from_file_location("independent_margins", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+import independent_margins as im  # tests/stability, on the path pytest gives this file
 
 
-im = _reference_module()
 N = 300
 #: the issue's tolerances (see test_margins_independent.py)
 TOL = {"gain_margin_low_db": 0.01, "gain_margin_high_db": 0.01, "phase_margin_deg": 0.01}

@@ -32,25 +32,14 @@ crossing is split (:mod:`dispersion.stability.bounds`), all four margins of all 
 low side to 3.1e-10 dB, high side to 2.4e-9 dB, phase to 6.6e-9 deg, complex gain margin to
 4e-6 (measured with the final code).
 """
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from dispersion.stability.analysis import stability_analysis
 from dispersion.vehicle.assembly import open_loop
 
+import independent_margins as im  # tests/stability, on the path pytest gives this file
 
-def _reference_module():
-    path = Path(__file__).with_name("independent_margins.py")
-    spec = importlib.util.spec_from_file_location("independent_margins", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-im = _reference_module()
 
 SEED = 1
 TOL_DB = 0.01

@@ -45,11 +45,9 @@ import numpy as np
 from numba import njit
 
 from dispersion.stability.frequency import _product_fallback
+from dispersion.stability.margins import S_AT_HUGE, S_AT_TINY
 from dispersion.stability.zone import DB_PER_NEPER, Ellipse
 
-#: a crossing with |GH| outside [1/HUGE, HUGE] is no margin (dispersion.stability.margins.HUGE)
-_S_HIGH = 1.0 + 1e-6            # S = 1/(1 - a) at a = 1/HUGE
-_S_LOW = -1e-6                  # S = 1/(1 - a) at a = HUGE
 #: halvings of a grid interval before it is left unsettled
 MAX_DEPTH = 40
 #: new frequencies per sample before the rest are left unsettled
@@ -356,7 +354,7 @@ def _settle_sample(omega, lr, li, rr, ri, s0, kind, qa, qb, qc, lip, zq, tol, s_
     _circle_extremes(lr, li, rr, ri, ext)
     boxes = _grid_boxes(omega, lr, li, rr, ri, s0, ext, s_out)
     # what is already bracketed bounds what an interval must beat to matter
-    high, low, y_min, zone_best = _S_HIGH, _S_LOW, 0.0, np.inf
+    high, low, y_min, zone_best = S_AT_TINY, S_AT_HUGE, 0.0, np.inf
     j_best = 0
     for j in range(K):
         rho_out[j] = _zone_distance(s_out[j].real, s_out[j].imag, kind, qa, qb, qc) if omega[j] > 0 else np.inf
@@ -435,9 +433,9 @@ def _settle_sample(omega, lr, li, rr, ri, s0, kind, qa, qb, qc, lip, zq, tol, s_
 def _bracketed(sa, sb, box, high, low, y_min):
     """Tighten the thresholds with the crossings that an interval's end values bracket."""
     if sa.imag * sb.imag < 0.0:                 # a phase crossover with Re S in the box
-        if box[0] > _S_HIGH:
+        if box[0] > S_AT_TINY:
             high = max(high, box[0])
-        if box[1] < _S_LOW:
+        if box[1] < S_AT_HUGE:
             low = min(low, box[1])
     if (sa.real - 0.5) * (sb.real - 0.5) < 0.0:  # a gain crossover with Im S in the box
         if box[2] > 0.0:

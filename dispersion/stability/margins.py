@@ -16,6 +16,10 @@ from dispersion.stability.frequency import loop_gain
 
 #: crossings with |GH| above this are the k -> 0 limit of poles at the origin
 HUGE = 1e6
+#: S = 1/(1 + GH) = 1/(1 - a) at a phase crossover GH = -a: at a = HUGE just below 0, at
+#: a = 1/HUGE just above 1; only crossings with S below the first or above the second are margins
+S_AT_HUGE = 1.0 / (1.0 - HUGE)
+S_AT_TINY = 1.0 / (1.0 - 1.0 / HUGE)
 
 
 @dataclass
@@ -99,12 +103,10 @@ def _to_refine(kind, row, sa, sb, err, n):
         return far >= _per_sample(row, near, n, np.maximum)
     lo = np.minimum(sa.real, sb.real) - err
     hi = np.maximum(sa.real, sb.real) + err
-    s_huge = 1.0 / (1.0 - HUGE)                     # a = HUGE: S just below 0
-    s_tiny = 1.0 / (1.0 - 1.0 / HUGE)               # a = 1/HUGE: S just above 1
-    best_high = _per_sample(row, np.where(lo > s_tiny, lo, -np.inf), n, np.maximum)
-    best_low = _per_sample(row, np.where(hi < s_huge, hi, np.inf), n, np.minimum)
+    best_high = _per_sample(row, np.where(lo > S_AT_TINY, lo, -np.inf), n, np.maximum)
+    best_low = _per_sample(row, np.where(hi < S_AT_HUGE, hi, np.inf), n, np.minimum)
     side_open = (lo <= 0.0) & (hi >= 0.0)
-    return side_open | ((hi > s_tiny) & (hi >= best_high)) | ((lo < s_huge) & (lo <= best_low))
+    return side_open | ((hi > S_AT_TINY) & (hi >= best_high)) | ((lo < S_AT_HUGE) & (lo <= best_low))
 
 
 def _chord_value(kind, sa, sb, t):

@@ -219,10 +219,11 @@ def ultimate_state_response(structure, p):
     if plain.any():
         t0, t1 = low_frequency_expansion(io.A[plain], io.B[plain], io.C[plain], io.D[plain])
         A1[plain], A2[plain] = t0.real, t1.real
-    for k in np.nonzero(~unstable & origin.any(axis=-1))[0]:
-        A, settles = deflated_origin(io.A[k], io.B[k], io.C[k], radius=size[k] * ORIGIN_TOLERANCE)
-        t0, t1 = low_frequency_expansion(A[None], io.B[k][None], io.C[k][None], io.D[k][None])
-        A1[k], A2[k] = np.where(settles, t0[0].real, np.nan), np.where(settles, t1[0].real, np.nan)
+    drift = ~unstable & origin.any(axis=-1)
+    if drift.any():
+        A, settles = deflated_origin(io.A[drift], io.B[drift], io.C[drift], radius=size[drift] * ORIGIN_TOLERANCE)
+        t0, t1 = low_frequency_expansion(A, io.B[drift], io.C[drift], io.D[drift])
+        A1[drift], A2[drift] = np.where(settles, t0.real, np.nan), np.where(settles, t1.real, np.nan)
     return UltimateState(INPUTS, io.outputs, A1, A2, reason)
 
 
@@ -231,26 +232,28 @@ def deflated_origin(A, B, C, radius):
 
     Parameters
     ----------
-    A : ndarray, (n, n)
-    B : ndarray, (n, m)
-    C : ndarray, (k, n)
-    radius : float
+    A : ndarray, (N, n, n)
+    B : ndarray, (N, n, m)
+    C : ndarray, (N, k, n)
+    radius : ndarray, (N,)
         Roots with |s| at most this are at the origin.
 
     Returns
     -------
-    A_shifted : ndarray, (n, n)
+    A_shifted : ndarray, (N, n, n)
         ``A - max|A| V_0 W_0``, V_0 the right eigenvectors of the roots at the origin and W_0
         the matching rows of V^-1: the same eigenvectors, the other roots unchanged.
-    settles : ndarray, bool, (k, m)
+    settles : ndarray, bool, (N, k, m)
         True where input m does not excite those roots or output k does not see them (relative
         projection below :data:`ORIGIN_TOLERANCE`): there T(s) is the same for both matrices.
     """
     lam, V = np.linalg.eig(A)
     W = np.linalg.inv(V)
-    zero = np.abs(lam) <= radius
-    V0, W0 = V[:, zero], W[zero, :]
-    shifted = (A - np.max(np.abs(A)) * (V0 @ W0)).real
-    seen = np.linalg.norm(C @ V0, axis=-1) / (np.linalg.norm(C, axis=-1) * np.linalg.norm(V0) + 1e-300)
-    excited = np.linalg.norm(W0 @ B, axis=0) / (np.linalg.norm(W0) * np.linalg.norm(B, axis=0) + 1e-300)
-    return shifted, (seen[:, None] <= ORIGIN_TOLERANCE) | (excited[None, :] <= ORIGIN_TOLERANCE)
+    zero = (np.abs(lam) <= np.asarray(radius)[:, None]).astype(float)        # (N, n)
+    V0, W0 = V * zero[:, None, :], W * zero[:, :, None]                      # other roots' columns/rows 0
+    scale = np.max(np.abs(A), axis=(-2, -1))[:, None, None]
+    shifted = (A - scale * (V0 @ W0)).real
+    norm = lambda x, axis: np.sqrt(np.sum(np.abs(x) ** 2, axis=axis))
+    seen = norm(C @ V0, -1) / (norm(C, -1) * norm(V0, (-2, -1))[:, None] + 1e-300)
+    excited = norm(W0 @ B, -2) / (norm(W0, (-2, -1))[:, None] * norm(B, -2) + 1e-300)
+    return shifted, (seen[:, :, None] <= ORIGIN_TOLERANCE) | (excited[:, None, :] <= ORIGIN_TOLERANCE)

@@ -546,7 +546,8 @@ def _stability_outputs(sc, name, p, nominal):
     from dispersion.campaign.chunk import stability_columns
     from dispersion.stability.analysis import stability_analysis
 
-    return stability_columns(name, stability_analysis(sc.condition(name).structure, p, nominal=nominal))[0]
+    return stability_columns(name, stability_analysis(sc.condition(name).structure, p, nominal=nominal,
+                                                      zone_tolerance=sc.campaign.zone_tolerance))[0]
 
 
 def _flythrough_outputs(sc, p, winds):

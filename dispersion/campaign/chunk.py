@@ -125,7 +125,8 @@ def samples_table(job, d):
     for name in sc.campaign.conditions:
         nominal = nominal_parameters(sc.condition(name), plan.conditions[name], plan.sweeps[d.sweep])
         out, u = stability_columns(name, stability_analysis(sc.condition(name).structure, d.params[name],
-                                                            nominal=nominal))
+                                                            nominal=nominal,
+                                                            zone_tolerance=sc.campaign.zone_tolerance))
         cols.update(out)
         units.update(u)
         passed &= out[f"{name}.stable"]

@@ -131,6 +131,8 @@ def prepare_campaign(scenario_path, samples=None, seed=None, design=None, chunk_
             "draw": plan.profile_draw, "per_profile": plan.per_profile, "profiles": len(window)},
         "gust": None if camp.gust is None else {k: (dataclasses.asdict(v) if hasattr(v, "distribution") else v)
                                                  for k, v in camp.gust.items()},
+        # only when set, so that the ids of campaigns with the default stay as they were
+        **({} if camp.zone_tolerance is None else {"zone_tolerance": camp.zone_tolerance}),
     }
     definition_hash = hashlib.sha256(json.dumps(definition, sort_keys=True, default=list).encode()).hexdigest()
     if callable(name):

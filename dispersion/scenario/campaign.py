@@ -48,6 +48,7 @@ class Campaign:
     retries: int = 2
     winds: object = None          # WindWindow
     gust: object = None           # dict: amplitude, half_wavelength, altitude -> Draw; plane, sign -> str
+    zone_tolerance: float = None  # complex gain margin settled to this (bounds.settled_grid); None: its verdict
 
 
 def parse_campaign(p, raw, path, conditions, units, has_ascent):
@@ -76,7 +77,8 @@ def parse_campaign(p, raw, path, conditions, units, has_ascent):
     return Campaign(integer("samples", 1), integer("seed", 0), design,
                     None if chunk is None else _integer(p, chunk, "campaign.chunk_size", 1), tuple(names), fly,
                     p.number(raw.get("timeout_s", 600.0), "campaign.timeout_s", "positive"), integer("retries", 0),
-                    winds, gust)
+                    winds, gust, None if raw.get("zone_tolerance") is None
+                    else p.number(raw["zone_tolerance"], "campaign.zone_tolerance", "positive"))
 
 
 def _integer(p, value, where, low):

@@ -229,6 +229,10 @@ CAMPAIGN = {
     "flythrough": Field(None, "fly every sample up through its wind (default: when the scenario has [ascent])", None, "bool"),
     "timeout_s": Field(None, "a chunk running longer than this [s] is ended and counts as a failure", 600.0, "float"),
     "retries": Field(None, "times a failed chunk is run again before it is recorded as failed", 2, "int"),
+    "zone_tolerance": Field(None, "settle each sample's complex gain margin to within this much of the zone's normalised "
+                            "distance (1e-3 adds about 40 % to the stability analysis); default: only the verdict, "
+                            "in the zone or clear of it, is settled, the value refined about the grid's minima", None,
+                            "float"),
     "winds": Field(None, "table: the wind-profile window", None, "table"),
     "gust": Field(None, "table: the discrete gust superimposed on every profile", None, "table"),
 }

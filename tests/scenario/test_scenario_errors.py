@@ -213,3 +213,16 @@ def test_validate_refuses_a_disagreeing_coefficient_with_one_line(tmp_path, caps
     assert "\n" not in err and "Traceback" not in err
     assert "condition.d.rigid_body.mu_c: 3.6 1/s^2 disagrees with T_c l_c / I = 3.90145 1/s^2" in err
     assert "condition.d.rigid_body.T_c = 362000 lbf" in err
+
+
+@pytest.mark.parametrize("value, message", [(0.0, "must be > 0"), ("1e-3", "must be a number"),
+                                            (float("inf"), "must be finite")])
+def test_bad_zone_tolerance_is_refused(value, message):
+    import tomllib
+    from dispersion.scenario import parse_scenario
+    doc = tomllib.loads(GOOD)
+    doc["campaign"] = {"zone_tolerance": value}
+    with pytest.raises(ScenarioError, match=message) as info:
+        parse_scenario(doc, "x.toml")
+    assert info.value.key == "campaign.zone_tolerance"
+    assert parse_scenario(dict(doc, campaign={"zone_tolerance": 1e-3}), "x.toml").campaign.zone_tolerance == 1e-3

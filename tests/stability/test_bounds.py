@@ -161,3 +161,29 @@ def test_nyquist_count_sees_a_pair_of_crossings_either_side_of_the_origin_of_s()
     count = nyquist_encirclements(find_crossings(w, gh, roots, res, d, pl, "phase"), gh[:, 0], gh[:, 1], 1)
     assert unsettled[0] == 0
     assert count[0] == Z - P
+
+
+def test_campaigns_settle_the_closest_approach_on_request(tmp_path, monkeypatch):
+    """``[campaign] zone_tolerance`` reaches every sample's analysis in a chunk: on the coarse
+    grid, the 200 complex gain margins of a maxq_full campaign (seed 3) lie within [reference,
+    reference + 1e-5] of the independent reference; the same campaign without the key is off by
+    more than that (measured: 1.3e-4), so the key, not the grid, settles them. The definition
+    records the key."""
+    from dispersion.campaign import prepare_campaign
+    from dispersion.campaign.chunk import chunk_table
+    from dispersion.sampling.plan import draw_chunk
+
+    monkeypatch.setattr(analysis, "frequency_grid", coarse_grid)
+    base = (im.ROOT / "scenarios" / "maxq_full.toml").read_text()
+    off = {}
+    for key, tol in (("settled", "zone_tolerance = 1e-5\n"), ("plain", "")):
+        path = tmp_path / f"{key}.toml"
+        path.write_text(base + f'\n[campaign]\nsamples = 200\nseed = 3\nconditions = ["maxq"]\n{tol}')
+        job, manifest = prepare_campaign(path, results=tmp_path / "results")
+        assert manifest["definition"].get("zone_tolerance") == (1e-5 if tol else None)
+        cgm = chunk_table(job, 0)[0].column("maxq.complex_gain_margin").to_numpy()
+        d = draw_chunk(job.plan, 0, job.scenario.conditions)
+        ref = im.reference_margins(open_loop(job.scenario.condition("maxq").structure, d.params["maxq"]))
+        off[key] = cgm - ref.complex_gain_margin
+    assert off["settled"].min() >= -1e-9 and off["settled"].max() <= 1e-5, off["settled"]
+    assert off["plain"].max() > 1e-5

@@ -33,7 +33,7 @@ TABLES = ("summary", "rss", "contributors", "ellipses", "availability")
 FAILS = {"max": np.greater, "below": np.greater_equal, "min": np.less}
 
 #: columns that identify a sample rather than describe it
-IDENTITY = {"sample_id", "chunk", "sweep", "profile_id", "profile_station", "profile_month"}
+IDENTITY = {"sample_id", "chunk", "sweep", "vehicle", "profile_id", "profile_station", "profile_month"}
 
 #: the percentile claim whose sample size the summary reports: the 99.865 % point, 95 % confidence
 CLAIM = (0.99865, 0.95)
@@ -96,7 +96,10 @@ def summary(path, memory_mb=128, nominal=None):
         One row per (sweep, output): the sweep ``point`` (:func:`sweep_points`), ``n`` finite
         samples and ``n_missing`` samples without a value (NaN: a margin with no crossing, a
         mode with no root), ``n_true`` for a flag (stable, a mode's ``label_ambiguous``: in
-        how many samples it holds; -1 for a number), ``mean``, ``std``, ``min``,
+        how many samples it holds; -1 for a number), ``vehicles`` and ``profiles``, the
+        independent vehicles and wind profiles behind the row (profiles 0 for a stability
+        output, which no wind enters; with common vehicles a stability output is taken once
+        per vehicle), ``note`` (why a statistic is undefined, "" otherwise), ``mean``, ``std``, ``min``,
         ``p0.135`` ... ``p99.865``, ``max``; where the campaign has a limit for the output,
         ``limit`` and ``limit_kind`` (``max``: exceeding fails, ``below``: reaching it fails, as an
         engine held at its stop does, ``min``: falling below fails),
@@ -117,15 +120,19 @@ def summary(path, memory_mb=128, nominal=None):
     n_required = samples_for_percentile(*CLAIM)
     rows = []
     names = set(samples_dataset(parts).schema.names)
+    ids = [c for c in ("vehicle", "profile_id") if c in names]
+    common = bool((manifest["definition"].get("winds") or {}).get("common_vehicles"))
     for g in range(0, len(outputs), per_group):
         cols = outputs[g:g + per_group]
         reasons = [f"{c}_reason" for c in cols if f"{c}_reason" in names]
-        frame = read_columns(parts, cols + reasons)
+        frame = read_columns(parts, cols + reasons + ids)
         for sweep, sub in frame.groupby("sweep", sort=True):
             for col in cols:
-                why = sub[f"{col}_reason"].to_numpy() if f"{col}_reason" in names else None
-                rows.append(_row(int(sweep), col, sub[col].to_numpy(), units.get(col, ""), limits.get(col),
-                                 n_required, why))
+                winds = depends_on_winds(col)
+                one = sub if winds or not common else sub.drop_duplicates("vehicle")
+                why = one[f"{col}_reason"].to_numpy() if f"{col}_reason" in names else None
+                rows.append(_row(int(sweep), col, one[col].to_numpy(), units.get(col, ""), limits.get(col),
+                                 n_required, why, _independent(one, winds)))
     out = pd.DataFrame(rows)
     out.insert(1, "point", [sweep_points(manifest)[i] for i in out.sweep])
     out.insert(5, "nominal", [(nominal or {}).get((s, o), np.nan) for s, o in zip(out.sweep, out.output)])
@@ -134,13 +141,30 @@ def summary(path, memory_mb=128, nominal=None):
                            kind="stable").reset_index(drop=True)
 
 
-def _row(sweep, col, x, unit, limit, n_required, reason=None):
+def depends_on_winds(column):
+    """Whether an output column depends on the sample's wind (the fly-through's), or on its vehicle alone."""
+    return column.startswith("loads.") or column == "passed"
+
+
+def _independent(frame, winds):
+    """(independent vehicles, wind profiles) behind the rows of ``frame``; profiles 0 for an output
+    the winds do not enter. Parts written before the ``vehicle`` column: a vehicle per row."""
+    vehicles = frame["vehicle"].nunique() if "vehicle" in frame else len(frame)
+    profiles = frame["profile_id"].nunique() if winds and "profile_id" in frame else 0
+    return int(vehicles), int(profiles)
+
+
+def _row(sweep, col, x, unit, limit, n_required, reason=None, independent=None):
     n_true = int(np.sum(x == True)) if x.dtype == bool or x.dtype == object else -1   # noqa: E712 (pandas' nullable)
     x = x.astype(float)
     n, mean, std, lo, hi = moments(x)
+    vehicles, profiles = independent if independent is not None else (x.size, 0)
     row = {"sweep": sweep, "output": col, "unit": unit, "n": n, "n_missing": int(x.size - n), "n_true": n_true,
+           "vehicles": vehicles, "profiles": profiles,
+           "note": "" if vehicles > 1 else "one independent vehicle: spread, percentiles and RSS undefined",
            "mean": mean, "std": std, "min": lo,
-           **{f"p{p:g}": v for p, v in zip(PERCENTILES, percentiles(x))}, "max": hi}
+           **{f"p{p:g}": v for p, v in zip(PERCENTILES, percentiles(x) if vehicles > 1 else [np.nan] * len(PERCENTILES))},
+           "max": hi}
     if limit:
         kind, value = next(iter(limit.items()))
         finite = np.isfinite(x)
@@ -186,7 +210,8 @@ def availability(path, probability=THREE_SIGMA):
         station ``"*"`` for the whole window: the sweep ``point`` (so that a campaign sweeping
         a load-relief gain gives the availability with and without it, on the same winds and
         vehicles), ``profiles``, ``samples``,
-        ``vehicles_per_profile`` (smallest), ``available_profiles``, ``availability`` with its
+        ``vehicles_per_profile`` (smallest), ``vehicles`` (distinct: fewer than ``samples`` with
+        common vehicles), ``available_profiles``, ``availability`` with its
         95 % Wilson interval, ``joint_success`` (the fraction of all samples, winds and
         dispersions together, that pass) with its interval, and ``limiting_criterion``, the
         criterion failed by the most samples, with ``limiting_failures``.
@@ -196,7 +221,8 @@ def availability(path, probability=THREE_SIGMA):
     if "profile_id" not in schema.names:
         raise CampaignError(f"{path}: the campaign flew no winds; availability needs a fly-through campaign")
     criteria = criteria_columns(schema.names)
-    frame = read_columns(parts, ["profile_id", "profile_station", "profile_month", "passed", *criteria])
+    ids = ["vehicle"] if "vehicle" in schema.names else []
+    frame = read_columns(parts, ["profile_id", "profile_station", "profile_month", "passed", *criteria, *ids])
     rows = []
     groups = [(["sweep", "profile_station", "profile_month"], None), (["sweep", "profile_station"], 0),
               (["sweep"], 0)]
@@ -220,7 +246,8 @@ def _availability_row(sweep, station, month, sub, criteria, probability):
     fails = {c: int((~sub[c].astype(bool)).sum()) for c in criteria}
     worst = max(fails, key=lambda c: (fails[c], c)) if fails and max(fails.values()) > 0 else ""
     return {"sweep": sweep, "station": station, "month": month, "profiles": profiles, "samples": samples,
-            "vehicles_per_profile": int(per_profile["size"].min()), "available_profiles": available,
+            "vehicles_per_profile": int(per_profile["size"].min()),
+            "vehicles": int(sub["vehicle"].nunique()) if "vehicle" in sub else samples, "available_profiles": available,
             "availability": available / profiles, "availability_low": float(a_low),
             "availability_high": float(a_high), "joint_success": passed / samples,
             "joint_success_low": float(j_low), "joint_success_high": float(j_high),
@@ -248,9 +275,10 @@ def ellipses(path, pairs=None, probability=THREE_SIGMA, memory_mb=128):
     pandas.DataFrame
         One row per (sweep, pair): ``kind`` (``outputs`` or ``roots``), ``x``, ``y`` and the
         ellipse's ``centre_x``, ``centre_y``, ``semi_major``, ``semi_minor``, ``angle_deg`` (of
-        the major axis from x), ``scale`` (3.44 at 99.73 %), ``n`` and ``coverage``.
+        the major axis from x), ``scale`` (3.44 at 99.73 %), ``n`` and ``coverage``, and the
+        independent ``vehicles`` and ``profiles`` behind it (as in :func:`summary`).
     """
-    _, parts = campaign_parts(path)
+    manifest, parts = campaign_parts(path)
     names = pq.read_schema(parts[0]).names
     if pairs is None:
         pairs = [(f"loads.{k}_pitch", f"loads.{k}_yaw") for k in ("max_q_alpha", "max_engine_deflection")
@@ -264,14 +292,19 @@ def ellipses(path, pairs=None, probability=THREE_SIGMA, memory_mb=128):
     rows = []
     n_rows = sum(pq.read_metadata(p).num_rows for p in parts)
     per_group = max(1, int(memory_mb * 2**20 // (16 * max(n_rows, 1))))       # pairs of columns per read
+    ids = [c for c in ("vehicle", "profile_id") if c in names]
+    common = bool((manifest["definition"].get("winds") or {}).get("common_vehicles"))
     frames = None
     for i, (x, y) in enumerate(pairs):
         cols = needed(x, y)
         if i % per_group == 0:                 # the next group of pairs in one pass over the parts
             group = sorted({c for p in pairs[i:i + per_group] for c in needed(*p)})
-            frames = read_columns(parts, group)
-        frame = frames[["sweep", *cols]]
+            frames = read_columns(parts, group + ids)
+        winds = y is not None and depends_on_winds(x)
+        frame = frames[["sweep", *cols, *ids]]
         for sweep, sub in frame.groupby("sweep", sort=True):
+            sub = sub if winds or not common else sub.drop_duplicates("vehicle")
+            vehicles, profiles = _independent(sub, winds)
             if y is None:
                 a, b = root_points(sub[cols[0]].to_numpy(), sub[cols[1]].to_numpy())
                 if not a.size:
@@ -280,7 +313,7 @@ def ellipses(path, pairs=None, probability=THREE_SIGMA, memory_mb=128):
             else:
                 a, b = sub[x].to_numpy(), sub[y].to_numpy()
                 row = {"sweep": int(sweep), "kind": "outputs", "x": x, "y": y}
-            rows.append({**row, **ellipse(a, b, probability)})
+            rows.append({**row, **ellipse(a, b, probability), "vehicles": vehicles, "profiles": profiles})
     return pd.DataFrame(rows)
 
 

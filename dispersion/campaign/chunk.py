@@ -6,8 +6,9 @@ chunk computed twice, on any worker, writes the same numbers.
 
 Columns (SI units and radians; the part's metadata has each column's unit):
 
-* ``sample_id`` (0..N-1 within a sweep point), ``chunk``, ``sweep``, and the wind's ``profile_id``,
-  ``profile_station`` and ``profile_month``;
+* ``sample_id`` (0..N-1 within a sweep point), ``chunk``, ``sweep``, ``vehicle`` (the sample's
+  own id, or with common vehicles the index of the shared vehicle it flies), and the wind's
+  ``profile_id``, ``profile_station`` and ``profile_month``;
 * ``input.<condition>.<variate>``: every drawn vehicle value at each
   condition, ``input.gust.*`` and ``input.sweep.<path>``;
 * ``<condition>.*``: stability at each analysed condition (stable and marginal, margins with
@@ -34,7 +35,7 @@ from dispersion.errors import DispersionError
 from dispersion.loads import add_gusts, condition_reference, dispersion_factors, fly_through, in_plane_winds
 from dispersion.loads.trajectory import relative_paths
 from dispersion.sampling.distributions import nominal_parameters
-from dispersion.sampling.plan import draw_samples
+from dispersion.sampling.plan import draw_samples, vehicle_index
 from dispersion.scenario.load import parameter_dimension
 from dispersion.stability.analysis import stability_analysis
 from dispersion.units import UnitSystem
@@ -116,7 +117,8 @@ def samples_table(job, d):
     """The columns of the drawn samples ``d`` (module notes, all but ``chunk``) and their units."""
     sc, plan = job.scenario, job.plan
     n = d.sample_id.size
-    cols = {"sample_id": d.sample_id.astype(np.int64), "sweep": np.full(n, d.sweep, np.int32)}
+    cols = {"sample_id": d.sample_id.astype(np.int64), "sweep": np.full(n, d.sweep, np.int32),
+            "vehicle": vehicle_index(plan, d.sample_id)}
     units = {}
     passed = np.ones(n, bool)
     for key, value in d.inputs.items():
@@ -165,8 +167,9 @@ def cached_table(job, sweep, ids):
             tables[p] = fresh.slice(j * per, per)
             write_parquet(cache_path(job, sweep, p), tables[p], {"cache": job.cache, "units": units})
     pieces = [tables[int(p)].slice(int(ids[prof == p][0] - p * per), int((prof == p).sum())) for p in np.unique(prof)]
-    table = pa.concat_tables(pieces)
-    return table.set_column(0, "sample_id", pa.array(ids.astype(np.int64))), units
+    table = pa.concat_tables(pieces).set_column(0, "sample_id", pa.array(ids.astype(np.int64)))
+    return table.set_column(table.schema.get_field_index("vehicle"), "vehicle",
+                            pa.array(vehicle_index(plan, ids))), units
 
 
 def cache_path(job, sweep, p):

@@ -128,7 +128,8 @@ def prepare_campaign(scenario_path, samples=None, seed=None, design=None, chunk_
         "conditions": list(camp.conditions), "flythrough": camp.flythrough, "package_version": __version__,
         "winds": None if window is None else {
             "store_snapshot": wind_store.snapshot(), "stations": camp.winds.stations, "months": camp.winds.months,
-            "draw": plan.profile_draw, "per_profile": plan.per_profile, "profiles": len(window)},
+            "draw": plan.profile_draw, "per_profile": plan.per_profile, "profiles": len(window),
+            "common_vehicles": plan.common_vehicles},
         "gust": None if camp.gust is None else {k: (dataclasses.asdict(v) if hasattr(v, "distribution") else v)
                                                  for k, v in camp.gust.items()},
         # only when set, so that the ids of campaigns with the default stay as they were
@@ -250,7 +251,7 @@ def profile_cache(results, definition, wind_store):
         return None
     keep = {k: definition[k] for k in ("scenario_hash", "seed", "design", "sweeps", "conditions", "package_version",
                                        "gust")}
-    keep.update(per_profile=winds["per_profile"], store=str(wind_store.root))
+    keep.update(per_profile=winds["per_profile"], common_vehicles=winds["common_vehicles"], store=str(wind_store.root))
     key = hashlib.sha256(json.dumps(keep, sort_keys=True, default=list).encode()).hexdigest()[:16]
     return str(Path(results).resolve() / ".profile-cache" / key)
 

@@ -14,13 +14,14 @@ from dispersion.cli.output import FORMATS, STYLES, cell, console, write_frame, w
 #: each table's columns in a terminal, most important first: those that do not fit its width
 #: are left out, and named under the table (csv and json give them all)
 TABLE_COLUMNS = {
-    "summary": ["output", "unit", "nominal", "mean", "p0.135", "p99.865", "limit", "p_fail", "std", "n"],
+    "summary": ["output", "unit", "nominal", "mean", "p0.135", "p99.865", "limit", "p_fail", "std", "n", "vehicles",
+                "profiles", "note"],
     "rss": ["output", "nominal", "rss_std", "mc_std", "rss_over_mc", "worst_low", "worst_high", "profile_id",
             "rss_mean", "mc_mean"],
     "contributors": ["output", "parameter", "rss_share", "mc_share", "profile_id"],
     "ellipses": ["pair", "kind", "semi_major", "semi_minor", "angle_deg", "coverage", "analytic_semi_major",
                  "analytic_coverage", "centre_x", "centre_y"],
-    "availability": ["station", "month", "profiles", "availability", "limiting_criterion", "availability_low",
+    "availability": ["station", "month", "profiles", "vehicles", "availability", "limiting_criterion", "availability_low",
                      "availability_high", "joint_success", "point"],
     "failures": ["chunk", "error"],
 }

@@ -257,8 +257,8 @@ def write_report(path, out=None, progress=None):
     samples = samples[samples.sweep == 0] if len(samples) else samples
     imgs = [_img(plot_histogram(samples[r["output"]].to_numpy(float), r, out / f"hist_{_safe(r['output'])}.png"))
             for r in criteria.to_dict(orient="records")]
-    crit_cols = ["output", "unit", "n", "nominal", "mean", "std", "p0.135", "p99.865", "limit", "limit_kind",
-                 "failures", "p_fail", "p_fail_low", "p_fail_high"]
+    crit_cols = ["output", "unit", "n", "vehicles", "profiles", "nominal", "mean", "std", "p0.135", "p99.865", "limit",
+                 "limit_kind", "failures", "p_fail", "p_fail_low", "p_fail_high", "note"]
     sections.append(("Criteria and margins", _table_html(criteria[[c for c in crit_cols if c in criteria]])
                      + f"<div class=\"grid\">{''.join(imgs)}</div>"))
 
@@ -276,7 +276,8 @@ def write_report(path, out=None, progress=None):
                                   out / f"scatter_{_safe(p['x'])}.png")) for p in pairs]
         sections.append(("Pairs of outputs: 99.73 % ellipses (eq 96)",
                          _table_html(e0[e0.kind == "outputs"][["x", "y", "centre_x", "centre_y", "semi_major",
-                                                                "semi_minor", "angle_deg", "coverage", "n"]])
+                                                                "semi_minor", "angle_deg", "coverage", "n",
+                                                                "vehicles", "profiles"]])
                          + f"<div class=\"grid\">{''.join(imgs)}</div>"))
 
     step("roots")

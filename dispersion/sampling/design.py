@@ -5,9 +5,9 @@ generator is ``SeedSequence(seed, spawn_key=key + (block,))``: the numbers depen
 seed and the sample's index alone, so they are the same bit for bit however the campaign
 is cut into chunks, however many workers run them, in whatever order, and on a resume.
 The streams: ``SAMPLES`` (each sample's vehicle, gust and profile draws), ``VEHICLES``
-(the vehicles of an exhaustive wind design), ``GUSTS`` + (profile key,) (the gusts of an
-exhaustive design, per profile) and ``PROFILES`` (the permutation of a draw of profiles
-without replacement).
+(the common vehicles of an exhaustive wind design that asks for them), ``PROFILE_VEHICLES``
+and ``GUSTS`` + (profile key,) (the vehicles and gusts of an exhaustive design, per profile)
+and ``PROFILES`` (the permutation of a draw of profiles without replacement).
 
 * ``mc``: independent uniforms;
 * ``lhs``: a Latin hypercube of each block of ``min(BLOCK, samples)`` samples
@@ -29,7 +29,7 @@ EDGE = 2.0 ** -53
 
 
 #: spawn keys of the streams (module notes); blocks append their index, profiles their key
-SAMPLES, VEHICLES, PROFILES, GUSTS = (1,), (0, 1), (0, 2), (0, 3)
+SAMPLES, VEHICLES, PROFILES, GUSTS, PROFILE_VEHICLES = (1,), (0, 1), (0, 2), (0, 3), (0, 4)
 
 #: samples per block of a stream
 BLOCK = 1024

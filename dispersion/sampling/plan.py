@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dispersion.errors import ModelError
-from dispersion.sampling.design import GUSTS, PROFILES, SAMPLES, VEHICLES, design_uniforms, rng
+from dispersion.sampling.design import GUSTS, PROFILE_VEHICLES, PROFILES, SAMPLES, VEHICLES, design_uniforms, rng
 from dispersion.sampling.distributions import Variate, _sigma, draw, variates, variates_to_parameters
 
 #: gust inputs drawn from uniforms, in design-column order
@@ -47,8 +47,12 @@ class SamplePlan:
         Exhaustive draw: vehicles per profile (N = profiles x per_profile).
     profile_keys : tuple of int
         A key per profile of the window, from its id (:func:`profile_key`): an exhaustive
-        draw's gusts come from a stream of the profile's own, so that a (profile, vehicle)
-        sample is the same whatever other profiles the window holds.
+        draw's vehicles and gusts come from streams of the profile's own, so that a (profile,
+        vehicle) sample is the same whatever other profiles the window holds.
+    common_vehicles : bool
+        Exhaustive draw: the same ``per_profile`` vehicles fly through every profile (common
+        random numbers, to compare months on the same vehicles); otherwise every sample is a
+        vehicle of its own.
     """
 
     design: str
@@ -64,6 +68,7 @@ class SamplePlan:
     profile_draw: str
     per_profile: int
     profile_keys: tuple = ()
+    common_vehicles: bool = False
 
     @property
     def chunks_per_sweep(self):
@@ -134,7 +139,8 @@ def sample_plan(scenario, campaign, samples, chunk_size, profiles, profile_ids=(
         gust.update(plane=campaign.gust["plane"], sign=campaign.gust["sign"])
     return SamplePlan(campaign.design, campaign.seed, samples, chunk_size, columns, conds, scenario.correlations,
                       sweeps, gust, profiles if campaign.flythrough else 0, draw_kind, per,
-                      tuple(profile_key(p) for p in profile_ids) if campaign.flythrough else ())
+                      tuple(profile_key(p) for p in profile_ids) if campaign.flythrough else (),
+                      bool(winds and winds.common_vehicles and draw_kind == "exhaustive"))
 
 
 def _variate(name, d):
@@ -159,6 +165,7 @@ class ChunkDraws:
         Every drawn value, by column name (``<condition>.<variate>``, ``gust.*``, ``sweep.<path>``), SI.
     profile_index : ndarray, int, (n,) or None
         Position of each sample's profile in the wind window.
+
     gust : dict of str to ndarray or None
         ``amplitude``, ``half_wavelength``, ``altitude`` (SI), ``yaw`` (bool), ``sign`` (+-1).
     """
@@ -177,6 +184,22 @@ def draw_chunk(plan, chunk, conditions):
     return draw_samples(plan, sweep, np.arange(start, start + n), conditions)
 
 
+def _per_profile(plan, stream, prof, k, dims):
+    """Uniforms of samples (profile ``prof``, vehicle ``k``) of an exhaustive draw from ``stream``
+    keyed by each profile's id, so that a sample is the same whatever else the window holds."""
+    u = np.empty((prof.size, dims))
+    if not dims:
+        return u
+    if not plan.profile_keys:
+        raise ValueError("an exhaustive draw needs the window's profile keys (sample_plan's profile_ids): its "
+                         "vehicles and gusts are keyed by profile, not by position")
+    for p in np.unique(prof):                 # profiles of the batch: a few calls, each drawing a block
+        rows = prof == p
+        u[rows] = design_uniforms(plan.design, plan.seed, (*stream, plan.profile_keys[p]), 0, plan.per_profile,
+                                  dims, plan.per_profile)[k[rows]]
+    return u
+
+
 def draw_samples(plan, sweep, sample_id, conditions):
     """The draws of samples ``sample_id`` of sweep point ``sweep``: any ids of an exhaustive
     wind draw, else a contiguous range."""
@@ -184,21 +207,16 @@ def draw_samples(plan, sweep, sample_id, conditions):
     exhaustive = plan.profile_draw == "exhaustive" and plan.profiles
     n_gust = len(GUST_COLUMNS) if plan.gust else 0
     n_profile = 1 if plan.profiles and plan.profile_draw == "replacement" else 0
-    if exhaustive:        # the same per_profile vehicles fly through every profile, each with its own gusts
-        vehicles = design_uniforms(plan.design, plan.seed, VEHICLES, 0, plan.per_profile, len(plan.columns),
-                                   plan.per_profile)
+    if exhaustive:
+        # every (profile, vehicle) sample draws its own vehicle and gust from streams keyed by its
+        # profile; with common vehicles the same per_profile vehicles fly through every profile
         prof, k = np.divmod(sample_id, plan.per_profile)
-        u_vehicle = vehicles[k]
-        g = np.empty((n, n_gust))
-        if n_gust:
-            if not plan.profile_keys:
-                raise ValueError("an exhaustive draw with gusts needs the window's profile keys (sample_plan's "
-                                 "profile_ids): its gusts are keyed by profile, not by position")
-            for p in np.unique(prof):                 # profiles of the batch, not samples
-                rows = prof == p
-                key = plan.profile_keys[p]
-                g[rows] = design_uniforms(plan.design, plan.seed, (*GUSTS, key), 0, plan.per_profile, n_gust,
-                                          plan.per_profile)[k[rows]]
+        if plan.common_vehicles:
+            u_vehicle = design_uniforms(plan.design, plan.seed, VEHICLES, 0, plan.per_profile, len(plan.columns),
+                                        plan.per_profile)[k]
+        else:
+            u_vehicle = _per_profile(plan, PROFILE_VEHICLES, prof, k, len(plan.columns))
+        g = _per_profile(plan, GUSTS, prof, k, n_gust)
     else:
         start = int(sample_id[0]) if n else 0
         if n and not np.array_equal(sample_id, np.arange(start, start + n)):
@@ -229,3 +247,10 @@ def draw_samples(plan, sweep, sample_id, conditions):
         else:
             index = sample_id // plan.per_profile
     return ChunkDraws(sample_id, sweep, params, inputs, index, gust)
+
+
+def vehicle_index(plan, sample_id):
+    """Which vehicle samples ``sample_id`` fly: each its own (its sample id), or with common
+    vehicles its index among the ``per_profile`` shared ones. Sweep points share them all."""
+    sample_id = np.asarray(sample_id, np.int64)
+    return sample_id % plan.per_profile if plan.common_vehicles else sample_id

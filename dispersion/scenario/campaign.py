@@ -34,6 +34,7 @@ class WindWindow:
     months: tuple = None
     draw: str = "replacement"
     per_profile: int = 1
+    common_vehicles: bool = False
 
 
 @dataclass(frozen=True)
@@ -104,8 +105,11 @@ def _winds(p, raw, path):
     per = _integer(p, raw.get("per_profile", 1), "campaign.winds.per_profile", 1)
     if "per_profile" in raw and draw != "exhaustive":
         p.fail("campaign.winds.per_profile", "only an exhaustive draw flies several vehicles through every profile")
+    common = p.flag(raw.get("common_vehicles", False), "campaign.winds.common_vehicles", "bool")
+    if common and draw != "exhaustive":
+        p.fail("campaign.winds.common_vehicles", "only an exhaustive draw flies the same vehicles through every profile")
     return WindWindow(store, None if stations is None else tuple(stations),
-                      None if months is None else tuple(sorted(set(months))), draw, per)
+                      None if months is None else tuple(sorted(set(months))), draw, per, common)
 
 
 def _gust(p, raw, units):

@@ -244,6 +244,9 @@ CAMPAIGN_WINDS = {
     "draw": Field(None, "replacement | without_replacement | exhaustive (every profile x per_profile vehicles)",
                   "replacement", "choice:replacement|without_replacement|exhaustive"),
     "per_profile": Field(None, "exhaustive: vehicle dispersions flown through every profile", 1, "int"),
+    "common_vehicles": Field(None, "exhaustive: the same per_profile vehicles fly through every profile (common "
+                             "random numbers, to compare months); default: every sample is a vehicle of its own",
+                             False, "bool"),
 }
 
 #: each of amplitude, half_wavelength, altitude is a number or a table {distribution, ...} in file units

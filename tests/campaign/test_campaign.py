@@ -313,3 +313,33 @@ def test_a_gust_over_a_profile_top_does_not_depend_on_the_batch(tmp_path):
     frames = [reference(scenario, chunk_size=c, seed=1, results=tmp_path / f"r{c}").drop(columns="chunk")
               for c in (1, 4)]
     assert frames[0].equals(frames[1])
+
+
+@pytest.mark.parametrize("common", [False, True])
+def test_an_exhaustive_draw_gives_every_sample_its_own_vehicle(tmp_path, common):
+    """Every profile of the embedded store (192) with ``per_profile = 1``: 192 distinct vehicles
+    and a gain-margin spread above zero; with ``common_vehicles = true`` one vehicle flies them
+    all, its stability rows are counted once (n = vehicles = 1) and the spread is undefined,
+    said in ``note``. The summary's figures re-derived with pandas from the samples."""
+    from dispersion.aggregate.tables import summary
+    text = ATLAS.read_text().replace('store = "../wind_profiles/embedded"', f'store = "{EMBEDDED}"')
+    text = text.replace('draw = "replacement"', 'draw = "exhaustive"' + ("\ncommon_vehicles = true" if common else ""))
+    scenario = tmp_path / "exhaustive.toml"
+    scenario.write_text(text)
+    res = run_campaign(scenario, seed=7, results=tmp_path, workers=1, progress=False)
+    t = table(res)
+    s = summary(res.results_path).set_index("output")
+    gm, qa = "maxq.gain_margin_low_db", "loads.max_q_alpha"
+    assert len(t) == 192 and t.profile_id.nunique() == 192
+    assert t.vehicle.nunique() == t["input.maxq.autopilot.K_A"].nunique() == (1 if common else 192)
+    one = t.drop_duplicates("vehicle")
+    assert s.loc[gm, "vehicles"] == s.loc[gm, "n"] + s.loc[gm, "n_missing"] == len(one)
+    assert s.loc[gm, "profiles"] == 0 and s.loc[qa, "profiles"] == 192 and s.loc[qa, "n"] == 192
+    assert s.loc[gm, "mean"] == pytest.approx(one[gm].mean(), rel=1e-12)
+    assert s.loc[qa, "mean"] == pytest.approx(t[qa].mean(), rel=1e-12)
+    if common:
+        assert np.isnan(s.loc[gm, "std"]) and np.isnan(s.loc[gm, "p99.865"]) and "undefined" in s.loc[gm, "note"]
+        assert not s.loc[gm, "sufficient"]
+    else:
+        assert s.loc[gm, "std"] == pytest.approx(one[gm].std(), rel=1e-12) and s.loc[gm, "std"] > 0
+        assert s.loc[gm, "note"] == ""

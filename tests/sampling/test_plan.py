@@ -8,7 +8,7 @@ from scipy.stats import qmc
 
 from dispersion.errors import ModelError
 from dispersion.sampling.design import design_uniforms, rng
-from dispersion.sampling.plan import draw_chunk, draw_samples, sample_plan
+from dispersion.sampling.plan import draw_chunk, draw_samples, sample_plan, vehicle_index
 from dispersion.scenario import parse_scenario
 
 BASE = {"scenario": {"name": "t", "units": "SI"},
@@ -108,13 +108,24 @@ def test_profile_draws():
     rep = dataclasses.replace(plan, profiles=5, profile_draw="replacement")
     idx = np.concatenate([draw_chunk(rep, c, sc.conditions).profile_index for c in range(3)])
     assert set(idx) == set(range(5))
-    # exhaustive: every profile with the same per_profile vehicles
-    ex = dataclasses.replace(plan, samples=15, chunk_size=4, profiles=5, profile_draw="exhaustive", per_profile=3)
-    draws = [draw_chunk(ex, c, sc.conditions) for c in range(ex.chunks_per_sweep)]
-    idx = np.concatenate([d.profile_index for d in draws])
-    ka = np.concatenate([d.params["a"]["autopilot.K_A"] for d in draws])
-    assert np.array_equal(idx, np.repeat(np.arange(5), 3))
-    assert np.array_equal(ka.reshape(5, 3), np.tile(ka[:3], (5, 1)))
+    # exhaustive: every profile with per_profile vehicles, each sample a vehicle of its own unless
+    # common vehicles are asked for; the same whatever the chunking
+    ex = dataclasses.replace(plan, samples=15, chunk_size=4, profiles=5, profile_draw="exhaustive", per_profile=3,
+                             profile_keys=tuple(range(100, 105)))
+    for common in (False, True):
+        run = dataclasses.replace(ex, common_vehicles=common)
+        draws = [draw_chunk(run, c, sc.conditions) for c in range(run.chunks_per_sweep)]
+        idx = np.concatenate([d.profile_index for d in draws])
+        ka = np.concatenate([d.params["a"]["autopilot.K_A"] for d in draws])
+        assert np.array_equal(idx, np.repeat(np.arange(5), 3))
+        assert np.array_equal(ka, draw_chunk(dataclasses.replace(run, chunk_size=15), 0, sc.conditions)
+                              .params["a"]["autopilot.K_A"])
+        if common:
+            assert np.array_equal(ka.reshape(5, 3), np.tile(ka[:3], (5, 1)))
+            assert np.array_equal(vehicle_index(run, np.arange(15)), np.tile(np.arange(3), 5))
+        else:
+            assert np.unique(ka).size == 15
+            assert np.array_equal(vehicle_index(run, np.arange(15)), np.arange(15))
 
 
 def test_window_too_small_without_replacement(atlas):

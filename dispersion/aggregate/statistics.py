@@ -91,15 +91,18 @@ def ellipse(x, y, probability=THREE_SIGMA):
     -------
     dict
         ``centre_x``, ``centre_y``, ``semi_major``, ``semi_minor``, ``angle_deg`` (of the major
-        axis from the x axis), ``scale`` k, ``n`` and ``coverage``: the fraction of the
-        samples inside.
+        axis from the x axis), ``scale`` k, ``n``, ``coverage``: the fraction of the samples
+        inside, ``coverage_low`` and ``coverage_high`` (:func:`coverage_interval`) and
+        ``coverage_fits``: whether the coverage lies in that interval, so that the ellipse
+        means what it says.
     """
     x, y = np.asarray(x, float), np.asarray(y, float)
     ok = np.isfinite(x) & np.isfinite(y)
     x, y = x[ok], y[ok]
     k = float(np.sqrt(stats.chi2.ppf(probability, 2)))
     nan = dict(centre_x=np.nan, centre_y=np.nan, semi_major=np.nan, semi_minor=np.nan, angle_deg=np.nan,
-               scale=k, n=int(x.size), coverage=np.nan)
+               scale=k, n=int(x.size), coverage=np.nan, coverage_low=np.nan, coverage_high=np.nan,
+               coverage_fits=False)
     if x.size < 3:
         return nan
     centre = np.array([x.mean(), y.mean()])
@@ -107,8 +110,24 @@ def ellipse(x, y, probability=THREE_SIGMA):
     axes = ellipse_axes(cov, k)
     if axes["semi_minor"] == 0:
         return {**nan, "centre_x": centre[0], "centre_y": centre[1]}
-    return dict(centre_x=float(centre[0]), centre_y=float(centre[1]), **axes, scale=k,
-                n=int(x.size), coverage=float(inside_ellipse(np.stack([x, y], axis=1) - centre, cov, k).mean()))
+    coverage = float(inside_ellipse(np.stack([x, y], axis=1) - centre, cov, k).mean())
+    low, high = coverage_interval(x.size, probability)
+    return dict(centre_x=float(centre[0]), centre_y=float(centre[1]), **axes, scale=k, n=int(x.size),
+                coverage=coverage, coverage_low=low, coverage_high=high, coverage_fits=low <= coverage <= high)
+
+
+def coverage_interval(n, probability=THREE_SIGMA, confidence=0.95):
+    """The fractions of ``n`` samples that a ``probability`` ellipse of a bivariate normal covers
+    with central ``confidence``: the quantiles of Binomial(n, probability) over n.
+
+    At 99.73 % and n = 2,000: 0.9950 to 0.9995 (1,990 to 1,999 samples inside). The ellipse's own
+    mean and covariance come from the same samples, which this ignores (a slight bias towards a
+    fit). Heavy tails (runaway flights, a saturated response) cover less; a sample with no tail,
+    all of it inside, covers more: either way the ellipse is not the 99.73 % contour it claims.
+    """
+    dist = stats.binom(n, probability)
+    alpha = 1.0 - confidence
+    return float(dist.ppf(alpha / 2) / n), float(dist.isf(alpha / 2) / n)
 
 
 def ellipse_axes(cov, k):

@@ -19,7 +19,7 @@ TABLE_COLUMNS = {
     "rss": ["output", "nominal", "rss_std", "mc_std", "rss_over_mc", "worst_low", "worst_high", "profile_id",
             "rss_mean", "mc_mean"],
     "contributors": ["output", "parameter", "rss_share", "mc_share", "profile_id"],
-    "ellipses": ["pair", "kind", "semi_major", "semi_minor", "angle_deg", "coverage", "analytic_semi_major",
+    "ellipses": ["pair", "kind", "semi_major", "semi_minor", "angle_deg", "coverage", "coverage_fits", "analytic_semi_major",
                  "analytic_coverage", "centre_x", "centre_y"],
     "availability": ["station", "month", "profiles", "vehicles", "availability", "limiting_criterion", "availability_low",
                      "availability_high", "joint_success", "point"],

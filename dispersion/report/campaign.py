@@ -72,7 +72,8 @@ def plot_scatter(x, y, e, labels, path):
     step = max(1, int(ok.sum()) // SCATTER_POINTS)
     ax.scatter(x[ok][::step] * fx, y[ok][::step] * fy, s=3, alpha=0.4, color="C0", label="samples")
     ex, ey = _ellipse_xy(e)
-    ax.plot(ex * fx, ey * fy, color="C3", label=f"99.73 % ellipse (covers {e['coverage']:.2%})")
+    fits = "" if e.get("coverage_fits", True) else f", outside {e['coverage_low']:.2%}-{e['coverage_high']:.2%}: not normal"
+    ax.plot(ex * fx, ey * fy, color="C3", label=f"99.73 % ellipse (covers {e['coverage']:.2%}{fits})")
     ax.set_xlabel(f"{e['x']} [{lx}]")
     ax.set_ylabel(f"{e['y']} [{ly}]")
     ax.legend(fontsize=7)
@@ -276,7 +277,8 @@ def write_report(path, out=None, progress=None):
                                   out / f"scatter_{_safe(p['x'])}.png")) for p in pairs]
         sections.append(("Pairs of outputs: 99.73 % ellipses (eq 96)",
                          _table_html(e0[e0.kind == "outputs"][["x", "y", "centre_x", "centre_y", "semi_major",
-                                                                "semi_minor", "angle_deg", "coverage", "n",
+                                                                "semi_minor", "angle_deg", "coverage",
+                                                                "coverage_low", "coverage_high", "coverage_fits", "n",
                                                                 "vehicles", "profiles"]])
                          + f"<div class=\"grid\">{''.join(imgs)}</div>"))
 

@@ -72,3 +72,22 @@ def test_three_sigma_ellipse_scale_and_coverage():
     d = xy - xy.mean(axis=0)
     inside3 = np.mean(np.einsum("ni,ij,nj->n", d, np.linalg.inv(np.cov(xy.T)), d) <= 9)
     assert inside3 == pytest.approx(1 - np.exp(-4.5), abs=5e-4) and inside3 < e["coverage"] - 0.008
+
+
+def test_ellipse_says_when_it_does_not_fit():
+    """Point 5 of issue 21: the coverage is flagged outside the central 95 % interval of
+    Binomial(n, 0.9973) / n (at n = 2,000: 1,990 to 1,999 inside, scipy.stats.binom). Over 400
+    normal samples of 2,000 the flag holds in 95 % of them up to the binomial spread of 400
+    (sd 1.1 %; the fitted mean and covariance bias it towards a fit, so allow 90-100 %); a sample
+    with 5 % runaways (20 times the spread) never fits."""
+    from dispersion.aggregate.statistics import coverage_interval
+    from scipy import stats
+    assert coverage_interval(2000) == (1990 / 2000, 1999 / 2000)
+    assert stats.binom(2000, 0.9973).cdf(1989) < 0.025 <= stats.binom(2000, 0.9973).cdf(1990)
+    rng = np.random.default_rng(5)
+    fits = [ellipse(*rng.standard_normal((2, 2000)))["coverage_fits"] for _ in range(400)]
+    assert 0.90 <= np.mean(fits) <= 1.0
+    xy = rng.standard_normal((2, 2000))
+    xy[:, :100] *= 20.0
+    e = ellipse(*xy)
+    assert not e["coverage_fits"] and e["coverage"] < e["coverage_low"]

@@ -100,6 +100,7 @@ def prepare_campaign(scenario_path, samples=None, seed=None, design=None, chunk_
     if camp.design not in DESIGNS:
         raise CampaignError(f"--design must be one of {', '.join(DESIGNS)}, got {camp.design!r}")
     sc = dataclasses.replace(sc, campaign=camp)
+    meaningless(camp, samples, store)
     window, wind_store = None, None
     if camp.flythrough:
         fixed = sorted({t.path for t in sc.tolerances} & TRAJECTORY)
@@ -340,6 +341,17 @@ def _run_chunks(client, job, chunk_task, todo, status, errors, manifest, show):
             write_manifest(job.directory, manifest)
             last_write = time.monotonic()
     return computed, busy
+
+
+def meaningless(camp, samples, store):
+    """Refuse an option that the campaign would ignore: no option is silently dropped."""
+    if samples is not None and camp.flythrough and camp.winds.draw == "exhaustive":
+        raise CampaignError(f"--samples {samples}: an exhaustive wind draw flies every profile of its window "
+                            f"{camp.winds.per_profile} time(s), which sets N; leave --samples out, or change "
+                            "campaign.winds.per_profile, the window or the draw")
+    if store is not None and not camp.flythrough:
+        raise CampaignError(f"--store {store}: the campaign flies no winds (campaign.flythrough is false or the "
+                            "scenario has no [ascent])")
 
 
 def _limits(sc, camp):

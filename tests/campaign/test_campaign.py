@@ -254,6 +254,16 @@ def test_cli_submit_json_and_bad_input(tmp_path, capsys, cluster):
         assert main(["submit", str(RIGID), "--results", str(tmp_path / "z"), flag, "0", "--quiet"]) == 2
         assert message in capsys.readouterr().err
     assert not (tmp_path / "z").exists()                  # refused before anything was written
+    # options the campaign would ignore are refused (issue 21 point 9)
+    exhaustive = tmp_path / "exhaustive.toml"
+    exhaustive.write_text(ATLAS.read_text().replace('store = "../wind_profiles/embedded"', f'store = "{EMBEDDED}"')
+                          .replace('draw = "replacement"', 'draw = "exhaustive"'))
+    for scenario, flag, value, message in ((exhaustive, "--samples", "10", "an exhaustive wind draw flies every"),
+                                           (RIGID, "--store", str(EMBEDDED), "the campaign flies no winds")):
+        assert main(["submit", str(scenario), "--results", str(tmp_path / "z"), flag, value, "--quiet"]) == 2
+        err = capsys.readouterr().err
+        assert message in err and err.count("\n") == 1 and "Traceback" not in err
+    assert not (tmp_path / "z").exists()
 
 
 def test_exhaustive_profiles_are_computed_once(tmp_path):

@@ -25,12 +25,14 @@ from dispersion.aggregate.statistics import (
 from dispersion.aggregate.techniques import regression_shares, rss, sensitivities, worst_case
 from dispersion.campaign.catalog import expected_tables
 from dispersion.campaign.results import META_KEY, CampaignError, part_files, read_manifest, write_parquet
+from dispersion.scenario.ascent import STOP_TOLERANCE
 
 #: the tables of a campaign
 TABLES = ("summary", "rss", "contributors", "ellipses", "availability")
 
-#: how a value fails its limit, by the limit's kind (the campaign manifest's ``limits``)
-FAILS = {"max": np.greater, "below": np.greater_equal, "min": np.less}
+#: how a value fails its limit, by the limit's kind (the campaign manifest's ``limits``): ``below``
+#: is a hard limit (a stop), reached within STOP_TOLERANCE
+FAILS = {"max": np.greater, "below": lambda x, limit: x >= limit * (1.0 - STOP_TOLERANCE), "min": np.less}
 
 #: columns that identify a sample rather than describe it
 IDENTITY = {"sample_id", "chunk", "sweep", "vehicle", "profile_id", "profile_station", "profile_month"}
@@ -96,7 +98,12 @@ def summary(path, memory_mb=128, nominal=None):
         One row per (sweep, output): the sweep ``point`` (:func:`sweep_points`), ``n`` finite
         samples and ``n_missing`` samples without a value (NaN: a margin with no crossing, a
         mode with no root), ``n_true`` for a flag (stable, a mode's ``label_ambiguous``: in
-        how many samples it holds; -1 for a number), ``vehicles`` and ``profiles``, the
+        how many samples it holds; -1 for a number) with its fraction ``p_true`` and 95 % Wilson
+        interval ``p_true_low``, ``p_true_high`` (the loss-of-control row,
+        ``loads.loss_of_control``, gives its probability so), ``lost_control``, the samples
+        left out of a load measured on a flight because they lost control
+        (:func:`controlled_flights`: such rows are over controlled flights, their ``n`` says
+        how many), ``vehicles`` and ``profiles``, the
         independent vehicles and wind profiles behind the row (profiles 0 for a stability
         output, which no wind enters; with common vehicles a stability output is taken once
         per vehicle), ``note`` (why a statistic is undefined, "" otherwise), ``mean``, ``std``, ``min``,
@@ -120,25 +127,42 @@ def summary(path, memory_mb=128, nominal=None):
     n_required = samples_for_percentile(*CLAIM)
     rows = []
     names = set(samples_dataset(parts).schema.names)
-    ids = [c for c in ("vehicle", "profile_id") if c in names]
+    ids = [c for c in ("vehicle", "profile_id", LOST) if c in names]
     common = bool((manifest["definition"].get("winds") or {}).get("common_vehicles"))
     for g in range(0, len(outputs), per_group):
         cols = outputs[g:g + per_group]
         reasons = [f"{c}_reason" for c in cols if f"{c}_reason" in names]
-        frame = read_columns(parts, cols + reasons + ids)
+        frame = read_columns(parts, list(dict.fromkeys(cols + reasons + ids)))
         for sweep, sub in frame.groupby("sweep", sort=True):
             for col in cols:
                 winds = depends_on_winds(col)
                 one = sub if winds or not common else sub.drop_duplicates("vehicle")
+                one, lost = controlled_flights(one, col)
                 why = one[f"{col}_reason"].to_numpy() if f"{col}_reason" in names else None
                 rows.append(_row(int(sweep), col, one[col].to_numpy(), units.get(col, ""), limits.get(col),
-                                 n_required, why, _independent(one, winds)))
+                                 n_required, why, _independent(one, winds), lost))
     out = pd.DataFrame(rows)
     out.insert(1, "point", [sweep_points(manifest)[i] for i in out.sweep])
     out.insert(5, "nominal", [(nominal or {}).get((s, o), np.nan) for s, o in zip(out.sweep, out.output)])
     order = {c: i for i, c in enumerate(outputs)}
     return out.sort_values(["sweep", "output"], key=lambda s: s.map(order) if s.name == "output" else s,
                            kind="stable").reset_index(drop=True)
+
+
+#: the fly-through's loss-of-control flag (:class:`~dispersion.loads.flythrough.FlyResult`)
+LOST = "loads.loss_of_control"
+
+
+def controlled_flights(frame, column):
+    """The rows of ``frame`` a statistic of ``column`` is taken over, and how many were left out:
+    a load measured on a flight (a peak, its time, a drift) only over the flights that kept
+    control, since a runaway's peaks measure the runaway, not the vehicle's loads; flags (the
+    loss of control itself, saturation, pass/fail) and stability outputs over every sample."""
+    if LOST not in frame or not column.startswith("loads.") or column == f"{LOST}_time" \
+            or frame[column].dtype == bool or frame[column].dtype == object:
+        return frame, 0
+    lost = frame[LOST].astype(bool).to_numpy()
+    return frame[~lost], int(lost.sum())
 
 
 def depends_on_winds(column):
@@ -154,13 +178,16 @@ def _independent(frame, winds):
     return int(vehicles), int(profiles)
 
 
-def _row(sweep, col, x, unit, limit, n_required, reason=None, independent=None):
-    n_true = int(np.sum(x == True)) if x.dtype == bool or x.dtype == object else -1   # noqa: E712 (pandas' nullable)
+def _row(sweep, col, x, unit, limit, n_required, reason=None, independent=None, lost=0):
+    flag = x.dtype == bool or x.dtype == object
+    n_true = int(np.sum(x == True)) if flag else -1   # noqa: E712 (pandas' nullable)
     x = x.astype(float)
     n, mean, std, lo, hi = moments(x)
     vehicles, profiles = independent if independent is not None else (x.size, 0)
+    p_low, p_high = binomial_interval(n_true, n) if flag else (np.nan, np.nan)
     row = {"sweep": sweep, "output": col, "unit": unit, "n": n, "n_missing": int(x.size - n), "n_true": n_true,
-           "vehicles": vehicles, "profiles": profiles,
+           "p_true": n_true / n if flag and n else np.nan, "p_true_low": float(p_low), "p_true_high": float(p_high),
+           "lost_control": lost, "vehicles": vehicles, "profiles": profiles,
            "note": "" if vehicles > 1 else "one independent vehicle: spread, percentiles and RSS undefined",
            "mean": mean, "std": std, "min": lo,
            **{f"p{p:g}": v for p, v in zip(PERCENTILES, percentiles(x) if vehicles > 1 else [np.nan] * len(PERCENTILES))},
@@ -213,15 +240,17 @@ def availability(path, probability=THREE_SIGMA):
         ``vehicles_per_profile`` (smallest), ``vehicles`` (distinct: fewer than ``samples`` with
         common vehicles), ``available_profiles``, ``availability`` with its
         95 % Wilson interval, ``joint_success`` (the fraction of all samples, winds and
-        dispersions together, that pass) with its interval, and ``limiting_criterion``, the
-        criterion failed by the most samples, with ``limiting_failures``.
+        dispersions together, that pass) with its interval, ``limiting_criterion``, the
+        criterion failed by the most samples, with ``limiting_failures``, and the samples that
+        lost control (``loss_of_control``: NO-GO samples, the ``control`` criterion) with their
+        fraction ``p_loss_of_control`` and its interval.
     """
     manifest, parts = campaign_parts(path)
     schema = pq.read_schema(parts[0])
     if "profile_id" not in schema.names:
         raise CampaignError(f"{path}: the campaign flew no winds; availability needs a fly-through campaign")
     criteria = criteria_columns(schema.names)
-    ids = ["vehicle"] if "vehicle" in schema.names else []
+    ids = [c for c in ("vehicle", LOST) if c in schema.names]
     frame = read_columns(parts, ["profile_id", "profile_station", "profile_month", "passed", *criteria, *ids])
     rows = []
     groups = [(["sweep", "profile_station", "profile_month"], None), (["sweep", "profile_station"], 0),
@@ -251,7 +280,15 @@ def _availability_row(sweep, station, month, sub, criteria, probability):
             "availability": available / profiles, "availability_low": float(a_low),
             "availability_high": float(a_high), "joint_success": passed / samples,
             "joint_success_low": float(j_low), "joint_success_high": float(j_high),
-            "limiting_criterion": worst, "limiting_failures": fails.get(worst, 0)}
+            "limiting_criterion": worst, "limiting_failures": fails.get(worst, 0), **_loss_of_control(sub)}
+
+
+def _loss_of_control(sub):
+    """The samples of ``sub`` that lost control, their fraction and its 95 % Wilson interval."""
+    lost = int(sub[LOST].astype(bool).sum()) if LOST in sub else 0
+    low, high = binomial_interval(lost, len(sub))
+    return {"loss_of_control": lost, "p_loss_of_control": lost / len(sub), "p_loss_of_control_low": float(low),
+            "p_loss_of_control_high": float(high)}
 
 
 def root_points(frequency, damping):
@@ -276,7 +313,8 @@ def ellipses(path, pairs=None, probability=THREE_SIGMA, memory_mb=128):
         One row per (sweep, pair): ``kind`` (``outputs`` or ``roots``), ``x``, ``y`` and the
         ellipse's ``centre_x``, ``centre_y``, ``semi_major``, ``semi_minor``, ``angle_deg`` (of
         the major axis from x), ``scale`` (3.44 at 99.73 %), ``n`` and ``coverage``, and the
-        independent ``vehicles`` and ``profiles`` behind it (as in :func:`summary`).
+        independent ``vehicles`` and ``profiles`` behind it and the ``lost_control`` samples
+        left out of a pair of loads (as in :func:`summary`).
     """
     manifest, parts = campaign_parts(path)
     names = pq.read_schema(parts[0]).names
@@ -292,18 +330,19 @@ def ellipses(path, pairs=None, probability=THREE_SIGMA, memory_mb=128):
     rows = []
     n_rows = sum(pq.read_metadata(p).num_rows for p in parts)
     per_group = max(1, int(memory_mb * 2**20 // (16 * max(n_rows, 1))))       # pairs of columns per read
-    ids = [c for c in ("vehicle", "profile_id") if c in names]
+    ids = [c for c in ("vehicle", "profile_id", LOST) if c in names]
     common = bool((manifest["definition"].get("winds") or {}).get("common_vehicles"))
     frames = None
     for i, (x, y) in enumerate(pairs):
         cols = needed(x, y)
         if i % per_group == 0:                 # the next group of pairs in one pass over the parts
             group = sorted({c for p in pairs[i:i + per_group] for c in needed(*p)})
-            frames = read_columns(parts, group + ids)
+            frames = read_columns(parts, list(dict.fromkeys(group + ids)))
         winds = y is not None and depends_on_winds(x)
-        frame = frames[["sweep", *cols, *ids]]
+        frame = frames[list(dict.fromkeys(["sweep", *cols, *ids]))]
         for sweep, sub in frame.groupby("sweep", sort=True):
             sub = sub if winds or not common else sub.drop_duplicates("vehicle")
+            sub, lost = controlled_flights(sub, x) if y is not None else (sub, 0)
             vehicles, profiles = _independent(sub, winds)
             if y is None:
                 a, b = root_points(sub[cols[0]].to_numpy(), sub[cols[1]].to_numpy())
@@ -313,7 +352,8 @@ def ellipses(path, pairs=None, probability=THREE_SIGMA, memory_mb=128):
             else:
                 a, b = sub[x].to_numpy(), sub[y].to_numpy()
                 row = {"sweep": int(sweep), "kind": "outputs", "x": x, "y": y}
-            rows.append({**row, **ellipse(a, b, probability), "vehicles": vehicles, "profiles": profiles})
+            rows.append({**row, **ellipse(a, b, probability), "vehicles": vehicles, "profiles": profiles,
+                         "lost_control": lost})
     return pd.DataFrame(rows)
 
 
@@ -486,7 +526,7 @@ def levels(path, reference=REFERENCE_PERCENTILES, profiles=None, scenario=None):
     vehicle's tolerances. Stability outputs depend on the vehicle alone. The fly-through's
     depend on the wind as much, so they are taken through reference profiles: ``profiles``
     (ids), or the campaign's profiles at the ``reference`` percentiles of the profiles' mean
-    q-alpha over their samples (by default the median and the 95 % wind). The reference fly-throughs carry no discrete gust: the
+    q-alpha over their controlled flights (by default the median and the 95 % wind). The reference fly-throughs carry no discrete gust: the
     gust belongs to the wind, and where the campaign drew gusts the Monte Carlo spread through
     the profile includes theirs (``mc_gusts``), so that ``rss_over_mc`` is then below one.
     Peak times and altitudes are left out: they jump from one peak to another. ``scenario``:
@@ -496,9 +536,13 @@ def levels(path, reference=REFERENCE_PERCENTILES, profiles=None, scenario=None):
     -------
     rss : pandas.DataFrame
         Per (sweep, output, profile_id; ``""`` for stability): ``nominal``, ``rss_mean``
-        (eq 198), ``rss_std`` (eq 200), ``worst_low``, ``worst_high``, the Monte Carlo ``mc_n``,
-        ``mc_mean``, ``mc_std``, ``mc_min``, ``mc_max`` (of the samples through the profile for
-        the fly-through), ``mc_gusts`` and ``rss_over_mc`` = rss_std / mc_std.
+        (eq 198), ``rss_std`` (eq 200), ``rss_lost_control`` (how many of the 2n + 1
+        sensitivity runs lost control: the RSS is then NaN, not a difference across a runaway),
+        ``worst_low``, ``worst_high`` (NaN where that corner's run lost control, said by
+        ``worst_low_lost_control``, ``worst_high_lost_control``), the Monte Carlo ``mc_n``,
+        ``mc_mean``, ``mc_std``, ``mc_min``, ``mc_max`` (of the controlled flights through the
+        profile for the fly-through; ``mc_lost_control`` left out), ``mc_gusts`` and
+        ``rss_over_mc`` = rss_std / mc_std.
     contributors : pandas.DataFrame
         Per (sweep, output, profile_id, parameter): ``rss_share`` of the eq 200 variance and
         ``mc_share``, the squared standardised regression coefficient on the samples (with the
@@ -528,6 +572,8 @@ def levels(path, reference=REFERENCE_PERCENTILES, profiles=None, scenario=None):
         store = _campaign_store(manifest)
         qa = read_columns(parts, ["profile_id", "profile_station", "profile_month", "loads.max_q_alpha"])
         where = dict(zip(qa.profile_id, zip(qa.profile_station, qa.profile_month.astype(int))))
+        qa = controlled_flights(qa.join(read_columns(parts, [LOST])[[LOST]]) if LOST in names else qa,
+                                "loads.max_q_alpha")[0]
         for sweep, point in enumerate(definition["sweeps"]):
             for pid in profiles or reference_winds(qa[qa.sweep == sweep], reference):
                 z, u, v = store.grid_arrays([pid], partitions={where[pid]} if pid in where else None)
@@ -561,7 +607,8 @@ def _campaign_store(manifest):
 
 def _outputs(columns, condition, var, point):
     """phi(x) for the techniques: variate values (m, n) -> the float outputs of ``columns`` (m, k),
-    in the order of the first call (``phi.outputs``)."""
+    in the order of the first call (``phi.outputs``); ``phi.lost``: which runs of the last call
+    lost control (all False for stability outputs)."""
     from dispersion.sampling.distributions import variates_to_parameters
 
 
@@ -569,9 +616,11 @@ def _outputs(columns, condition, var, point):
         cols = columns(variates_to_parameters(condition, var, x, fixed=point))
         if not phi.outputs:
             phi.outputs.extend(k for k, v in cols.items() if np.asarray(v).dtype.kind == "f")
+        phi.lost = np.asarray(cols.get(LOST, np.zeros(len(x), bool)), bool)
         return np.stack([cols[k] for k in phi.outputs], axis=1)
 
     phi.outputs = []
+    phi.lost = None         # the last call's runs that lost control
     return phi
 
 
@@ -607,10 +656,20 @@ def _level_rows(phi, var, correlations, name, sweep, pid, parts, gusts, rss_rows
     nominal, sigma = np.array([v.nominal for v in var]), np.array([v.sigma for v in var])
     half = np.array([v.half_width for v in var])
     value, d1, d2 = sensitivities(phi, nominal, sigma)
+    rss_lost = int(phi.lost.sum())
     mean, std, shares = rss(value, d1, d2, sigma, covariance(var, correlations) if correlations else None)
+    if rss_lost:                # a difference across a runaway measures the runaway: no RSS
+        mean, std, shares = np.full_like(mean, np.nan), np.full_like(std, np.nan), np.full_like(shares, np.nan)
     low, high = worst_case(phi, nominal, half, d1)
+    k = len(phi.outputs)
+    low_lost, high_lost = phi.lost[:k], phi.lost[k:]
+    low, high = np.where(low_lost, np.nan, low), np.where(high_lost, np.nan, high)
     where = (ds.field("sweep") == sweep) & ((ds.field("profile_id") == pid) if pid else True)
     dataset = samples_dataset(parts)
+    mc_lost = 0
+    if pid and LOST in dataset.schema.names:         # the Monte Carlo side over the controlled flights too
+        mc_lost = dataset.count_rows(filter=where & (ds.field(LOST) == True))  # noqa: E712 (an expression)
+        where = where & (ds.field(LOST) == False)  # noqa: E712
     x = _float_columns(dataset.to_table(columns=[f"input.{name}.{v.name}" for v in var], filter=where))
     per_group = max(1, int(memory_mb * 2**20 // (8 * max(len(x), 1))))
     for g in range(0, len(phi.outputs), per_group):
@@ -619,8 +678,11 @@ def _level_rows(phi, var, correlations, name, sweep, pid, parts, gusts, rss_rows
             y = group[:, j - g]
             n, mc_mean, mc_std, mc_min, mc_max = moments(y)
             rss_rows.append({"sweep": sweep, "output": out, "profile_id": pid, "nominal": value[j],
-                             "rss_mean": mean[j], "rss_std": std[j], "worst_low": low[j], "worst_high": high[j],
+                             "rss_mean": mean[j], "rss_std": std[j], "rss_lost_control": rss_lost,
+                             "worst_low": low[j], "worst_high": high[j], "worst_low_lost_control": bool(low_lost[j]),
+                             "worst_high_lost_control": bool(high_lost[j]),
                              "mc_n": n, "mc_mean": mc_mean, "mc_std": mc_std, "mc_min": mc_min, "mc_max": mc_max,
+                             "mc_lost_control": mc_lost,
                              "mc_gusts": gusts, "rss_over_mc": std[j] / mc_std if mc_std else np.nan})
             mc_shares, r2 = regression_shares(x, y)
             share_rows += [{"sweep": sweep, "output": out, "profile_id": pid, "parameter": v.name,

@@ -43,7 +43,7 @@ from dispersion.units import UnitSystem
 
 #: units of the loads columns (per-plane and per-station columns take their base column's)
 LOADS_UNITS = {"max_q_alpha": "Pa*rad", "max_q_alpha_time": "s", "max_q_alpha_altitude": "m", "max_alpha": "rad",
-               "max_engine_deflection": "rad", "drift": "m", "divergence_time": "s", "bending_moment_ratio_time": "s"}
+               "max_engine_deflection": "rad", "drift": "m", "loss_of_control_time": "s", "engine_stop_time": "s", "bending_moment_ratio_time": "s"}
 
 
 class ChunkTimeout(DispersionError):
@@ -241,8 +241,9 @@ def flythrough_columns(scenario, params, winds):
            "max_engine_deflection": r.max_engine_deflection,
            **planes("max_engine_deflection", r.max_engine_deflection_plane),
            "max_bending_moment_ratio": r.max_bending_moment_ratio, **planes("drift", r.drift),
-           "engine_limited": r.engine_limited, "integrator_limited": r.integrator_limited,
-           "divergent": r.divergent, "divergence_time": r.divergence_time}
+           "engine_limited": r.engine_limited, **planes("engine_stop_time", r.engine_stop_time),
+           "integrator_limited": r.integrator_limited,
+           "loss_of_control": r.loss_of_control, "loss_of_control_time": r.loss_of_control_time}
     for j, s in enumerate(r.stations):
         out[f"bending_moment_ratio.{s}"] = r.bending_moment_ratio[:, j]
         out[f"bending_moment_ratio_time.{s}"] = r.bending_moment_ratio_time[:, j]

@@ -160,8 +160,8 @@ def summary(result, scenario, condition, profile_id, i=0):
         "drift": plane(result.drift / length),
         "engine_limited": bool(result.engine_limited[i]),
         "integrator_limited": bool(result.integrator_limited[i]),
-        "divergent": bool(result.divergent[i]),
-        "divergence_time": None if not result.divergent[i] else float(result.divergence_time[i]),
+        "loss_of_control": bool(result.loss_of_control[i]),
+        "loss_of_control_time": None if not result.loss_of_control[i] else float(result.loss_of_control_time[i]),
         "criteria": {k: bool(v[i]) for k, v in result.passed.items()},
         "passed": bool(result.all_passed[i]),
         "step": result.step, "segments": result.segments,
@@ -174,7 +174,7 @@ def summary(result, scenario, condition, profile_id, i=0):
         "max_alpha": "deg", "max_alpha_plane": "deg", "max_engine_deflection": "deg",
         "max_engine_deflection_plane": "deg", "engine_deflection_limit": "deg",
         "max_bending_moment_ratio": "-", "bending_moment_ratio": "-", "bending_moment_ratio_time": "s",
-        "divergence_time": "s", "step": "s", "start_time": "s", "end_time": "s",
+        "loss_of_control_time": "s", "step": "s", "start_time": "s", "end_time": "s",
     }
     return doc
 
@@ -204,6 +204,6 @@ def print_summary(doc):
                   f"t = {doc['max_q_alpha_time']:.1f} s")
     for name, r in doc["bending_moment_ratio"].items():
         console.print(f"bending moment / allowable at {name}: {r:.3f} (t = {doc['bending_moment_ratio_time'][name]:.1f} s)")
-    flags = [k for k in ("engine_limited", "integrator_limited", "divergent") if doc[k]]
+    flags = [k for k in ("engine_limited", "integrator_limited", "loss_of_control") if doc[k]]
     crit = ", ".join(f"{k} {'ok' if v else 'FAIL'}" for k, v in doc["criteria"].items())
     console.print(f"criteria: {crit}" + (f"; flags: {', '.join(flags)}" if flags else ""))

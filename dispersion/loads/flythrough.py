@@ -17,14 +17,16 @@ nonlinearities:
   limit takes that step with the limit as a constant engine input, exactly
   (:class:`_LimitedSteps`); the engine also stops at the limit (an ideal
   actuator's deflection, the command itself, :mod:`~dispersion.loads.system`,
-  included);
+  included); the time each plane spends so is ``engine_stop_time``, and a plane
+  that spent any records the limit as its peak deflection (section 3.2.1);
 * integrator limit: at its limit and pushed outward the integrator holds
   still, again an exact step; it moves back the step its input changes sign
   (section 3.2.2, no memory);
 * a filter switch carries the filter state so the command stays continuous;
-* a sample whose own angle (psi - v/V, both planes combined: the angle of
-  attack less the wind's) passes ``divergence_alpha`` (or goes non-finite)
-  is ended and flagged, its peaks and flags kept as they were.
+* loss of control: a sample whose own angle (psi - v/V, both planes combined:
+  the angle of attack less the wind's) passes ``divergence_alpha`` (or goes
+  non-finite) is ended and flagged ``loss_of_control`` with its time, its
+  peaks and flags kept as they were; it fails the ``control`` criterion.
 
 The wind angle of attack is ``alpha_w = w_n(h(t)) / V(t)`` (eq 1), with
 ``w_n`` the wind component normal to the flight path: the cross-track wind
@@ -47,6 +49,7 @@ from dispersion.loads.system import flythrough_system
 from dispersion.loads.trajectory import (
     apply_dispersion, flight_path, interpolate_rows, nominal_parameters, start_time, stated_moments,
 )
+from dispersion.scenario.ascent import STOP_TOLERANCE
 from dispersion.vehicle.assembly import filter_realization
 from dispersion.winds.gusts import in_plane_components
 
@@ -182,8 +185,8 @@ def add_gusts(winds, base_m, amplitude_ms, half_wavelength_m, yaw_plane, sign=1.
 class FlyResult:
     """Per-sample loads of a fly-through (SI, radians; planes ordered pitch, yaw).
 
-    Peaks are over the whole flight, or up to the divergence of a divergent
-    sample. ``passed`` holds one boolean array per criterion; a criterion
+    Peaks are over the whole flight, or up to the loss of control of a sample
+    that loses it. ``passed`` holds one boolean array per criterion; a criterion
     without a limit in the scenario is absent.
     """
 
@@ -196,12 +199,13 @@ class FlyResult:
     max_engine_deflection: np.ndarray
     max_engine_deflection_plane: np.ndarray
     engine_limited: np.ndarray
+    engine_stop_time: np.ndarray             # (N, 2) time with the command beyond the stop [s]
     integrator_limited: np.ndarray
     bending_moment_ratio: np.ndarray         # (N, S)
     bending_moment_ratio_time: np.ndarray    # (N, S)
     drift: np.ndarray                        # (N, 2) lateral displacement at the end (or at divergence)
-    divergent: np.ndarray
-    divergence_time: np.ndarray
+    loss_of_control: np.ndarray
+    loss_of_control_time: np.ndarray
     passed: dict
     stations: tuple
     engine_limit: float
@@ -338,7 +342,7 @@ def fly_through(ascent, condition, winds, factors=None, step=None, segment=None,
                         ascent.engine_limit, ascent.divergence_alpha, stations, st.inertial, b == K,
                         limited.slot, limited.pool, peaks.need, peaks.resume, peaks.fpk, peaks.qa_k,
                         peaks.bm, peaks.bm_k, peaks.flags, peaks.divergence_time, peaks.drift_at_divergence,
-                        peaks.hist_slot, peaks.hist)
+                        peaks.stop_time, peaks.hist_slot, peaks.hist)
             samples = np.flatnonzero(peaks.need >= 0)
             limited.add(samples, peaks.need[samples])
         spare.append(M_a)
@@ -588,6 +592,7 @@ class _Peaks:
         self.flags = np.zeros((N, 3), bool)                  # engine limited, integrator limited, divergent
         self.divergence_time = np.full(N, np.nan)
         self.drift_at_divergence = np.zeros((N, 2))
+        self.stop_time = np.zeros((N, 2))
         self.need = np.full(N, -1, np.int64)
         self.resume = np.zeros(N, np.int64)
         self.hist_index = np.asarray(histories, np.int64).reshape(-1)
@@ -600,10 +605,13 @@ class _Peaks:
         qa, k = np.sqrt(self.fpk[:, QA]), self.qa_k          # the kernel's combined peaks are squares
         bm = np.sqrt(self.bm)
         engine_limited, integrator_limited, divergent = self.flags.T
-        xi_plane = self.fpk[:, [XI_PITCH, XI_YAW]]
+        # a plane whose command went past the stop has reached it, though the lagged engine only
+        # approaches it (its peak an ulp to 1e-8 short): it records the limit
+        xi_plane = np.where(self.stop_time > 0, ascent.engine_limit, self.fpk[:, [XI_PITCH, XI_YAW]])
+        xi = np.maximum(np.sqrt(self.fpk[:, XI]), xi_plane.max(axis=1))
         drift = x[:, :, sysm.index["y"]] if "y" in sysm.index else np.zeros((qa.shape[0], 2))
-        passed = {"stable": ~divergent,
-                  "engine_deflection": ~engine_limited & (xi_plane.max(axis=1) < ascent.engine_limit)}
+        passed = {"control": ~divergent,
+                  "engine_deflection": ~engine_limited & (xi_plane.max(axis=1) < ascent.engine_limit * (1 - STOP_TOLERANCE))}
         if ascent.q_alpha_limit is not None:
             passed["q_alpha"] = qa <= ascent.q_alpha_limit
         if bm.shape[1]:
@@ -612,11 +620,12 @@ class _Peaks:
             max_q_alpha=qa, max_q_alpha_time=times[k], max_q_alpha_altitude=path["altitude"][k],
             max_q_alpha_plane=self.fpk[:, [QA_PITCH, QA_YAW]], max_alpha=np.sqrt(self.fpk[:, ALPHA]),
             max_alpha_plane=self.fpk[:, [ALPHA_PITCH, ALPHA_YAW]],
-            max_engine_deflection=np.sqrt(self.fpk[:, XI]), max_engine_deflection_plane=xi_plane,
-            engine_limited=engine_limited.copy(), integrator_limited=integrator_limited.copy(),
+            max_engine_deflection=xi, max_engine_deflection_plane=xi_plane,
+            engine_limited=engine_limited.copy(), engine_stop_time=self.stop_time.copy(),
+            integrator_limited=integrator_limited.copy(),
             bending_moment_ratio=bm, bending_moment_ratio_time=times[self.bm_k],
             drift=np.where(divergent[:, None], self.drift_at_divergence, drift),
-            divergent=divergent.copy(), divergence_time=self.divergence_time,
+            loss_of_control=divergent.copy(), loss_of_control_time=self.divergence_time,
             passed=passed, stations=tuple(s.name for s in ascent.stations), engine_limit=ascent.engine_limit,
             q_alpha_limit=ascent.q_alpha_limit, step=h, segments=segments,
             start_time=float(times[0]), end_time=float(times[-1]),

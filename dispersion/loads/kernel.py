@@ -146,7 +146,7 @@ def _keep_history(hist, h, k, alpha0, alpha1, xi0, xi1, qa, y, n, x, ipsi, iz, w
 @numba.njit(cache=True)
 def fly_segment(samples, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, times, index, zmax, lim, alive,
                 st, inertial, last, slot, pool, need, resume, fpk, qa_k, bm, bm_k, flags, div_time, drift_div,
-                hist_slot, hist):
+                stop_time, hist_slot, hist):
     """Fly ``samples`` from their ``resume`` step through the segment's ``theta.size`` steps.
 
     Parameters
@@ -197,6 +197,9 @@ def fly_segment(samples, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, time
         Running peaks (N, 9), (N,), (N, S), (N, S): the combined ones (``QA``, ``ALPHA``, ``XI``)
         and the bending-moment ratios ``bm`` as squares; flags (N, 3): engine limited, integrator
         limited, divergent; divergence time (N,) and drift at divergence (N, 2).
+    stop_time
+        (N, 2): time [s] each plane's engine has spent with its command beyond the limit, the
+        engine input held at the stop.
     hist_slot, hist
         Row of sample i in the kept histories (H, K + 1, 15 + S), -1 if not kept.
     """
@@ -350,6 +353,7 @@ def fly_segment(samples, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, time
                         y[p, o] += (Lt[sl, c, o] + th * dLt[sl, c, o]) * xc
                 if over:
                     flags[i, 0] = True
+                    stop_time[i, p] += times[k0 + j + 1] - times[k0 + j]
             if stop:
                 break
             for p in range(2):

@@ -16,6 +16,10 @@ from dispersion.scenario.schema import ASCENT, ASCENT_COLUMNS, MOMENTS, REQUIRED
 
 DEG = math.pi / 180.0
 
+#: a response within this fraction of a hard limit (the engine's stop) has reached it: an engine
+#: that rides its stop approaches it from below and records a deflection an ulp short of it
+STOP_TOLERANCE = 1e-9
+
 
 @dataclass(frozen=True)
 class Station:

@@ -194,7 +194,7 @@ ASCENT = {
     "integrator_limit_deg": Field("-", "limit of the integrator output, in degrees of engine command (section 3.2.2)", None, "positive"),
     "q_alpha_limit_deg": Field("pressure", "allowable q alpha, in pressure x degrees (e.g. psf-deg)", None, "positive"),
     "min_velocity": Field("velocity", "the fly-through starts when V reaches this: on the pad w/V is no angle of attack", None, "positive"),
-    "divergence_alpha_deg": Field("-", "a sample whose |alpha| exceeds this is ended and flagged divergent [deg]", 30.0, "positive"),
+    "divergence_alpha_deg": Field("-", "loss of control: a sample whose own |alpha| (the wind's left out) exceeds this is ended there and flagged [deg]", 30.0, "positive"),
     "step": Field("time", "integration step; by default from the fastest oscillatory closed-loop mode", None, "positive"),
     "segment": Field("time", "longest interval over which the step matrices are interpolated linearly (cut at every row and switch)", 2.5, "positive"),
 }

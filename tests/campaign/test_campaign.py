@@ -344,9 +344,11 @@ def test_an_exhaustive_draw_gives_every_sample_its_own_vehicle(tmp_path, common)
     assert t.vehicle.nunique() == t["input.maxq.autopilot.K_A"].nunique() == (1 if common else 192)
     one = t.drop_duplicates("vehicle")
     assert s.loc[gm, "vehicles"] == s.loc[gm, "n"] + s.loc[gm, "n_missing"] == len(one)
-    assert s.loc[gm, "profiles"] == 0 and s.loc[qa, "profiles"] == 192 and s.loc[qa, "n"] == 192
+    flown = t[~t["loads.loss_of_control"]]              # loads over the controlled flights
+    assert s.loc[gm, "profiles"] == 0 and s.loc[qa, "profiles"] == flown.profile_id.nunique() == len(flown)
+    assert s.loc[qa, "n"] == len(flown) and s.loc[qa, "lost_control"] == 192 - len(flown)
     assert s.loc[gm, "mean"] == pytest.approx(one[gm].mean(), rel=1e-12)
-    assert s.loc[qa, "mean"] == pytest.approx(t[qa].mean(), rel=1e-12)
+    assert s.loc[qa, "mean"] == pytest.approx(flown[qa].mean(), rel=1e-12)
     if common:
         assert np.isnan(s.loc[gm, "std"]) and np.isnan(s.loc[gm, "p99.865"]) and "undefined" in s.loc[gm, "note"]
         assert not s.loc[gm, "sufficient"]

@@ -86,7 +86,7 @@ def test_nominal_ascent_through_measured_soundings(atlas, name, q_alpha):
     (tests/loads/independent_flythrough.py; psf-deg)."""
     a, c = atlas.ascent, atlas.condition(atlas.ascent.condition)
     r = fly_through(a, c, sounding(name, a.azimuth_deg))
-    assert r.all_passed[0] and not r.divergent[0]
+    assert r.all_passed[0] and not r.loss_of_control[0]
     assert 5e3 < r.max_q_alpha_altitude[0] < 20e3
     assert r.max_q_alpha[0] / (47.880259 * np.pi / 180) == pytest.approx(q_alpha, rel=5e-3)
 
@@ -98,7 +98,7 @@ def test_bending_mode_can_be_flown(atlas):
     winds = sounding("94866.2010030600.txt", a.azimuth_deg)
     rigid = fly_through(a, atlas.condition(a.condition), winds)
     bent = fly_through(a, atlas.condition("maxq_bending"), winds)
-    assert not bent.divergent[0] and bent.step < rigid.step            # the step follows the faster mode
+    assert not bent.loss_of_control[0] and bent.step < rigid.step            # the step follows the faster mode
     assert bent.max_q_alpha[0] == pytest.approx(rigid.max_q_alpha[0], rel=0.1)
 
 

@@ -41,14 +41,14 @@ def test_rate_gain_below_routh_limit_is_flagged_divergent(constant_scenario, ste
     stations = "[[ascent.station]]\nname = \"s\"\nallowable = 1.0e7\nA = 2000.0\nB = 1.0e6\n"
     sc = constant_scenario(infinite="true", K_R=K_R, K_I=0.0, stations=stations)
     r = fly_through(sc.ascent, sc.condition(), step_wind(3000.0, n=2, cross=5.0))
-    assert np.all(r.divergent == divergent)
-    assert np.all(r.passed["stable"] != divergent)
+    assert np.all(r.loss_of_control == divergent)
+    assert np.all(r.passed["control"] != divergent)
     for name in ("max_q_alpha", "max_alpha", "max_engine_deflection", "drift", "max_q_alpha_altitude"):
         assert np.all(np.isfinite(getattr(r, name))), name
-    assert np.isfinite(r.divergence_time).all() == divergent
+    assert np.isfinite(r.loss_of_control_time).all() == divergent
     if divergent:                                   # peaks are those up to the divergence
-        assert np.all(r.max_q_alpha_time <= r.divergence_time)
-        assert np.all(r.bending_moment_ratio_time <= r.divergence_time[:, None])
+        assert np.all(r.max_q_alpha_time <= r.loss_of_control_time)
+        assert np.all(r.bending_moment_ratio_time <= r.loss_of_control_time[:, None])
 
 
 def test_integrator_limit_releases_when_its_input_changes_sign(constant_scenario):
@@ -89,7 +89,7 @@ def test_engine_deflection_limit_holds(constant_scenario, step_wind):
     assert r.engine_limited[0] and not r.passed["engine_deflection"][0]
     assert r.max_engine_deflection_plane[0, 0] <= 3.8 * DEG * (1 + 1e-12)
     assert np.abs(r.histories["command"][:, 0, 0]).max() > 3.8 * DEG
-    assert not r.divergent[0]
+    assert not r.loss_of_control[0]
     trim = -(298000.0 * 36.3) / (362000.0 * 34.1) * r.histories["wind_angle_of_attack"][-1, 0, 0]
     assert r.histories["engine_deflection"][-1, 0, 0] == pytest.approx(trim, rel=1e-3)
     fine = fly_through(sc.ascent, sc.condition(), step_wind(3000.0, along=20.0), step=r.step / 8)
@@ -101,7 +101,7 @@ def test_loss_of_control_does_not_depend_on_the_step(constant_scenario, step_win
     """With 3.5 deg the same gust leaves the unstable vehicle without enough authority to come
     back: it diverges at the same time (to a step) whatever the step."""
     sc = constant_scenario(limit=3.5, infinite="true")
-    t = [fly_through(sc.ascent, sc.condition(), step_wind(3000.0, along=20.0), step=h).divergence_time[0]
+    t = [fly_through(sc.ascent, sc.condition(), step_wind(3000.0, along=20.0), step=h).loss_of_control_time[0]
          for h in (0.025, 0.003125)]
     assert np.isfinite(t).all() and abs(t[0] - t[1]) <= 0.025 + 1e-9
 
@@ -111,7 +111,7 @@ def test_too_little_control_authority_loses_the_vehicle(constant_scenario, step_
     engine cannot hold the unstable vehicle (section 4.2.1.2): it diverges, reported as such."""
     sc = constant_scenario(limit=2.0, infinite="true")
     r = fly_through(sc.ascent, sc.condition(), step_wind(3000.0, along=40.0))
-    assert r.engine_limited[0] and r.divergent[0] and not r.all_passed[0]
+    assert r.engine_limited[0] and r.loss_of_control[0] and not r.all_passed[0]
     assert np.isfinite(r.max_alpha[0]) and 10 * DEG < r.max_alpha[0] < 40 * DEG   # before its own angle passed 30 deg
 
 
@@ -173,7 +173,26 @@ def test_a_divergent_sample_keeps_its_flags_and_peaks_from_before(constant_scena
     cross = np.zeros((2, z.size))
     cross[1] = np.where((z > 3000) & (z < 6000), 60.0, 0.0)
     r = fly_through(sc.ascent, sc.condition(), Winds(z, along, cross))
-    assert list(r.divergent) == [False, True]
+    assert list(r.loss_of_control) == [False, True]
     assert r.engine_limited[0] and not r.passed["engine_deflection"][0]
-    assert r.max_q_alpha_time[1] <= r.divergence_time[1] < 30e3 / (1709 * 0.3048)
+    assert r.max_q_alpha_time[1] <= r.loss_of_control_time[1] < 30e3 / (1709 * 0.3048)
     assert r.max_engine_deflection_plane[1, 0] == 0.0                 # the pitch shear came after
+
+
+@pytest.mark.parametrize("speed, lost", [(21.0, False), (26.0, True)])
+def test_time_at_the_engine_stop(constant_scenario, step_wind, speed, lost):
+    """Issue 21 point 3, a 4 deg engine and a step wind just past its trim authority: the time the
+    pitch command spends beyond the stop is the sum of the steps with |command| > limit in the
+    kept history (a second path through the kernel), is the same to within two steps at an
+    eighth of the step, and the plane records the limit as its peak (the lagged engine only
+    approaches its stop: 4e-9 short of it after 0.8 s at 21 m/s); the yaw plane never reaches it."""
+    sc = constant_scenario(limit=4.0, infinite="true")
+    r = fly_through(sc.ascent, sc.condition(), step_wind(3000.0, along=speed), histories=[0])
+    fine = fly_through(sc.ascent, sc.condition(), step_wind(3000.0, along=speed), step=r.step / 8)
+    h = r.histories
+    over = np.abs(h["command"][:-1, 0, 0]) > 4.0 * DEG
+    assert r.engine_stop_time[0, 0] == pytest.approx(np.sum(np.diff(h["time"])[over]), abs=1e-9)
+    assert r.engine_stop_time[0, 0] > 0.5 and r.engine_stop_time[0, 1] == 0.0
+    assert abs(r.engine_stop_time[0, 0] - fine.engine_stop_time[0, 0]) <= 2 * r.step
+    assert r.max_engine_deflection_plane[0, 0] == 4.0 * DEG and r.max_engine_deflection[0] >= 4.0 * DEG
+    assert r.engine_limited[0] and r.loss_of_control[0] == lost and not r.passed["engine_deflection"][0]

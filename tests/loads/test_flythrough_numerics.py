@@ -98,7 +98,7 @@ def test_ideal_actuator_at_the_engine_limit_matches_solve_ivp(constant_scenario)
     r = fly_through(sc.ascent, sc.condition(), step_input(10.0, 6000.0), step=0.001, histories=[0])
     h = r.histories
     aw = h["wind_angle_of_attack"][:, 0, 1]
-    assert r.engine_limited[0] and not r.divergent[0]
+    assert r.engine_limited[0] and not r.loss_of_control[0]
     assert r.max_engine_deflection[0] == limit
     mu_a, mu_c = 298000.0 * 36.3 / 3164000.0, 362000.0 * 34.1 / 3164000.0
     deflection = lambda psi, rate: np.clip(-1.75 * (psi + 0.31 * rate), -limit, limit)
@@ -256,12 +256,12 @@ def test_batch_equals_single_runs_at_the_limits(constant_scenario):
     gain = np.array([0.5, 1.0, 1.6, 2.5])[:, None]
     winds = Winds(z, gain * np.clip((z - 3000) / 2000, 0, 1) * 20.0, gain * np.sin(z / 2500.0) * 8.0)
     batch = fly_through(a, c, winds)
-    assert batch.engine_limited.any() and batch.integrator_limited.any() and batch.divergent.any()
-    assert not batch.divergent.all()
+    assert batch.engine_limited.any() and batch.integrator_limited.any() and batch.loss_of_control.any()
+    assert not batch.loss_of_control.all()
     for i in range(4):
         one = fly_through(a, c, Winds(z, winds.along[i:i + 1], winds.cross[i:i + 1]))
         for name in ("max_q_alpha", "max_engine_deflection_plane", "engine_limited", "integrator_limited",
-                     "divergent", "divergence_time", "drift"):
+                     "loss_of_control", "loss_of_control_time", "drift"):
             assert_array_equal(getattr(batch, name)[i], getattr(one, name)[0], err_msg=f"{name} sample {i}")
 
 
@@ -283,7 +283,7 @@ def test_a_sample_handed_over_leaves_the_rest_of_its_block_alone(constant_scenar
     for i in range(n):
         one = fly_through(a, c, winds.take([i]))
         for name in ("max_q_alpha", "max_q_alpha_time", "max_alpha_plane", "max_engine_deflection_plane",
-                     "bending_moment_ratio", "drift", "divergent"):
+                     "bending_moment_ratio", "drift", "loss_of_control"):
             assert_array_equal(getattr(batch, name)[i], getattr(one, name)[0], err_msg=f"{name} sample {i}")
 
 
@@ -303,7 +303,7 @@ def test_integer_winds_and_gusts_fly_as_their_floats(constant_scenario):
     assert as_ints.along.dtype.kind == "i" and as_ints.gusts.base_m.dtype.kind == "i"
     ints, floats = fly_through(a, c, as_ints), fly_through(a, c, as_floats)
     assert floats.engine_limited.any() and np.ptp(floats.max_q_alpha) > 0
-    for name in ("max_q_alpha", "max_alpha_plane", "max_engine_deflection_plane", "drift", "divergent"):
+    for name in ("max_q_alpha", "max_alpha_plane", "max_engine_deflection_plane", "drift", "loss_of_control"):
         assert_array_equal(getattr(ints, name), getattr(floats, name), err_msg=name)
 
 
@@ -356,11 +356,11 @@ def test_lanes_fly_as_the_one_sample_loop_bit_for_bit(constant_scenario):
         if scenario is servo:
             stopped = side_by_side.max_engine_deflection_plane.max(axis=1) >= 3.8 * DEG * (1 - 1e-9)
             assert (stopped & ~side_by_side.engine_limited).any()
-        assert side_by_side.divergent.any() and not side_by_side.divergent.all()
+        assert side_by_side.loss_of_control.any() and not side_by_side.loss_of_control.all()
         for name in ("max_q_alpha", "max_q_alpha_time", "max_q_alpha_plane", "max_alpha", "max_alpha_plane",
                      "max_engine_deflection", "max_engine_deflection_plane", "engine_limited",
-                     "integrator_limited", "bending_moment_ratio", "bending_moment_ratio_time", "divergent",
-                     "divergence_time", "drift"):
+                     "integrator_limited", "bending_moment_ratio", "bending_moment_ratio_time", "loss_of_control",
+                     "loss_of_control_time", "drift"):
             assert_array_equal(getattr(side_by_side, name), getattr(alone, name), err_msg=name)
 
 

@@ -1,0 +1,115 @@
+"""Loss of control as its own outcome (issue 21 point 2), on the main job's vehicle and winds.
+
+600 samples of ``scenarios/atlas_centaur_ascent.toml`` (seed 7) through the embedded winds, of
+which a few percent lose control in the winter and spring jet streams. Every figure below is
+re-derived from the samples with pandas, numpy and scipy.stats.
+"""
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow.dataset as ds
+import pytest
+from scipy import stats
+
+from dispersion.aggregate import availability, ellipses, levels, summary
+from dispersion.campaign import run_campaign
+
+ROOT = Path(__file__).resolve().parents[2]
+EMBEDDED = ROOT / "wind_profiles" / "embedded"
+LOST = "loads.loss_of_control"
+
+
+@pytest.fixture(scope="module")
+def campaign(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("loc")
+    text = (ROOT / "scenarios" / "atlas_centaur_ascent.toml").read_text()
+    scenario = tmp / "atlas.toml"
+    scenario.write_text(text.replace('store = "../wind_profiles/embedded"', f'store = "{EMBEDDED}"')
+                        .replace('conditions = ["maxq", "maxq_bending"]', 'conditions = ["maxq"]'))
+    res = run_campaign(scenario, samples=600, seed=7, results=tmp / "results", workers=1, progress=False)
+    assert res.status == "complete"
+    t = ds.dataset(str(res.results_path / "samples")).to_table().to_pandas()
+    assert 0 < t[LOST].sum() < len(t)                     # the test needs both outcomes
+    return res.results_path, t
+
+
+def test_loss_of_control_has_its_own_row(campaign):
+    """Its probability with the 95 % Wilson interval of scipy.stats.binomtest."""
+    path, t = campaign
+    row = summary(path).set_index("output").loc[LOST]
+    k, n = int(t[LOST].sum()), len(t)
+    ci = stats.binomtest(k, n).proportion_ci(0.95, method="wilson")
+    assert row.n_true == k and row.n == n and row.p_true == k / n
+    assert row.p_true_low == pytest.approx(ci.low, abs=1e-12) and row.p_true_high == pytest.approx(ci.high, abs=1e-12)
+    lost = t[LOST]
+    assert (t.loc[lost, "loads.loss_of_control_time"].notna()).all() and t.loc[~lost, "loads.loss_of_control_time"].isna().all()
+    assert not t.loc[lost, "passed"].any() and not t.loc[lost, "loads.passed.control"].any()
+
+
+@pytest.mark.parametrize("output", ["loads.max_q_alpha", "loads.max_engine_deflection_pitch", "loads.drift_yaw"])
+def test_loads_are_over_controlled_flights(campaign, output):
+    """Mean, std, percentiles (numpy's linear interpolation), max and p_fail over the flights that
+    kept control, with n and the samples left out stated; p99.865 no higher than the largest
+    controlled flight (with the runaways mixed in it was above every one of them)."""
+    path, t = campaign
+    s = summary(path).set_index("output").loc[output]
+    flown = t.loc[~t[LOST], output]
+    assert s.n == flown.notna().sum() and s.lost_control == t[LOST].sum()
+    assert s["mean"] == pytest.approx(flown.mean(), rel=1e-12) and s["std"] == pytest.approx(flown.std(), rel=1e-12)
+    assert s["p99.865"] == pytest.approx(np.percentile(flown, 99.865), rel=1e-12) and s["max"] == flown.max()
+    assert s["p99.865"] <= flown.max()
+    if np.isfinite(s.limit):
+        fails = (flown > s.limit) if s.limit_kind == "max" else (flown >= s.limit * (1 - 1e-9))
+        assert s.failures == fails.sum()
+
+
+def test_ellipses_are_over_controlled_flights(campaign):
+    """The q-alpha pitch/yaw ellipse: n controlled flights, their coverage re-derived."""
+    path, t = campaign
+    e = ellipses(path).set_index("x").loc["loads.max_q_alpha_pitch"]
+    flown = t.loc[~t[LOST], ["loads.max_q_alpha_pitch", "loads.max_q_alpha_yaw"]].to_numpy()
+    d = flown - flown.mean(axis=0)
+    m = np.einsum("ni,ij,nj->n", d, np.linalg.inv(np.cov(flown.T)), d)
+    assert e.n == len(flown) and e.lost_control == t[LOST].sum()
+    assert e.coverage == pytest.approx(np.mean(m <= stats.chi2.ppf(0.9973, 2)), abs=1e-12)
+
+
+def test_availability_counts_loss_of_control(campaign):
+    """Per station and month, the samples that lost control (pandas groupby) are NO-GO samples."""
+    path, t = campaign
+    a = availability(path)
+    a = a[a.month > 0].set_index(["station", "month"])
+    want = t.groupby(["profile_station", "profile_month"])[LOST].agg(["sum", "size"])
+    for (station, month), (k, n) in want.iterrows():
+        row = a.loc[(station, month)]
+        assert row.loss_of_control == k and row.p_loss_of_control == k / n
+
+
+def test_a_sensitivity_run_that_loses_control_is_not_an_rss(campaign):
+    """Through a profile where every sample lost control the nominal's runs lose it too: no RSS,
+    no worst case, said so; through one where none did the levels stand."""
+    path, t = campaign
+    by = t.groupby("profile_id")[LOST].agg(["mean", "size"])
+    worst, calm = by[by["mean"] == 1].index[0], by[(by["mean"] == 0) & (by["size"] >= 3)].index[0]
+    rss, _ = levels(path, profiles=[worst, calm])
+    q = rss[rss.output == "loads.max_q_alpha"].set_index("profile_id")
+    assert q.loc[worst, "rss_lost_control"] > 0 and np.isnan(q.loc[worst, "rss_std"])
+    assert q.loc[worst, "mc_n"] == 0 and q.loc[worst, "mc_lost_control"] == by.loc[worst, "size"]
+    assert q.loc[calm, "rss_lost_control"] == 0 and np.isfinite(q.loc[calm, "rss_std"])
+    assert q.loc[calm, "mc_lost_control"] == 0 and q.loc[calm, "mc_n"] == by.loc[calm, "size"]
+
+
+def test_an_engine_at_its_stop_fails_its_limit(campaign):
+    """Issue 21 point 3: a plane whose engine was held at its stop (``engine_stop_time`` > 0)
+    fails the deflection limit; ``engine_limited`` is the fraction of samples that hit a stop."""
+    path, t = campaign
+    s = summary(path).set_index("output")
+    flown = t[~t[LOST]]
+    for plane in ("pitch", "yaw"):
+        at_stop = flown[f"loads.engine_stop_time_{plane}"] > 0
+        row = s.loc[f"loads.max_engine_deflection_{plane}"]
+        assert row.failures == (at_stop | (flown[f"loads.max_engine_deflection_{plane}"] >= row.limit)).sum()
+        assert (flown.loc[at_stop, f"loads.max_engine_deflection_{plane}"] == row.limit).all()
+    hit = (t["loads.engine_stop_time_pitch"] > 0) | (t["loads.engine_stop_time_yaw"] > 0)
+    assert hit[~t[LOST]].sum() > 0 and (hit == t["loads.engine_limited"]).all() and s.loc["loads.engine_limited", "p_true"] == hit.mean()

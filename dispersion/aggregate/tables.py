@@ -627,9 +627,10 @@ def _outputs(columns, condition, var, point):
 def _stability_outputs(sc, name, p, nominal):
     from dispersion.campaign.chunk import stability_columns
     from dispersion.stability.analysis import stability_analysis
+    from dispersion.stability.zone import zone_of_exclusion
 
-    return stability_columns(name, stability_analysis(sc.condition(name).structure, p, nominal=nominal,
-                                                      zone_tolerance=sc.campaign.zone_tolerance))[0]
+    return stability_columns(name, stability_analysis(sc.condition(name).structure, p, zone=zone_of_exclusion(sc.criteria),
+                                                      nominal=nominal, zone_tolerance=sc.campaign.zone_tolerance))[0]
 
 
 def _flythrough_outputs(sc, p, winds):

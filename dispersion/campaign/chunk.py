@@ -38,6 +38,7 @@ from dispersion.sampling.distributions import nominal_parameters
 from dispersion.sampling.plan import draw_samples, vehicle_index
 from dispersion.scenario.load import parameter_dimension
 from dispersion.stability.analysis import stability_analysis
+from dispersion.stability.zone import zone_of_exclusion
 from dispersion.units import UnitSystem
 
 
@@ -127,7 +128,7 @@ def samples_table(job, d):
     for name in sc.campaign.conditions:
         nominal = nominal_parameters(sc.condition(name), plan.conditions[name], plan.sweeps[d.sweep])
         out, u = stability_columns(name, stability_analysis(sc.condition(name).structure, d.params[name],
-                                                            nominal=nominal,
+                                                            zone=zone_of_exclusion(sc.criteria), nominal=nominal,
                                                             zone_tolerance=sc.campaign.zone_tolerance))
         cols.update(out)
         units.update(u)

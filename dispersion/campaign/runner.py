@@ -358,7 +358,7 @@ def _limits(sc, camp):
     """The campaign's criteria as column -> {kind: v}, SI, kind as in
     :data:`~dispersion.aggregate.tables.FAILS`; the engine fails at its stop, as the fly-through's
     ``engine_deflection`` flag has it."""
-    out = {f"{c}.complex_gain_margin": {"min": 1.0} for c in camp.conditions}
+    out = {k: v for c in camp.conditions for k, v in sc.criteria.limits(c).items()}
     if camp.flythrough:
         a = sc.ascent
         out.update({"loads.max_engine_deflection_pitch": {"below": a.engine_limit},

@@ -56,7 +56,9 @@ def print_report(doc):
         console.print(f"phase margin {_fmt(m['phase_margin_deg'], '.2f')} deg at {_fmt(m['phase_margin_omega'])} rad/s   "
                       f"Nyquist: P = {n['open_loop_rhp_poles']}, N = {n['encirclements']}, "
                       f"Z = {n['closed_loop_rhp_roots']} ({'consistent' if n['consistent'] else 'INCONSISTENT'})")
-        console.print(f"complex gain margin vs {g['zone']}: distance {_fmt(g['distance'])} at {_fmt(g['omega'])} rad/s")
+        verdict = "passes" if g["distance"] is not None and g["distance"] >= g["min"] else "FAILS"
+        console.print(f"complex gain margin vs {g['zone']}: distance {_fmt(g['distance'])} at {_fmt(g['omega'])} rad/s "
+                      f"({verdict} its minimum {_fmt(g['min'])})")
         vt = c["vehicle_transfer"]
         fmtz = lambda zs: ", ".join(f"{a:.4g}{b:+.4g}j" if b else f"{a:.4g}" for a, b in zs) or "none"
         console.print(f"psi/xi: gain {vt['gain']:.5g}\n  poles {fmtz(vt['poles'])}\n  zeros {fmtz(vt['zeros'])}")

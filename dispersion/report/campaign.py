@@ -108,8 +108,11 @@ def plot_root_clouds(clouds, path, title):
 
 def zone_boundary(ellipse, n=361):
     """GH on the boundary of a zone of exclusion about -1: the loop gains whose (gain, phase)
-    margins (eq 79's coordinates) lie on the ellipse ``a d^2 + b d phi + c phi^2 = 1``."""
+    margins (eq 79's coordinates) lie on the ellipse ``a d^2 + b d phi + c phi^2 = 1``, or
+    eq 80's ellipse in the GH plane (``"eq80"``)."""
     t = np.linspace(0, 2 * np.pi, n)
+    if isinstance(ellipse, str):
+        return -1.25 + 0.75 * np.cos(t) + 0.5815j * np.sin(t)
     m = np.array([[ellipse.a, ellipse.b / 2], [ellipse.b / 2, ellipse.c]])
     w, v = np.linalg.eigh(m)
     pts = v @ (np.stack([np.cos(t), np.sin(t)]) / np.sqrt(w)[:, None])
@@ -128,7 +131,7 @@ def plot_nyquist(nominal, samples, zone, path, title):
         ax.plot(gh.real, gh.imag, color="0.6", lw=0.5, alpha=0.6, label="dispersed samples" if k == 0 else None)
     ax.plot(nominal[1].real, nominal[1].imag, color="k", lw=1.5, label="nominal")
     b = zone_boundary(zone)
-    ax.fill(b.real, b.imag, color="C3", alpha=0.25, label="zone of exclusion (eq 79)")
+    ax.fill(b.real, b.imag, color="C3", alpha=0.25, label="zone of exclusion")
     ax.plot([-1], [0], "r+", ms=10)
     ax.set_xlim(-3.5, 1.5)
     ax.set_ylim(-2.5, 2.5)
@@ -236,7 +239,7 @@ def write_report(path, out=None, progress=None):
         The HTML page.
     """
     from dispersion.aggregate.tables import campaign_parts, campaign_scenario, campaign_tables, read_columns, root_points
-    from dispersion.stability.zone import Ellipse
+    from dispersion.stability.zone import zone_of_exclusion
 
     step = progress or (lambda name: None)
     path = Path(path)
@@ -315,7 +318,7 @@ def write_report(path, out=None, progress=None):
         first = first[first.sweep == 0].head(NYQUIST_CURVES)
         for name in definition["conditions"]:
             nominal, curves = nyquist_curves(sc, name, first, definition["sweeps"][0])
-            imgs.append(_img(plot_nyquist(nominal, curves, Ellipse.from_margins(), out / f"nyquist_{_safe(name)}.png",
+            imgs.append(_img(plot_nyquist(nominal, curves, zone_of_exclusion(sc.criteria), out / f"nyquist_{_safe(name)}.png",
                                           f"{name}: nominal GH(j omega), {len(curves)} dispersed samples")))
         sections.append(("Nyquist diagrams (Figure 17 style)", f"<div class=\"grid\">{''.join(imgs)}</div>"))
 

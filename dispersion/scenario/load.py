@@ -14,6 +14,7 @@ from pathlib import Path
 from dispersion.errors import ScenarioError
 from dispersion.scenario.ascent import parse_ascent
 from dispersion.scenario.campaign import parse_campaign
+from dispersion.scenario.criteria import parse_criteria
 from dispersion.scenario.schema import (
     CONDITION_KEYS, CORRELATION, FILTER, LOAD_RELIEF, MODE_SECTIONS, MOMENT_TOLERANCE, MOMENTS, REQUIRED,
     RIGID_BODY, SECTIONS, TOLERANCE, moment_from_arm,
@@ -107,6 +108,7 @@ class Scenario:
     raw: dict = field(repr=False, compare=False)
     ascent: object = None              # Ascent (dispersion.scenario.ascent) or None
     campaign: object = None            # Campaign (dispersion.scenario.campaign)
+    criteria: object = None            # Criteria (dispersion.scenario.criteria)
 
     def condition(self, name=None):
         """The named condition, or the first one when ``name`` is None."""
@@ -158,9 +160,10 @@ def read_scenario(path):
 def parse_scenario(doc, path="<scenario>", content_hash=""):
     """Validate an already-parsed TOML document (see :func:`read_scenario`)."""
     p = _Parser(str(path))
-    unknown = set(doc) - {"scenario", "condition", "tolerances", "correlation", "ascent", "campaign"}
+    unknown = set(doc) - {"scenario", "condition", "tolerances", "correlation", "ascent", "criteria", "campaign"}
     if unknown:
-        p.fail(sorted(unknown)[0], "unknown top-level key; expected scenario, condition, tolerances, correlation, ascent, campaign")
+        p.fail(sorted(unknown)[0], "unknown top-level key; expected scenario, condition, tolerances, correlation, ascent, "
+                                   "criteria, campaign")
     head = p.table(doc, "scenario", "scenario", required=True)
     p.only(head, "scenario", {"name", "description", "units", "source"})
     units = head.get("units")
@@ -196,7 +199,8 @@ def parse_scenario(doc, path="<scenario>", content_hash=""):
         ascent = parse_ascent(p, doc["ascent"], conditions, unit_system, parameter_dimension, parameter_check)
     campaign = parse_campaign(p, doc.get("campaign", {}), path, conditions, unit_system, ascent is not None)
     return Scenario(str(path), name, head.get("description", ""), unit_system, content_hash,
-                    conditions, tolerances, correlations, doc, ascent, campaign)
+                    conditions, tolerances, correlations, doc, ascent, campaign,
+                    parse_criteria(p, doc.get("criteria", {})))
 
 
 def _merge(base, over):

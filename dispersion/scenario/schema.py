@@ -219,6 +219,21 @@ STATION = {
 }
 
 # How a campaign samples and what it runs (monograph section 4.3.3.1.3); command-line flags override.
+CRITERIA = {
+    "complex_gain_margin": Field(None, "table: the zone of exclusion and the least distance from it", None, "table"),
+    "gain_margin_low_db": Field("dB", "least low-side gain margin (optional)", None, "finite"),
+    "gain_margin_high_db": Field("dB", "least high-side gain margin (optional)", None, "finite"),
+    "phase_margin_deg": Field("deg", "least phase margin (optional)", None, "finite"),
+}
+
+ZONE = {
+    "zone": Field(None, "eq79: an ellipse in (gain dB, phase deg) [eq 79]; eq80: the GH-plane ellipse [eq 80]", "eq79",
+                  "choice:eq79|eq80"),
+    "gain_margin_db": Field("dB", "eq 79's gain semi-axis", 6.0, "positive"),
+    "phase_margin_deg": Field("deg", "eq 79's phase semi-axis", 30.0, "positive"),
+    "min": Field(None, "least normalised distance from the zone (1: its edge)", 1.0, "positive"),
+}
+
 CAMPAIGN = {
     "samples": Field(None, "samples N per sweep point (an exhaustive wind draw sets N itself)", 1000, "int"),
     "seed": Field(None, "campaign seed: with the chunk index it fixes every draw", 0, "int"),

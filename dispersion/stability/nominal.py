@@ -17,6 +17,7 @@ from dispersion.stability.locus import (
     LIGHTLY_DAMPED, axis_crossings, d_decomposition, departure_angles, root_locus, stable_range,
 )
 from dispersion.stability.ultimate import OUTPUTS, ultimate_state_response
+from dispersion.stability.zone import describe_zone, zone_of_exclusion
 from dispersion.vehicle.assembly import open_loop
 from dispersion.vehicle.parameters import batch_parameters
 from dispersion.vehicle.transfer import vehicle_transfer
@@ -60,7 +61,8 @@ def analyze_condition(scenario, name):
     """
     cond = scenario.condition(name)
     p = batch_parameters(cond, 1)
-    res = stability_analysis(cond.structure, p, zone_tolerance=NOMINAL_ZONE_TOLERANCE)
+    res = stability_analysis(cond.structure, p, zone=zone_of_exclusion(scenario.criteria),
+                             zone_tolerance=NOMINAL_ZONE_TOLERANCE)
     roots = [{"mode": res.roots.names[k], "real": float(z.real), "imag": float(z.imag),
               "frequency": float(abs(z)), "damping": float(-z.real / abs(z)) if abs(z) > 0 else 1.0}
              for z, k in zip(res.roots.values[0], res.roots.labels[0])]
@@ -113,7 +115,8 @@ def analyze_condition(scenario, name):
             "closed_loop_rhp_roots": int(res.closed_loop_rhp_roots[0]),
             "consistent": bool(res.nyquist_consistent[0]),
         },
-        "complex_gain_margin": {"zone": "eq79 (+-6 dB, +-30 deg)",
+        "complex_gain_margin": {"zone": describe_zone(scenario.criteria),
+                                "min": scenario.criteria.complex_gain_margin_min,
                                 "distance": _num(res.complex_gain_margin[0]),
                                 "omega": _num(res.complex_gain_margin_omega[0]),
                                 "proven_to": NOMINAL_ZONE_TOLERANCE},

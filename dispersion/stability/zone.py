@@ -45,6 +45,20 @@ class Ellipse:
         return np.sqrt(q)
 
 
+def zone_of_exclusion(criteria):
+    """The zone a scenario's :class:`~dispersion.scenario.criteria.Criteria` state, as
+    :func:`~dispersion.stability.analysis.stability_analysis` takes it: eq 79's ellipse with the
+    stated semi-axes, or ``"eq80"``."""
+    return "eq80" if criteria.zone == "eq80" else Ellipse.from_margins(criteria.zone_gain_db, criteria.zone_phase_deg)
+
+
+def describe_zone(criteria):
+    """The zone in words, for tables and reports."""
+    if criteria.zone == "eq80":
+        return "eq80 (GH-plane ellipse)"
+    return f"eq79 (+-{criteria.zone_gain_db:g} dB, +-{criteria.zone_phase_deg:g} deg)"
+
+
 def margin_coordinates(gh):
     """(gain [dB], phase [deg]) that take GH to -1: 20 log10|1/GH|, arg(-1/GH)."""
     z = -1.0 / gh

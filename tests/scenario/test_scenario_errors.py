@@ -226,3 +226,21 @@ def test_bad_zone_tolerance_is_refused(value, message):
         parse_scenario(doc, "x.toml")
     assert info.value.key == "campaign.zone_tolerance"
     assert parse_scenario(dict(doc, campaign={"zone_tolerance": 1e-3}), "x.toml").campaign.zone_tolerance == 1e-3
+
+
+@pytest.mark.parametrize("criteria, key, message", [
+    ({"gain_margin": 6.0}, "criteria.gain_margin", "unknown key"),
+    ({"complex_gain_margin": {"zone": "eq81"}}, "criteria.complex_gain_margin.zone", "must be one of eq79, eq80"),
+    ({"complex_gain_margin": {"zone": "eq80", "gain_margin_db": 4.0}}, "criteria.complex_gain_margin.zone",
+     "fixed in the GH plane"),
+    ({"complex_gain_margin": {"min": -1.0}}, "criteria.complex_gain_margin.min", "must be > 0"),
+    ({"phase_margin_deg": "30"}, "criteria.phase_margin_deg", "must be a number"),
+])
+def test_bad_criteria_are_refused(criteria, key, message):
+    import tomllib
+    from dispersion.scenario import parse_scenario
+    doc = tomllib.loads(GOOD)
+    doc["criteria"] = criteria
+    with pytest.raises(ScenarioError, match=message) as info:
+        parse_scenario(doc, "x.toml")
+    assert info.value.key == key

@@ -1,0 +1,51 @@
+"""The ``[criteria]`` table of a scenario: the stability criteria a campaign judges a sample by.
+
+The loads criteria belong to the flight (``[ascent]``: the engine limit, the q-alpha limit, the
+stations' allowables); these are the linear-stability ones, judged at every analysed condition:
+
+* the complex gain margin (section 4.2.3.3.3): the distance to a zone of exclusion, at least
+  ``min``; the zone is eq 79's ellipse in (gain dB, phase deg) with semi-axes
+  ``gain_margin_db`` and ``phase_margin_deg`` (the monograph's "typical" +-6 dB, +-30 deg by
+  default), or eq 80's ellipse in the GH plane;
+* optional minima of the low- and high-side gain margins and of the phase margin.
+
+A criterion that the file does not state takes the default :mod:`dispersion.scenario.schema`
+documents; none is decided in the code that judges it.
+"""
+from dataclasses import dataclass
+
+from dispersion.scenario.schema import CRITERIA, ZONE
+
+#: the margins a minimum may be stated for, and the summary column each judges
+MARGINS = ("gain_margin_low_db", "gain_margin_high_db", "phase_margin_deg")
+
+
+@dataclass(frozen=True)
+class Criteria:
+    zone: str = "eq79"                 # eq79 | eq80
+    zone_gain_db: float = 6.0          # eq 79's semi-axes
+    zone_phase_deg: float = 30.0
+    complex_gain_margin_min: float = 1.0
+    margins: tuple = ()                # (column, minimum) pairs of MARGINS
+
+    def limits(self, condition):
+        """The stability limits of ``condition``: summary column -> ``{"min": value}``."""
+        out = {f"{condition}.complex_gain_margin": {"min": self.complex_gain_margin_min}}
+        out.update({f"{condition}.{name}": {"min": value} for name, value in self.margins})
+        return out
+
+
+def parse_criteria(p, raw):
+    """Validate ``[criteria]`` (``raw`` may be empty: every default) into :class:`Criteria`."""
+    raw = p.table({"criteria": raw}, "criteria", "criteria")
+    p.only(raw, "criteria", set(CRITERIA))
+    zone = p.table(raw, "complex_gain_margin", "criteria.complex_gain_margin")
+    p.only(zone, "criteria.complex_gain_margin", set(ZONE))
+    get = lambda key: zone.get(key, ZONE[key].default)
+    kind = p.flag(get("zone"), "criteria.complex_gain_margin.zone", ZONE["zone"].check)
+    if kind == "eq80" and ({"gain_margin_db", "phase_margin_deg"} & set(zone)):
+        p.fail("criteria.complex_gain_margin.zone", "eq 80's zone is fixed in the GH plane; gain_margin_db and "
+                                                    "phase_margin_deg shape eq 79's")
+    number = lambda key: p.number(get(key), f"criteria.complex_gain_margin.{key}", "positive")
+    margins = tuple((name, p.number(raw[name], f"criteria.{name}", "finite")) for name in MARGINS if name in raw)
+    return Criteria(kind, number("gain_margin_db"), number("phase_margin_deg"), number("min"), margins)

@@ -35,7 +35,8 @@ TABLES = ("summary", "rss", "contributors", "ellipses", "availability")
 FAILS = {"max": np.greater, "below": lambda x, limit: x >= limit * (1.0 - STOP_TOLERANCE), "min": np.less}
 
 #: columns that identify a sample rather than describe it
-IDENTITY = {"sample_id", "chunk", "sweep", "vehicle", "profile_id", "profile_station", "profile_month"}
+IDENTITY = {"sample_id", "chunk", "sweep", "vehicle", "profile_id", "profile_station", "profile_month",
+            "profile_time_utc"}
 
 #: the percentile claim whose sample size the summary reports: the 99.865 % point, 95 % confidence
 CLAIM = (0.99865, 0.95)

@@ -8,7 +8,8 @@ Columns (SI units and radians; the part's metadata has each column's unit):
 
 * ``sample_id`` (0..N-1 within a sweep point), ``chunk``, ``sweep``, ``vehicle`` (the sample's
   own id, or with common vehicles the index of the shared vehicle it flies), and the wind's
-  ``profile_id``, ``profile_station`` and ``profile_month``;
+  ``profile_id``, ``profile_station``, ``profile_month`` and ``profile_time_utc`` (the time of
+  the sounding: the launch it stands for);
 * ``input.<condition>.<variate>``: every drawn vehicle value at each
   condition, ``input.gust.*`` and ``input.sweep.<path>``;
 * ``<condition>.*``: stability at each analysed condition (stable and marginal, margins with
@@ -56,7 +57,8 @@ class CampaignJob:
     """Everything a chunk task needs; sent to each worker once.
 
     ``profiles`` are the wind window's ids in the plan's order and ``partitions`` their
-    ``(station, month)``, so that a chunk reads only the store files of its own profiles.
+    ``(station, month)``, so that a chunk reads only the store files of its own profiles;
+    ``launch_times`` their times (UTC, ns since 1970), the launch each profile stands for.
     ``cache``: the directory of the profile cache of an exhaustive wind draw (:func:`cached_table`).
     """
 
@@ -71,6 +73,7 @@ class CampaignJob:
     timeout_s: float
     provenance: dict
     cache: object = None
+    launch_times: tuple = ()
 
 
 def tune_allocator():
@@ -225,7 +228,9 @@ def loads_columns(job, d):
         g = d.gust
         winds = add_gusts(winds, g["altitude"], g["amplitude"], g["half_wavelength"], g["yaw"], g["sign"])
     cols, units = flythrough_columns(sc, d.params[sc.ascent.condition], winds)
-    return {"profile_id": profile_ids, "profile_station": station, "profile_month": month, **cols}, units
+    launch = pa.array(np.asarray(job.launch_times, np.int64)[d.profile_index], pa.timestamp("ns", tz="UTC"))
+    return {"profile_id": profile_ids, "profile_station": station, "profile_month": month,
+            "profile_time_utc": launch, **cols}, units
 
 
 def flythrough_columns(scenario, params, winds):

@@ -21,6 +21,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import pandas as pd
+
 from dispersion import __version__
 from dispersion.campaign.chunk import CampaignJob, run_chunk, run_with_timeout
 from dispersion.campaign.cluster import connect
@@ -147,7 +149,8 @@ def prepare_campaign(scenario_path, samples=None, seed=None, design=None, chunk_
     job = CampaignJob(campaign_id, str(directory), definition_hash, sc, plan, wind_store,
                       () if window is None else tuple(window.profile_id),
                       () if window is None else tuple(zip(window.station, window.month.astype(int))),
-                      float(camp.timeout_s), provenance, profile_cache(results, definition, wind_store))
+                      float(camp.timeout_s), provenance, profile_cache(results, definition, wind_store),
+                      () if window is None else tuple(_utc_ns(window.time_utc)))
     manifest = {"campaign_id": campaign_id, **provenance, "definition_hash": definition_hash,
                 "limits": _limits(sc, camp),
                 "definition": definition, "wind_store": None if wind_store is None else str(wind_store.root),
@@ -341,6 +344,11 @@ def _run_chunks(client, job, chunk_task, todo, status, errors, manifest, show):
             write_manifest(job.directory, manifest)
             last_write = time.monotonic()
     return computed, busy
+
+
+def _utc_ns(times):
+    """Timestamps as int64 nanoseconds since 1970, UTC."""
+    return pd.DatetimeIndex(pd.to_datetime(times, utc=True)).as_unit("ns").asi8.tolist()
 
 
 def meaningless(camp, samples, store):

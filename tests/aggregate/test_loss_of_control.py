@@ -113,3 +113,20 @@ def test_an_engine_at_its_stop_fails_its_limit(campaign):
         assert (flown.loc[at_stop, f"loads.max_engine_deflection_{plane}"] == row.limit).all()
     hit = (t["loads.engine_stop_time_pitch"] > 0) | (t["loads.engine_stop_time_yaw"] > 0)
     assert hit[~t[LOST]].sum() > 0 and (hit == t["loads.engine_limited"]).all() and s.loc["loads.engine_limited", "p_true"] == hit.mean()
+
+
+def test_availability_from_the_samples_alone(campaign):
+    """Issue 21 point 8: the README's pandas recipe (station, month from the launch time, the
+    fraction of each profile's vehicles that pass) gives the availability table's numbers."""
+    path, _ = campaign
+    # the README's example, verbatim but for the path
+    t = ds.dataset(str(path / "samples")).to_table(
+        columns=["profile_id", "profile_station", "profile_time_utc", "passed"]).to_pandas()
+    t["month"] = t.profile_time_utc.dt.month
+    per_profile = t.groupby(["profile_station", "month", "profile_id"]).passed.mean()
+    by_month = (per_profile >= 0.9973).groupby(["profile_station", "month"]).mean()
+    # against the table
+    a = availability(path)
+    a = a[(a.month > 0) & (a.station != "*")].set_index(["station", "month"]).availability
+    assert str(t.profile_time_utc.dtype) == "datetime64[ns, UTC]"
+    assert by_month.index.tolist() == a.index.tolist() and np.array_equal(by_month.to_numpy(), a.to_numpy())

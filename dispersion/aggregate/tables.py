@@ -493,11 +493,24 @@ def aggregate_campaign(path, probability=THREE_SIGMA, progress=None):
 
 def table_meta(manifest, parts, probability):
     """What produced a table: the campaign and its definition, scenario hash, seed, package
-    version, wind-store snapshot, the samples read (parts and rows), and the probability of its
-    ellipses and availability."""
+    version, wind-store snapshot, the samples read (parts and rows) against those planned
+    (:func:`completeness`), and the probability of its ellipses and availability."""
     keys = ("campaign_id", "definition_hash", "scenario_hash", "seed", "package_version", "wind_store_snapshot")
+    done = completeness(manifest, parts)
+    return {**{k: manifest.get(k) for k in keys}, "parts": len(parts), "samples": done["samples"],
+            "samples_planned": done["planned"], "samples_missing": done["missing"], "partial": done["partial"],
+            "probability": probability}
+
+
+def completeness(manifest, parts):
+    """How much of a campaign its tables stand on: ``samples`` read, ``planned``, ``missing``,
+    ``partial`` (some planned sample has no row: a stopped or partly failed campaign) and
+    ``label``, which ``show``, ``compare`` and the report print."""
     rows = sum(pq.read_metadata(p).num_rows for p in parts)
-    return {**{k: manifest.get(k) for k in keys}, "parts": len(parts), "samples": rows, "probability": probability}
+    planned = int(manifest.get("total_samples") or rows)
+    missing = max(planned - rows, 0)
+    label = f"{rows} samples" if not missing else f"PARTIAL: {rows} of {planned} samples, {missing} missing"
+    return {"samples": rows, "planned": planned, "missing": missing, "partial": missing > 0, "label": label}
 
 
 def campaign_tables(path, probability=None):

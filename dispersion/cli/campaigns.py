@@ -160,10 +160,16 @@ def run_show(args):
     columns = TABLE_COLUMNS[args.table]
     if "sweep" in frame and frame.sweep.nunique() > 1:
         columns = ["sweep", *columns]
-    title = (f"{manifest['campaign_id']}: {args.table} ({manifest.get('total_samples')} samples, "
+    title = (f"{manifest['campaign_id']}: {args.table} ({_completeness(d)}, "
              f"seed {manifest.get('seed')}, scenario {manifest.get('scenario_hash', '')[:12]})")
     write_frame(frame, args.format, columns, title)
     return 0
+
+
+def _completeness(directory):
+    """The campaign's samples read against those planned (PARTIAL when some are missing)."""
+    from dispersion.aggregate.tables import campaign_parts, completeness
+    return completeness(*campaign_parts(directory))["label"]
 
 
 def pair_name(x, y):
@@ -184,10 +190,12 @@ def run_compare(args):
     rows = compare_tables(campaign_tables(da), campaign_tables(db))
     shown = rows if args.all or args.format in ("csv", "json") else rows[rows.significant]
     if args.format == "table" and shown.empty:
-        print(f"{da.name} -> {db.name}: no significant change in {len(rows)} figures compared")
+        print(f"{da.name} ({_completeness(da)}) -> {db.name} ({_completeness(db)}): no significant change in "
+              f"{len(rows)} figures compared")
         return 0
     write_frame(shown, args.format, ["item", "a", "b", "change", "significant", "section", "point"],
-                f"{da.name} -> {db.name}: {int(rows.significant.sum())} significant changes of {len(rows)}")
+                f"{da.name} ({_completeness(da)}) -> {db.name} ({_completeness(db)}): "
+                f"{int(rows.significant.sum())} significant changes of {len(rows)}")
     return 0
 
 

@@ -238,7 +238,9 @@ def write_report(path, out=None, progress=None):
     Path
         The HTML page.
     """
-    from dispersion.aggregate.tables import campaign_parts, campaign_scenario, campaign_tables, read_columns, root_points
+    from dispersion.aggregate.tables import (
+        campaign_parts, campaign_scenario, campaign_tables, completeness, read_columns, root_points,
+    )
     from dispersion.stability.zone import zone_of_exclusion
 
     step = progress or (lambda name: None)
@@ -357,4 +359,7 @@ def write_report(path, out=None, progress=None):
                                                "package_version", "wind_store_snapshot", "total_samples", "status",
                                                "started", "ended")}
     provenance["design"] = definition["design"]
-    return write_page(out, f"dispersion report: {manifest['campaign_id']}", provenance, sections)
+    done = completeness(manifest, parts)
+    provenance["samples read"] = done["label"]
+    title = f"dispersion report: {manifest['campaign_id']}" + (f" ({done['label']})" if done["partial"] else "")
+    return write_page(out, title, provenance, sections)

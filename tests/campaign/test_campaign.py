@@ -191,7 +191,7 @@ def failing_task(job, chunk):
     return run_chunk(job, chunk)
 
 
-def test_failed_chunks_are_retried_then_recorded(tmp_path, cluster):
+def test_failed_chunks_are_retried_then_recorded(tmp_path, cluster, capsys):
     res = run_campaign(RIGID, samples=4000, chunk_size=1000, results=tmp_path, scheduler=cluster, progress=False,
                        chunk_task=failing_task, retries=1)
     assert res.status == "failed" and list(res.failed) == [1]
@@ -199,6 +199,19 @@ def test_failed_chunks_are_retried_then_recorded(tmp_path, cluster):
     manifest = json.loads((res.results_path / "manifest.json").read_text())
     assert manifest["chunk_status"] == ["done", "failed", "done", "done"] and manifest["status"] == "failed"
     assert sorted(table(res).chunk.unique()) == [0, 2, 3]
+    # the partial campaign says so in its tables, show, compare and report (issue 21 point 6)
+    from dispersion.aggregate.tables import campaign_tables
+    summary = campaign_tables(res.results_path)["summary"]
+    meta = json.loads(pq.read_schema(res.results_path / "summary.parquet").metadata[b"dispersion"])
+    assert meta["partial"] and meta["samples"] == 3000 and meta["samples_missing"] == 1000
+    assert summary.n.max() == 3000
+    capsys.readouterr()
+    assert main(["show", res.campaign_id, "--results", str(tmp_path)]) == 0
+    assert "PARTIAL: 3000 of 4000 samples, 1000 missing" in capsys.readouterr().out
+    assert main(["compare", res.campaign_id, res.campaign_id, "--results", str(tmp_path)]) == 0
+    assert capsys.readouterr().out.count("PARTIAL: 3000 of 4000 samples") == 2
+    assert main(["report", res.campaign_id, "--results", str(tmp_path), "--quiet", "--out", str(tmp_path / "page")]) == 0
+    assert "PARTIAL: 3000 of 4000 samples, 1000 missing" in (tmp_path / "page" / "index.html").read_text()
     # once the cause is gone, re-running completes the campaign with only the failed chunk computed
     again = run_campaign(RIGID, samples=4000, chunk_size=1000, results=tmp_path, scheduler=cluster, progress=False)
     assert again.status == "complete" and again.computed_chunks == 1 and len(table(again)) == 4000

@@ -75,3 +75,36 @@ class UnitSystem:
             "pressure": f"{force}/{length}^2",
             "moment": f"{force}*{length}",
         }[dimension]
+
+
+#: systems outputs are shown in: SI, or the monograph's US customary units (angles in degrees in both)
+DISPLAY_SYSTEMS = ("SI", "US")
+
+#: the stored SI units that change with the display system, by dimension
+_SI_DIMENSIONS = {"m": "length", "m/s": "velocity", "m/s^2": "acceleration", "Pa": "pressure", "N": "force",
+                  "N*m": "moment", "kg": "mass", "kg*m^2": "inertia"}
+
+
+def display_unit(unit, system="SI"):
+    """How a quantity stored in SI ``unit`` is shown in display ``system``: ``(label, factor)``,
+    the shown value being the stored one times ``factor``.
+
+    Angles are shown in degrees (``rad`` and the q-alpha ``Pa*rad``); in SI pressures in kPa, so
+    q-alpha is kPa*deg; in US customary units lengths in ft, speeds in ft/s, pressures in psf
+    (lbf/ft^2), moments in lbf*ft. Any other unit (s, rad/s, dB, deg, a ratio) is shown as stored.
+    """
+    if system not in DISPLAY_SYSTEMS:
+        raise ValueError(f"unknown display units {system!r}; expected one of {', '.join(DISPLAY_SYSTEMS)}")
+    deg = 180.0 / 3.141592653589793
+    if unit == "rad":
+        return "deg", deg
+    if unit == "Pa*rad":
+        label, factor = display_unit("Pa", system)
+        return f"{label}*deg", factor * deg
+    if unit == "Pa" and system == "SI":
+        return "kPa", 1e-3
+    if system == "US" and unit in _SI_DIMENSIONS:
+        us = UnitSystem("US")
+        dim = _SI_DIMENSIONS[unit]
+        return {"pressure": "psf"}.get(dim, us.symbol(dim)), 1.0 / us.factor(dim)
+    return ("-" if unit in ("", "1") else unit), 1.0

@@ -136,11 +136,21 @@ def read_manifest(directory):
         raise CampaignError(f"{path}: unreadable manifest ({e}); move the directory away to start afresh") from e
 
 
+#: the field-metadata key of a column's unit (SI: "m", "Pa*rad", "rad/s", "1" for a ratio)
+UNIT_KEY = b"unit"
+
+
 def write_parquet(path, table, meta):
-    """Write ``table`` to ``path`` atomically, with ``meta`` (JSON, sorted keys) in its schema metadata."""
+    """Write ``table`` to ``path`` atomically, with ``meta`` (JSON, sorted keys) in its schema
+    metadata; a column named in ``meta["units"]`` carries its unit in its own field metadata too
+    (:data:`UNIT_KEY`), so that any Parquet reader finds it beside the column."""
     buf = io.BytesIO()
     meta_bytes = json.dumps(meta, sort_keys=True).encode()
-    pq.write_table(table.replace_schema_metadata({META_KEY: meta_bytes}), buf, compression="zstd")
+    units = meta.get("units") or {}
+    fields = [f.with_metadata({**(f.metadata or {}), UNIT_KEY: units[f.name].encode()}) if f.name in units else f
+              for f in table.schema]
+    table = table.cast(pa.schema(fields, metadata={META_KEY: meta_bytes}))
+    pq.write_table(table, buf, compression="zstd")
     atomic_write_bytes(path, buf.getvalue())
     return Path(path)
 

@@ -152,6 +152,7 @@ def prepare_campaign(scenario_path, samples=None, seed=None, design=None, chunk_
                       float(camp.timeout_s), provenance, profile_cache(results, definition, wind_store),
                       () if window is None else tuple(_utc_ns(window.time_utc)))
     manifest = {"campaign_id": campaign_id, **provenance, "definition_hash": definition_hash,
+                "units": sc.units.name,
                 "limits": _limits(sc, camp),
                 "definition": definition, "wind_store": None if wind_store is None else str(wind_store.root),
                 "samples_per_sweep": plan.samples, "total_samples": plan.samples * len(plan.sweeps),

@@ -8,16 +8,17 @@ import sys
 
 from rich.text import Text
 
-from dispersion.cli.options import results_option
+from dispersion.cli.options import results_option, units_option
 from dispersion.cli.output import FORMATS, STYLES, cell, console, write_frame, write_json
+from dispersion.report.display import display_system, display_table
 
 #: each table's columns in a terminal, most important first: those that do not fit its width
 #: are left out, and named under the table (csv and json give them all)
 TABLE_COLUMNS = {
     "summary": ["output", "unit", "nominal", "mean", "p0.135", "p99.865", "limit", "p_fail", "std", "n", "vehicles",
                 "profiles", "note"],
-    "rss": ["output", "nominal", "rss_std", "mc_std", "rss_over_mc", "worst_low", "worst_high", "profile_id",
-            "rss_mean", "mc_mean"],
+    "rss": ["output", "unit", "nominal", "rss_std", "mc_std", "rss_over_mc", "worst_low", "worst_high", "profile_id",
+            "rss_mean", "mc_mean", "rss_lost_control"],
     "contributors": ["output", "parameter", "rss_share", "mc_share", "profile_id"],
     "ellipses": ["pair", "kind", "semi_major", "semi_minor", "angle_deg", "coverage", "coverage_fits", "analytic_semi_major",
                  "analytic_coverage", "centre_x", "centre_y"],
@@ -49,6 +50,7 @@ def register(sub):
     p.add_argument("--format", choices=FORMATS, default="table",
                    help="table: fitted to the terminal; csv, json: every column, full precision; markdown")
     p.add_argument("--sweep", type=int, metavar="K", help="only sweep point K")
+    units_option(p)
     results_option(p)
     p.set_defaults(run=run_show)
 
@@ -59,6 +61,7 @@ def register(sub):
     p.add_argument("b", help="campaign id B")
     p.add_argument("--all", action="store_true", help="every row, not only the significant changes")
     p.add_argument("--format", choices=FORMATS, default="table")
+    units_option(p)
     results_option(p)
     p.set_defaults(run=run_compare)
 
@@ -69,6 +72,7 @@ def register(sub):
     p.add_argument("id", help="campaign id (or a unique prefix)")
     p.add_argument("--out", metavar="DIR", help="output directory (default: RESULTS/<id>/report)")
     p.add_argument("--quiet", action="store_true", help="no progress output")
+    units_option(p)
     results_option(p)
     p.set_defaults(run=run_report)
 
@@ -150,6 +154,9 @@ def run_show(args):
             print(f"dispersion: campaign {manifest['campaign_id']} has no {args.table} table ({why})", file=sys.stderr)
             return 2
         frame = tables[args.table]
+    system = display_system(args.units, manifest.get("units"))
+    if args.table != "failures":
+        frame = display_table(args.table, frame, stored_units(tables), system)
     if args.table == "ellipses":
         frame = frame.assign(pair=[pair_name(x, y) for x, y in zip(frame.x, frame.y)])
     if args.table == "failures" and frame.empty and args.format == "table":
@@ -161,9 +168,15 @@ def run_show(args):
     if "sweep" in frame and frame.sweep.nunique() > 1:
         columns = ["sweep", *columns]
     title = (f"{manifest['campaign_id']}: {args.table} ({_completeness(d)}, "
-             f"seed {manifest.get('seed')}, scenario {manifest.get('scenario_hash', '')[:12]})")
+             f"seed {manifest.get('seed')}, scenario {manifest.get('scenario_hash', '')[:12]}, units {system})")
     write_frame(frame, args.format, columns, title)
     return 0
+
+
+def stored_units(tables):
+    """Each output's stored SI unit, from the summary."""
+    s = tables["summary"]
+    return dict(zip(s.output, s.unit))
 
 
 def _completeness(directory):
@@ -185,9 +198,16 @@ def run_compare(args):
     from dispersion.aggregate.compare import compare_tables
     from dispersion.aggregate.tables import campaign_tables
     from dispersion.campaign.catalog import find_campaign
+    from dispersion.campaign.results import read_manifest
 
     da, db = find_campaign(args.results, args.a), find_campaign(args.results, args.b)
-    rows = compare_tables(campaign_tables(da), campaign_tables(db))
+    system = display_system(args.units, read_manifest(da).get("units"))
+    both = []
+    for d in (da, db):
+        tables = campaign_tables(d)
+        tables["summary"] = display_table("summary", tables["summary"], stored_units(tables), system)
+        both.append(tables)
+    rows = compare_tables(*both)
     shown = rows if args.all or args.format in ("csv", "json") else rows[rows.significant]
     if args.format == "table" and shown.empty:
         print(f"{da.name} ({_completeness(da)}) -> {db.name} ({_completeness(db)}): no significant change in "
@@ -206,7 +226,7 @@ def run_report(args):
 
     d = find_campaign(args.results, args.id)
     with Steps("report", len(REPORT_STEPS), quiet=args.quiet) as steps:
-        page = write_report(d, args.out, progress=steps)
+        page = write_report(d, args.out, progress=steps, units=args.units)
     print(page.resolve())
     return 0
 

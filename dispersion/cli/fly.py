@@ -5,9 +5,11 @@ from pathlib import Path
 
 import numpy as np
 
+from dispersion.cli.options import units_option
 from dispersion.cli.winds import DEFAULT_STORE
+from dispersion.report.display import display_system
+from dispersion.units import display_unit
 
-DEG = 0.017453292519943295
 
 
 def register(sub):
@@ -33,6 +35,7 @@ def register(sub):
     p.add_argument("--condition", help="fly this condition instead of the ascent's own (e.g. one with bending)")
     p.add_argument("--plot", metavar="FILE", help="also write a PNG of q-alpha, engine deflection and wind against altitude")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    units_option(p)
     p.set_defaults(run=run)
 
 
@@ -117,7 +120,8 @@ def run(args):
         winds, step, label = step_input(ascent, scenario.units, args.step_wind, args.step_altitude, args.step_plane)
         profile_id, snapshot = label, None
     result = fly_through(ascent, condition, winds, histories=[0] if args.plot else ())
-    doc = summary(result, scenario, condition.name, profile_id)
+    system = display_system(args.units, scenario.units.name)
+    doc = summary(result, scenario, condition.name, profile_id, system=system)
     doc["wind_store_snapshot"] = snapshot
     if args.step_wind is not None:
         doc["step_wind"] = step
@@ -125,7 +129,7 @@ def run(args):
                                      "altitude": scenario.units.symbol("length")}
     if args.plot:
         from dispersion.report.flythrough import plot_flythrough
-        plot_flythrough(result, winds, scenario.units, f"{scenario.name} / {condition.name} through {label}", args.plot)
+        plot_flythrough(result, winds, system, f"{scenario.name} / {condition.name} through {label}", args.plot)
     if args.json:
         json.dump(doc, sys.stdout, indent=2)
         sys.stdout.write("\n")
@@ -134,30 +138,31 @@ def run(args):
     return 0
 
 
-def summary(result, scenario, condition, profile_id, i=0):
-    """One sample's outputs in the scenario file's units (angles in degrees), JSON-ready."""
+def summary(result, scenario, condition, profile_id, i=0, system=None):
+    """One sample's outputs in display units ``system`` (default: the scenario file's; angles in
+    degrees), JSON-ready."""
     from dispersion import __version__
 
-    u = scenario.units
-    length, pressure = u.factor("length"), u.factor("pressure")
+    (qa, f_qa), (ln, f_ln), (_, f_deg) = (display_unit(u, system or scenario.units.name) for u in ("Pa*rad", "m", "rad"))
     plane = lambda a: {"pitch": float(a[i, 0]), "yaw": float(a[i, 1])}
     doc = {
         "scenario": scenario.name, "file": scenario.path, "content_hash": scenario.content_hash,
         "condition": condition, "profile": profile_id, "package_version": __version__,
-        "max_q_alpha": float(result.max_q_alpha[i] / pressure / DEG),
-        "max_q_alpha_altitude": float(result.max_q_alpha_altitude[i] / length),
+        "max_q_alpha": float(result.max_q_alpha[i] * f_qa),
+        "max_q_alpha_altitude": float(result.max_q_alpha_altitude[i] * f_ln),
         "max_q_alpha_time": float(result.max_q_alpha_time[i]),
-        "max_q_alpha_plane": plane(result.max_q_alpha_plane / pressure / DEG),
-        "max_alpha": float(result.max_alpha[i] / DEG),
-        "max_alpha_plane": plane(result.max_alpha_plane / DEG),
-        "max_engine_deflection": float(result.max_engine_deflection[i] / DEG),
-        "max_engine_deflection_plane": plane(result.max_engine_deflection_plane / DEG),
-        "engine_deflection_limit": float(result.engine_limit / DEG),
-        "q_alpha_limit": None if result.q_alpha_limit is None else float(result.q_alpha_limit / pressure / DEG),
+        "max_q_alpha_plane": plane(result.max_q_alpha_plane * f_qa),
+        "max_alpha": float(result.max_alpha[i] * f_deg),
+        "max_alpha_plane": plane(result.max_alpha_plane * f_deg),
+        "max_engine_deflection": float(result.max_engine_deflection[i] * f_deg),
+        "max_engine_deflection_plane": plane(result.max_engine_deflection_plane * f_deg),
+        "engine_deflection_limit": float(result.engine_limit * f_deg),
+        "engine_stop_time": plane(result.engine_stop_time),
+        "q_alpha_limit": None if result.q_alpha_limit is None else float(result.q_alpha_limit * f_qa),
         "max_bending_moment_ratio": float(result.max_bending_moment_ratio[i]),
         "bending_moment_ratio": {s: float(result.bending_moment_ratio[i, k]) for k, s in enumerate(result.stations)},
         "bending_moment_ratio_time": {s: float(result.bending_moment_ratio_time[i, k]) for k, s in enumerate(result.stations)},
-        "drift": plane(result.drift / length),
+        "drift": plane(result.drift * f_ln),
         "engine_limited": bool(result.engine_limited[i]),
         "integrator_limited": bool(result.integrator_limited[i]),
         "loss_of_control": bool(result.loss_of_control[i]),
@@ -167,10 +172,9 @@ def summary(result, scenario, condition, profile_id, i=0):
         "step": result.step, "segments": result.segments,
         "start_time": result.start_time, "end_time": result.end_time,
     }
-    qa = f"{u.symbol('pressure')}-deg"
     doc["units"] = {
         "max_q_alpha": qa, "max_q_alpha_plane": qa, "q_alpha_limit": qa,
-        "max_q_alpha_altitude": u.symbol("length"), "max_q_alpha_time": "s", "drift": u.symbol("length"),
+        "max_q_alpha_altitude": ln, "max_q_alpha_time": "s", "drift": ln, "engine_stop_time": "s",
         "max_alpha": "deg", "max_alpha_plane": "deg", "max_engine_deflection": "deg",
         "max_engine_deflection_plane": "deg", "engine_deflection_limit": "deg",
         "max_bending_moment_ratio": "-", "bending_moment_ratio": "-", "bending_moment_ratio_time": "s",

@@ -1,5 +1,8 @@
-"""Options several commands share: where results go and which cluster runs the work."""
+"""Options several commands share: where results go, which cluster runs the work, and the
+units outputs are shown in."""
 import os
+
+from dispersion.units import DISPLAY_SYSTEMS
 
 
 def results_option(p):
@@ -13,3 +16,9 @@ def cluster_options(p):
     p.add_argument("--scheduler", metavar="ADDR", default=os.environ.get("DISPERSION_SCHEDULER"),
                    help="tcp://HOST:PORT or scheduler file of a running dask cluster (default: "
                         "$DISPERSION_SCHEDULER, else an embedded cluster)")
+
+
+def units_option(p):
+    p.add_argument("--units", choices=DISPLAY_SYSTEMS, default=os.environ.get("DISPERSION_UNITS") or None,
+                   help="show outputs in SI (angles in deg, q-alpha in kPa*deg) or US customary units (ft, psf*deg; "
+                        "the monograph's); default: $DISPERSION_UNITS, else the scenario file's units")

@@ -7,7 +7,8 @@ the nominal with the eq 79 zone of exclusion and the Monte Carlo spread of GH(j 
 (Figure 17's style); availability by month with its 95 % intervals; each parameter's share
 of the variance, RSS (eq 200) beside Monte Carlo. The page carries the tables (criteria,
 RSS against Monte Carlo, zones of exclusion, availability) and the campaign's provenance.
-Figures show angles in degrees; the tables keep the samples' SI units.
+Tables and figures are in one display system (:mod:`dispersion.report.display`): the scenario
+file's by default, SI or US customary on request; angles in degrees.
 """
 import html
 from pathlib import Path
@@ -16,10 +17,10 @@ import numpy as np
 import pandas as pd
 
 from dispersion.campaign.results import atomic_write_bytes
+from dispersion.report.display import display_system, display_table
 from dispersion.report.figures import pyplot, save_figure
+from dispersion.units import display_unit
 
-#: display units of the SI sample units (the factor multiplies the stored value)
-DISPLAY = {"rad": ("deg", 180 / np.pi), "Pa*rad": ("kPa deg", 0.18 / np.pi), "rad/s": ("rad/s", 1.0)}
 
 #: samples drawn in a scatter plot (the ellipse uses them all)
 SCATTER_POINTS = 5000
@@ -31,11 +32,6 @@ NYQUIST_CURVES = 60
 REPORT_STEPS = ("tables", "histograms", "scatter", "roots", "nyquist", "availability", "contributors", "page")
 
 
-def display(unit):
-    """(label, factor) showing a column of SI ``unit``."""
-    return DISPLAY.get(unit, (unit if unit not in ("", "1") else "-", 1.0))
-
-
 def _ellipse_xy(e, n=200):
     t = np.linspace(0, 2 * np.pi, n)
     a = np.radians(e["angle_deg"])
@@ -44,10 +40,11 @@ def _ellipse_xy(e, n=200):
 
 
 def plot_histogram(x, row, path):
-    """Histogram of one output with its limit and its 0.135 % and 99.865 % points."""
+    """Histogram of one output with its limit and its 0.135 % and 99.865 % points (``x`` and
+    ``row`` in the same display units, ``row["unit"]`` its label)."""
     plt = pyplot()
-    label, f = display(row["unit"])
-    x = x[np.isfinite(x)] * f
+    label, f = row["unit"], 1.0
+    x = x[np.isfinite(x)]
     fig, ax = plt.subplots(figsize=(6.4, 3.6))
     ax.hist(x, bins=min(80, max(10, int(np.sqrt(x.size)))), color="C0", alpha=0.8)
     for q, style in (("p0.135", ":"), ("p99.865", ":")):
@@ -230,8 +227,9 @@ def nyquist_curves(sc, condition, inputs, point):
     return curves[0], curves[1:]
 
 
-def write_report(path, out=None, progress=None):
-    """Write the report of the campaign at ``path`` into ``out`` (default ``path/report``).
+def write_report(path, out=None, progress=None, units=None):
+    """Write the report of the campaign at ``path`` into ``out`` (default ``path/report``), in
+    display ``units`` (:func:`~dispersion.report.display.display_system`).
 
     Returns
     -------
@@ -239,7 +237,8 @@ def write_report(path, out=None, progress=None):
         The HTML page.
     """
     from dispersion.aggregate.tables import (
-        campaign_parts, campaign_scenario, campaign_tables, completeness, read_columns, root_points,
+        LOST, campaign_parts, campaign_scenario, campaign_tables, completeness, controlled_flights, read_columns,
+        root_points, samples_dataset,
     )
     from dispersion.stability.zone import zone_of_exclusion
 
@@ -250,8 +249,13 @@ def write_report(path, out=None, progress=None):
     step("tables")
     manifest, parts = campaign_parts(path)
     tables = campaign_tables(path)
-    s = tables["summary"]
+    system = display_system(units, manifest.get("units"))
+    stored = dict(zip(tables["summary"].output, tables["summary"].unit))
+    factor = lambda output: display_unit(stored.get(output, ""), system)[1]
+    s = display_table("summary", tables["summary"], stored, system)
     s0 = s[s.sweep == 0]
+    names = set(samples_dataset(parts).schema.names)
+    lost = [LOST] if LOST in names else []
     definition = manifest["definition"]
     sections = []
 
@@ -259,9 +263,11 @@ def write_report(path, out=None, progress=None):
     criteria = s0[(s0.failures >= 0) | s0.output.str.endswith(("gain_margin_low_db", "gain_margin_high_db",
                                                                  "phase_margin_deg"))]
     columns = list(criteria.output)
-    samples = read_columns(parts, columns) if columns else pd.DataFrame()
+    samples = read_columns(parts, list(dict.fromkeys(columns + lost))) if columns else pd.DataFrame()
     samples = samples[samples.sweep == 0] if len(samples) else samples
-    imgs = [_img(plot_histogram(samples[r["output"]].to_numpy(float), r, out / f"hist_{_safe(r['output'])}.png"))
+    # each over the samples its row's statistics are over (loads: the controlled flights)
+    imgs = [_img(plot_histogram(controlled_flights(samples, r["output"])[0][r["output"]].to_numpy(float)
+                                * factor(r["output"]), r, out / f"hist_{_safe(r['output'])}.png"))
             for r in criteria.to_dict(orient="records")]
     crit_cols = ["output", "unit", "n", "vehicles", "profiles", "nominal", "mean", "std", "p0.135", "p99.865", "limit",
                  "limit_kind", "failures", "p_fail", "p_fail_low", "p_fail_high", "note"]
@@ -272,13 +278,13 @@ def write_report(path, out=None, progress=None):
     e = tables["ellipses"]
     e0 = e[e.sweep == 0]
     pairs = e0[e0.kind == "outputs"].to_dict(orient="records")
-    units = dict(zip(s0.output, s0.unit))
     imgs = []
     if pairs:
-        xy = read_columns(parts, sorted({c for p in pairs for c in (p["x"], p["y"])}))
+        xy = read_columns(parts, sorted({c for p in pairs for c in (p["x"], p["y"])}) + lost)
         xy = xy[xy.sweep == 0]
-        imgs = [_img(plot_scatter(xy[p["x"]].to_numpy(float), xy[p["y"]].to_numpy(float), p,
-                                  (display(units.get(p["x"], "")), display(units.get(p["y"], ""))),
+        imgs = [_img(plot_scatter(*[controlled_flights(xy, p["x"])[0][c].to_numpy(float) for c in (p["x"], p["y"])],
+                                  p, (display_unit(stored.get(p["x"], ""), system),
+                                      display_unit(stored.get(p["y"], ""), system)),
                                   out / f"scatter_{_safe(p['x'])}.png")) for p in pairs]
         sections.append(("Pairs of outputs: 99.73 % ellipses (eq 96)",
                          _table_html(e0[e0.kind == "outputs"][["x", "y", "centre_x", "centre_y", "semi_major",
@@ -335,11 +341,11 @@ def write_report(path, out=None, progress=None):
 
     step("contributors")
     if "rss" in tables and not tables["rss"].empty:
-        r = tables["rss"]
+        r = display_table("rss", tables["rss"], stored, system)
         sections.append(("Worst case, RSS and Monte Carlo (section 4.3.3.1)",
-                         _table_html(r[r.sweep == 0][["output", "profile_id", "nominal", "worst_low", "worst_high",
-                                                      "rss_mean", "rss_std", "mc_mean", "mc_std", "rss_over_mc",
-                                                      "mc_n"]])))
+                         _table_html(r[r.sweep == 0][["output", "unit", "profile_id", "nominal", "worst_low",
+                                                      "worst_high", "rss_mean", "rss_std", "rss_lost_control",
+                                                      "mc_mean", "mc_std", "rss_over_mc", "mc_n", "mc_lost_control"]])))
         c = tables["contributors"]
         c0 = c[(c.sweep == 0)] if not c.empty else c
         keys = [] if c0.empty else [o for o in dict.fromkeys(c0.output) if o.endswith(("gain_margin_low_db", "phase_margin_deg",
@@ -361,5 +367,6 @@ def write_report(path, out=None, progress=None):
     provenance["design"] = definition["design"]
     done = completeness(manifest, parts)
     provenance["samples read"] = done["label"]
+    provenance["units"] = system
     title = f"dispersion report: {manifest['campaign_id']}" + (f" ({done['label']})" if done["partial"] else "")
     return write_page(out, title, provenance, sections)

@@ -130,3 +130,31 @@ def test_availability_from_the_samples_alone(campaign):
     a = a[(a.month > 0) & (a.station != "*")].set_index(["station", "month"]).availability
     assert str(t.profile_time_utc.dtype) == "datetime64[ns, UTC]"
     assert by_month.index.tolist() == a.index.tolist() and np.array_equal(by_month.to_numpy(), a.to_numpy())
+
+
+def test_one_display_system_and_units_in_the_parquet_fields(campaign, capsys):
+    """Issue 21 point 7. Every sample column carries its SI unit in its own Parquet field
+    metadata (read back with pyarrow); show, compare and the report display one system: the
+    scenario file's (US for this one: psf*deg, ft) unless --units says otherwise. q-alpha's
+    factors from the definitions: 1 psf = 47.880259 Pa (lbf 4.4482216 N over ft^2 0.09290304 m^2),
+    1 rad = 180/pi deg (to 1e-9: the code's slug, 14.593902937 kg, has 11 digits)."""
+    import json
+    import pyarrow.parquet as pq
+    from dispersion.cli.main import main
+    path, t = campaign
+    part = sorted((path / "samples").glob("*.parquet"))[0]
+    fields = {f.name: (f.metadata or {}).get(b"unit", b"").decode() for f in pq.read_schema(part)}
+    assert fields["loads.max_q_alpha"] == "Pa*rad" and fields["loads.engine_stop_time_pitch"] == "s"
+    assert fields["loads.drift_yaw"] == "m" and fields["maxq.phase_margin_deg"] == "deg"
+    assert fields["input.maxq.autopilot.K_A"] == "-" and fields["maxq.rigid_body.frequency"] == "rad/s"
+    s = summary(path).set_index("output").loc["loads.max_q_alpha"]
+    psf_deg = 180 / np.pi / (4.4482216152605 / 0.09290304)
+    shown = {}
+    for units in (None, "SI", "US"):
+        argv = ["show", path.name, "--results", str(path.parent), "--format", "json"] + (["--units", units] if units else [])
+        assert main(argv) == 0
+        shown[units] = {r["output"]: r for r in json.loads(capsys.readouterr().out)}["loads.max_q_alpha"]
+    assert shown["US"]["unit"] == "psf*deg" and shown["US"]["mean"] == pytest.approx(s["mean"] * psf_deg, rel=1e-9)
+    assert shown["SI"]["unit"] == "kPa*deg" and shown["SI"]["mean"] == pytest.approx(s["mean"] * 0.18 / np.pi, rel=1e-12)
+    assert shown[None] == shown["US"]                                     # the scenario file's units
+    assert shown["US"]["limit"] == pytest.approx(3300.0, rel=1e-9)        # the file's q_alpha_limit_deg, as written

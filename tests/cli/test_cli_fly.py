@@ -33,8 +33,14 @@ def test_fly_json_from_store_id_with_plot(tmp_path):
                 "max_bending_moment_ratio", "passed"):
         assert key in doc
         assert key == "passed" or key in doc["units"]
-    assert doc["units"]["max_q_alpha"] == "lbf/ft^2-deg" and doc["units"]["max_q_alpha_altitude"] == "ft"
+    assert doc["units"]["max_q_alpha"] == "psf*deg" and doc["units"]["max_q_alpha_altitude"] == "ft"
     assert doc["units"]["max_alpha"] == "deg" and doc["units"]["max_bending_moment_ratio"] == "-"
+    # the same flight shown in SI (issue 21 point 7): kPa*deg and m, 1 psf = 0.047880259 kPa, 1 ft = 0.3048 m
+    si = json.loads(fly(ATLAS, "--profile", first_embedded_id(), "--store", EMBEDDED, "--json", "--units", "SI").stdout)
+    assert si["units"]["max_q_alpha"] == "kPa*deg" and si["units"]["max_q_alpha_altitude"] == "m"
+    assert si["max_q_alpha"] == pytest.approx(doc["max_q_alpha"] * 0.047880259, rel=1e-8)
+    assert si["max_q_alpha_altitude"] == pytest.approx(doc["max_q_alpha_altitude"] * 0.3048, rel=1e-12)
+    assert si["max_alpha"] == doc["max_alpha"]
     assert isinstance(doc["passed"], bool)
     assert doc["passed"] == all(doc["criteria"].values())
     assert set(doc["bending_moment_ratio"]) == {"centaur_forward_adapter", "interstage", "booster_lox_tank"}

@@ -170,7 +170,7 @@ def parse_ascent(p, raw, conditions, units, parameter_dimension, parameter_check
             p.fail(fw, f"a scheduled filter must have the condition's order ({order} poles), not {len(zpk[1])}")
         if filters and t0 <= filters[-1][0]:
             p.fail(f"{fw}.from_time", "filter switches must be in increasing time order")
-        if not t[0] < t0 < t[-1]:
+        if not t[0] <= t0 < t[-1]:      # at the table's start: the condition's filter is never flown
             p.fail(f"{fw}.from_time", f"must lie inside the table ({t[0]:g} to {t[-1]:g} s)")
         filters.append((t0, zpk))
     return Ascent(

@@ -3,19 +3,17 @@
 The campaign sweeps the load-relief gain K_y over 0 (none) and a small positive value, so both
 sweep points fly the same vehicles through the same profiles (common random numbers).
 """
-from pathlib import Path
-
 import pytest
+from atlas_variants import atlas_text  # tests/aggregate, on the path pytest gives this file
 
 from dispersion.aggregate import availability, summary
 from dispersion.campaign import run_campaign
 
-ROOT = Path(__file__).resolve().parents[2]
 RELIEF = '''[condition.autopilot.load_relief]
 kind = "accelerometer"
 K_y = 0.0
 l_a = 60.0
-[condition.autopilot.filter]'''
+'''
 SWEEP = '''[tolerances."autopilot.load_relief.K_y"]
 distribution = "sweep"
 values = [0.0, 0.0015]
@@ -25,9 +23,8 @@ values = [0.0, 0.0015]
 @pytest.fixture(scope="module")
 def campaign(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("relief")
-    text = (ROOT / "scenarios" / "atlas_centaur_ascent.toml").read_text()
-    text = text.replace("[condition.autopilot.filter]", RELIEF, 1).replace("[campaign]", SWEEP)
-    text = text.replace('store = "../wind_profiles/embedded"', f'store = "{ROOT / "wind_profiles" / "embedded"}"')
+    # the accelerometer's relief in place of the scenario's own angle-of-attack relief and its schedule
+    text = atlas_text(relief=RELIEF).replace("[campaign]", SWEEP)
     scenario = tmp / "atlas_load_relief.toml"
     scenario.write_text(text.replace("samples = 1024", "samples = 128"))
     res = run_campaign(scenario, results=tmp / "results", workers=1, progress=False)
@@ -38,8 +35,10 @@ def campaign(tmp_path_factory):
 def test_availability_with_and_without_load_relief(campaign):
     """Feeding lateral acceleration back turns the vehicle into the wind and so lowers the
     angle of attack it flies at (eq 110): q-alpha falls at every percentile that matters, and
-    the availability limited by q-alpha rises. Measured on these 128 draws (98 profiles):
-    76.5 % of the profiles available without, 88.8 % with; q-alpha failures 28 against 15."""
+    the availability limited by q-alpha rises. The scenario's own angle-of-attack relief is
+    taken out, so that the sweep's first point has none. Measured on these 128 draws (98
+    profiles): 66.3 % of the profiles available without, 86.7 % with; q-alpha failures 40
+    against 17."""
     a = availability(campaign)
     whole = a[a.station == "*"].set_index("sweep")
     # points are labelled in SI: 0.0015 rad/(ft/s^2) is 0.0015 / 0.3048 rad/(m/s^2)

@@ -1,32 +1,28 @@
-"""Loss of control as its own outcome (issue 21 point 2), on the main job's vehicle and winds.
+"""Loss of control as its own outcome (issue 21 point 2), on the main job's winds.
 
-600 samples of ``scenarios/atlas_centaur_ascent.toml`` (seed 7) through the embedded winds, of
-which a few percent lose control in the winter and spring jet streams. Every figure below is
-re-derived from the samples with pandas, numpy and scipy.stats.
+600 samples of ``scenarios/atlas_centaur_ascent.toml`` without its load relief (seed 7) through
+the embedded winds, of which a few percent lose control in the winter and spring jet streams.
+Every figure below is re-derived from the samples with pandas, numpy and scipy.stats.
 """
-from pathlib import Path
-
 import numpy as np
 import pandas as pd
 import pyarrow.dataset as ds
 import pytest
 from scipy import stats
 
+from atlas_variants import atlas_text  # tests/aggregate, on the path pytest gives this file
+
 from dispersion.aggregate import availability, ellipses, levels, summary
 from dispersion.campaign import run_campaign
 
-ROOT = Path(__file__).resolve().parents[2]
-EMBEDDED = ROOT / "wind_profiles" / "embedded"
 LOST = "loads.loss_of_control"
 
 
 @pytest.fixture(scope="module")
 def campaign(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("loc")
-    text = (ROOT / "scenarios" / "atlas_centaur_ascent.toml").read_text()
     scenario = tmp / "atlas.toml"
-    scenario.write_text(text.replace('store = "../wind_profiles/embedded"', f'store = "{EMBEDDED}"')
-                        .replace('conditions = ["maxq", "maxq_bending"]', 'conditions = ["maxq"]'))
+    scenario.write_text(atlas_text(relief="").replace('conditions = ["maxq", "maxq_bending"]', 'conditions = ["maxq"]'))
     res = run_campaign(scenario, samples=600, seed=7, results=tmp / "results", workers=1, progress=False)
     assert res.status == "complete"
     t = ds.dataset(str(res.results_path / "samples")).to_table().to_pandas()
@@ -135,7 +131,8 @@ def test_availability_from_the_samples_alone(campaign):
 def test_one_display_system_and_units_in_the_parquet_fields(campaign, capsys):
     """Issue 21 point 7. Every sample column carries its SI unit in its own Parquet field
     metadata (read back with pyarrow); show, compare and the report display one system: the
-    scenario file's (US for this one: psf*deg, ft) unless --units says otherwise. q-alpha's
+    scenario file's (US for this one: psf*deg, ft; its limit the 3600 psf deg written there) unless
+    --units says otherwise. q-alpha's
     factors from the definitions: 1 psf = 47.880259 Pa (lbf 4.4482216 N over ft^2 0.09290304 m^2),
     1 rad = 180/pi deg (to 1e-9: the code's slug, 14.593902937 kg, has 11 digits)."""
     import json
@@ -157,4 +154,4 @@ def test_one_display_system_and_units_in_the_parquet_fields(campaign, capsys):
     assert shown["US"]["unit"] == "psf*deg" and shown["US"]["mean"] == pytest.approx(s["mean"] * psf_deg, rel=1e-9)
     assert shown["SI"]["unit"] == "kPa*deg" and shown["SI"]["mean"] == pytest.approx(s["mean"] * 0.18 / np.pi, rel=1e-12)
     assert shown[None] == shown["US"]                                     # the scenario file's units
-    assert shown["US"]["limit"] == pytest.approx(3300.0, rel=1e-9)        # the file's q_alpha_limit_deg, as written
+    assert shown["US"]["limit"] == pytest.approx(3600.0, rel=1e-9)        # the file's q_alpha_limit_deg, as written

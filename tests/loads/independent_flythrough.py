@@ -1,7 +1,8 @@
 """An independent loads fly-through of scenarios/atlas_centaur_ascent.toml, for cross-checks.
 
 Written from the monograph's equations (eq 1 with drift, eq 184 spring-mass slosh, Figure 2
-autopilot with the eq 146 filter, section 3.2.2 integrator limit) by a separate author without
+autopilot with the eq 146 filter, eq 107 angle-of-attack load relief, section 3.2.2 integrator
+limit) by a separate author without
 reading dispersion/loads or dispersion/vehicle: it reads the TOML itself and integrates each
 plane with classical fixed-step RK4. Only the sounding reader and the 50-m gridding come from
 `dispersion` (dispersion.winds.formats.read_profiles, dispersion.winds.qc.to_grid).
@@ -56,6 +57,8 @@ class Scenario:
         self.int_lim = asc["integrator_limit_deg"] * D2R
         self.vmin = asc["min_velocity"]
         self.K_I = cond["autopilot"]["K_I"]
+        relief = cond["autopilot"].get("load_relief", {})
+        self.K_beta = relief.get("K_beta", 0.0) if relief.get("kind") == "angle_of_attack" else 0.0
         rb = cond["rigid_body"]
         scale = lambda mu, force, arm: (rb[mu] / (rb[force] * rb[arm] / rb["I"])
                                         if mu in rb and all(k in rb for k in (force, arm, "I")) else 1.0)
@@ -165,7 +168,9 @@ def make_rhs(sc, wind, filter_state="output"):
         psidd = mu_a * alpha + mu_c * xi + Ms / Iy
         yb = (F_a * alpha - T_c * xi + Fs) / M
         etadd = -(yb[:, None] + ls[None, :] * psidd[:, None]) - 2 * zetas * om * etad - om**2 * eta
-        e = -(psi + K_R * r)
+        # eq 107: the angle-of-attack signal K_beta beta joins the attitude error ahead of K_A (s + K_I)/s
+        K_b = p[I["autopilot.load_relief.K_beta"]] if "autopilot.load_relief.K_beta" in I else sc.K_beta
+        e = -(psi + K_R * r + K_b * alpha)
         zlim = sc.int_lim / (K_A * sc.K_I)
         zd = e.copy()
         zd[(z >= zlim) & (e > 0)] = 0.0

@@ -79,7 +79,7 @@ def test_halving_the_step_changes_the_peaks_by_under_half_a_percent(atlas, name)
 
 
 @needs_data
-@pytest.mark.parametrize("name, q_alpha", list(zip(SOUNDINGS, (2875.7, 2465.4, 1030.0))))
+@pytest.mark.parametrize("name, q_alpha", list(zip(SOUNDINGS, (2373.7, 1832.4, 908.2))))
 def test_nominal_ascent_through_measured_soundings(atlas, name, q_alpha):
     """Three soundings, three stations: the nominal vehicle passes every criterion with its peak
     q-alpha in the high-q region, equal within 0.5 % to the independent RK4 implementation at 1 ms

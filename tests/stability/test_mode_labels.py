@@ -62,10 +62,11 @@ def test_every_mode_gets_one_root_per_state_at_max_q():
     table = res.mode_table(drop_missing=False)
     for name in res.roots.names:
         assert np.mean(np.isfinite(table[f"{name}.frequency"])) >= 0.99, name
-    # the integrator's root is the slow real one, -0.04956 rad/s on the nominal; its dispersed
-    # median lies within its own 0.27-99.73 % band of 0.0459-0.0532 rad/s (the old label: 0.574)
+    # the integrator's root is a real one, -0.5580 rad/s on the nominal of the tuned vehicle (with
+    # its load relief; the drift is the slower -0.0266); its dispersed median is the nominal's to
+    # 2 % (measured 0.2 %). On the untuned vehicle of the issue it was -0.04956 and the old label 0.574.
     nominal_integrator = abs(stability_analysis(c.structure, nominal).roots.mode("integrator")[0])
-    assert nominal_integrator == pytest.approx(0.049557, rel=1e-4)
+    assert nominal_integrator == pytest.approx(0.55801, rel=1e-4)
     assert np.median(table["integrator.frequency"]) == pytest.approx(nominal_integrator, rel=0.02)
     # slosh one's tail is a slosh damping: 1 % structural plus what the loop adds, well below
     # the filter's 0.54 or a real root's 1.0

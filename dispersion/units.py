@@ -77,6 +77,9 @@ class UnitSystem:
         }[dimension]
 
 
+#: 20 log10(e): nepers to decibels (eq 62)
+DB_PER_NEPER = 20.0 / 2.302585092994046          # ln 10, so that it equals 20 / np.log(10.0) bit for bit
+
 #: systems outputs are shown in: SI, or the monograph's US customary units (angles in degrees in both)
 DISPLAY_SYSTEMS = ("SI", "US")
 

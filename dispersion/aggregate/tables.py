@@ -22,9 +22,10 @@ import pyarrow.parquet as pq
 from dispersion.aggregate.statistics import (
     PERCENTILES, THREE_SIGMA, binomial_interval, ellipse, moments, percentiles, samples_for_percentile,
 )
-from dispersion.aggregate.techniques import regression_shares, rss, sensitivities, worst_case
-from dispersion.campaign.catalog import expected_tables
-from dispersion.campaign.results import META_KEY, CampaignError, part_files, read_manifest, write_parquet
+from dispersion.results import (
+    META_KEY, CampaignError, expected_tables, level_is_valid, level_keys, level_path, level_tables, part_files,
+    read_manifest, sample_rows, write_parquet,
+)
 from dispersion.scenario.ascent import STOP_TOLERANCE
 
 #: the tables of a campaign
@@ -358,100 +359,6 @@ def ellipses(path, pairs=None, probability=THREE_SIGMA, memory_mb=128):
     return pd.DataFrame(rows)
 
 
-#: samples of a sweep point the zones of exclusion are built from (the first, in chunk order):
-#: their standard deviations to 0.2 % (1/sqrt(2N)), at a fraction of the cost of millions
-ZONE_SAMPLES = 100_000
-
-
-def zones(path, probability=THREE_SIGMA, max_samples=ZONE_SAMPLES, scenario=None):
-    """Each analysed mode's zone of exclusion from the samples, beside eq 97's (section 4.3.3.3).
-
-    For every condition, sweep point and mode with a complex nominal closed-loop root ``s_bar``, the
-    samples' exact ``ln GH(s_bar) - ln GH_nominal(s_bar)`` in (gain dB, phase deg) and their
-    99.73 % ellipse, beside the analytic ellipse of eq 89's linearisation (:mod:`~dispersion.aggregate.zones`),
-    from the first ``max_samples`` samples of the sweep point in chunk order; ``scenario`` as
-    in :func:`levels`.
-
-    Returns
-    -------
-    pandas.DataFrame
-        ``ellipses.parquet``'s rows of kind ``zone``: x ``<condition>.<mode>.gain_db``,
-        y ``<condition>.<mode>.phase_deg``, the Monte Carlo ellipse's columns, and
-        ``root_real``, ``root_imag``, ``analytic_sigma_x``, ``analytic_sigma_y``,
-        ``analytic_correlation``, ``analytic_semi_major``, ``analytic_semi_minor``,
-        ``analytic_angle_deg`` and ``analytic_coverage`` (the fraction of the samples inside
-        eq 97's ellipse); and both ellipses in eq 103's form, ``a d^2 + b d phi + c phi^2 = 1``
-        (d [dB], phi [deg]) with eq 94's rotation gamma of the principal axes in the (u nepers,
-        v rad) plane, as ``dispersion analyze`` gives them
-        (:func:`~dispersion.aggregate.zones.eq103_ellipse`): ``ellipse_a``, ``ellipse_b``,
-        ``ellipse_c`` and ``gamma_deg`` of the Monte Carlo zone, about its centre
-        (``centre_x``, ``centre_y``), and ``analytic_ellipse_a`` ... ``analytic_gamma_deg`` of
-        eq 97's, about the nominal.
-    """
-
-    from dispersion.aggregate.zones import EQ103_COLUMNS, compare_zones, zone_coordinates
-    from dispersion.sampling.distributions import variates_to_parameters
-    from dispersion.sampling.plan import sampled_variates
-    from dispersion.stability.analysis import stability_analysis, statistical_zone
-
-    manifest, parts = campaign_parts(path)
-    sc = scenario or campaign_scenario(manifest)
-    definition = manifest["definition"]
-    rows = []
-    for name in definition["conditions"]:
-        cond = sc.condition(name)
-        var = sampled_variates(sc, name)
-        inputs = [f"input.{name}.{v.name}" for v in var]
-        for sweep, point in enumerate(definition["sweeps"]):
-            nominal = stability_analysis(cond.structure, variates_to_parameters(
-                cond, var, np.array([[v.nominal for v in var]]), fixed=point))
-            modes = {m: complex(nominal.roots.mode(m)[0]) for m in dict.fromkeys(nominal.roots.names)}
-            modes = {m: r for m, r in modes.items() if np.isfinite(r) and r.imag > 0}   # oscillatory: a real
-            # root's GH(s_bar) stays real, its zone has no phase extent
-            if not modes or not var:
-                continue
-            roots = list(modes.values())
-            uv, taken = [], 0
-            for fragment in samples_dataset(parts).get_fragments():      # a part at a time: bounded memory
-                if taken >= max_samples:
-                    break
-                t = fragment.to_table(columns=inputs, filter=ds.field("sweep") == sweep).to_pandas()
-                values = t.to_numpy(float)[:max_samples - taken]
-                if len(values):
-                    uv.append(zone_coordinates(cond, var, values, roots, point))
-                    taken += len(values)
-            if not uv:
-                continue
-            u, v = np.concatenate([a for a, _ in uv]), np.concatenate([b for _, b in uv])
-            for k, (mode, root) in enumerate(modes.items()):
-                zone = statistical_zone(cond, var, mode, sc.correlations, root=root, fixed=point)
-                z = compare_zones(u[:, k], v[:, k], zone, probability)
-                rows.append({"sweep": sweep, "kind": "zone", "x": f"{name}.{mode}.gain_db",
-                             "y": f"{name}.{mode}.phase_deg", **ellipse(u[:, k], v[:, k], probability),
-                             "root_real": z["root_real"], "root_imag": z["root_imag"],
-                             "analytic_sigma_x": z["analytic_sigma_db"], "analytic_sigma_y": z["analytic_sigma_deg"],
-                             "analytic_correlation": z["analytic_correlation"],
-                             "analytic_semi_major": z["analytic_semi_major"],
-                             "analytic_semi_minor": z["analytic_semi_minor"],
-                             "analytic_angle_deg": z["analytic_angle_deg"],
-                             "analytic_coverage": z["analytic_coverage"],
-                             **{k: z[f"mc_{k}"] for k in EQ103_COLUMNS},
-                             **{f"analytic_{k}": z[f"analytic_{k}"] for k in EQ103_COLUMNS}})
-    return pd.DataFrame(rows)
-
-
-def campaign_scenario(manifest):
-    """The campaign's scenario, read again from its file and refused if it changed since."""
-    from dispersion.scenario import read_scenario
-
-
-    sc = read_scenario(manifest["scenario_file"])
-    if sc.content_hash != manifest["scenario_hash"]:
-        raise CampaignError(f"{manifest['scenario_file']} changed since the campaign ran (its hash differs); "
-                            "the sensitivities would not be of the campaign's vehicle")
-    return sc
-
-
 #: the steps of :func:`aggregate_campaign`, for progress
 AGGREGATION_STEPS = ("levels", "summary", "ellipses", "zones", "availability", "writing")
 
@@ -461,23 +368,25 @@ def aggregate_campaign(path, probability=THREE_SIGMA, progress=None):
 
     ``progress``, if given, is called with the name of each step (:data:`AGGREGATION_STEPS`) as it starts.
     """
+    from dispersion.aggregate.zones import zone_rows
+
     step = progress or (lambda name: None)
     manifest, parts = campaign_parts(path)
     definition = manifest["definition"]
     tables, nominal = {}, {}
-    sc = campaign_scenario(manifest) if definition["conditions"] or definition["flythrough"] else None
     step("levels")
-    if sc is not None:
-        tables["rss"], tables["contributors"] = levels(path, scenario=sc)
-        stab = tables["rss"][tables["rss"].profile_id == ""]
-        nominal = dict(zip(zip(stab.sweep, stab.output), stab.nominal))
+    level = level_frames(path, manifest)
+    if definition["conditions"] or definition["flythrough"]:
+        tables["rss"], tables["contributors"] = level["rss"], level["contributors"]
+        stab = tables["rss"][tables["rss"].profile_id == ""] if len(tables["rss"]) else tables["rss"]
+        nominal = dict(zip(zip(stab.sweep, stab.output), stab.nominal)) if len(stab) else {}
     step("summary")
     tables["summary"] = summary(path, nominal=nominal)
     step("ellipses")
     tables["ellipses"] = ellipses(path, probability=probability)
     step("zones")
-    if definition["conditions"]:
-        tables["ellipses"] = pd.concat([tables["ellipses"], zones(path, probability, scenario=sc)],
+    if definition["conditions"] and len(level["coordinates"]):
+        tables["ellipses"] = pd.concat([tables["ellipses"], pd.DataFrame(zone_rows(level["coordinates"], probability))],
                                        ignore_index=True)
     step("availability")
     if "profile_id" in pq.read_schema(parts[0]).names:
@@ -489,6 +398,20 @@ def aggregate_campaign(path, probability=THREE_SIGMA, progress=None):
     for name in set(TABLES) - set(tables):           # a table an earlier aggregation left, now not made
         (Path(path) / f"{name}.parquet").unlink(missing_ok=True)
     return tables
+
+
+def level_frames(path, manifest):
+    """The rows the campaign's level tasks wrote (:func:`~dispersion.results.level_keys`):
+    ``rss``, ``contributors`` and ``coordinates`` (the samples' zone coordinates), in task order."""
+    keys = level_keys(manifest["definition"])
+    rows = sample_rows(path)
+    missing = [k for k in keys if not level_is_valid(path, k, manifest["definition_hash"], rows)]
+    if missing:
+        raise CampaignError(f"{path}: the campaign's level {missing[0]} is not computed from its {rows} samples "
+                            "(it stopped before its sensitivity runs, or failed them); submit it again to resume")
+    read = lambda table: pd.concat([pd.DataFrame()] + [pq.read_table(level_path(path, table, k)).to_pandas()
+                                                       for k in keys if table in level_tables(k)], ignore_index=True)
+    return {table: read(table) for table in ("rss", "contributors", "coordinates")}
 
 
 def table_meta(manifest, parts, probability):
@@ -528,178 +451,3 @@ def campaign_tables(path, probability=None):
     return aggregate_campaign(path, want)
 
 
-#: the reference winds of the fly-through's levels: these percentiles of the profiles' mean q-alpha
-REFERENCE_PERCENTILES = (50.0, 95.0)
-
-
-def levels(path, reference=REFERENCE_PERCENTILES, profiles=None, scenario=None):
-    """Worst case, RSS and Monte Carlo side by side for every output (section 4.3.3.1).
-
-    Sensitivities come from the kernels the campaign ran, at the nominal of each condition and
-    sweep point, by central differences (:mod:`~dispersion.aggregate.techniques`), over the
-    vehicle's tolerances. Stability outputs depend on the vehicle alone. The fly-through's
-    depend on the wind as much, so they are taken through reference profiles: ``profiles``
-    (ids), or the campaign's profiles at the ``reference`` percentiles of the profiles' mean
-    q-alpha over their controlled flights (by default the median and the 95 % wind). The reference fly-throughs carry no discrete gust: the
-    gust belongs to the wind, and where the campaign drew gusts the Monte Carlo spread through
-    the profile includes theirs (``mc_gusts``), so that ``rss_over_mc`` is then below one.
-    Peak times and altitudes are left out: they jump from one peak to another. ``scenario``:
-    the campaign's, when the caller has read it already (:func:`campaign_scenario`).
-
-    Returns
-    -------
-    rss : pandas.DataFrame
-        Per (sweep, output, profile_id; ``""`` for stability): ``nominal``, ``rss_mean``
-        (eq 198), ``rss_std`` (eq 200), ``rss_lost_control`` (how many of the 2n + 1
-        sensitivity runs lost control: the RSS is then NaN, not a difference across a runaway),
-        ``worst_low``, ``worst_high`` (NaN where that corner's run lost control, said by
-        ``worst_low_lost_control``, ``worst_high_lost_control``), the Monte Carlo ``mc_n``,
-        ``mc_mean``, ``mc_std``, ``mc_min``, ``mc_max`` (of the controlled flights through the
-        profile for the fly-through; ``mc_lost_control`` left out), ``mc_gusts`` and
-        ``rss_over_mc`` = rss_std / mc_std.
-    contributors : pandas.DataFrame
-        Per (sweep, output, profile_id, parameter): ``rss_share`` of the eq 200 variance and
-        ``mc_share``, the squared standardised regression coefficient on the samples (with the
-        fit's ``r2``).
-    """
-
-    from dispersion.loads.flythrough import in_plane_winds
-    from dispersion.sampling.distributions import nominal_parameters
-    from dispersion.sampling.plan import sampled_variates
-
-    manifest, parts = campaign_parts(path)
-    sc = scenario or campaign_scenario(manifest)
-    definition = manifest["definition"]
-    rss_rows, share_rows = [], []
-    names = pq.read_schema(parts[0]).names
-    flown = "profile_id" in names
-    gusts = any(c.startswith("input.gust.") for c in names)
-    for name in definition["conditions"]:
-        var = sampled_variates(sc, name)
-        for sweep, point in enumerate(definition["sweeps"]):
-            phi = _outputs(lambda p: _stability_outputs(sc, name, p, nominal_parameters(sc.condition(name), var, point)),
-                           sc.condition(name), var, point)
-            _level_rows(phi, var, sc.correlations, name, sweep, "", parts, False, rss_rows, share_rows)
-    if flown:
-        a = sc.ascent
-        var = sampled_variates(sc, a.condition)
-        store = _campaign_store(manifest)
-        qa = read_columns(parts, ["profile_id", "profile_station", "profile_month", "loads.max_q_alpha"])
-        where = dict(zip(qa.profile_id, zip(qa.profile_station, qa.profile_month.astype(int))))
-        qa = controlled_flights(qa.join(read_columns(parts, [LOST])[[LOST]]) if LOST in names else qa,
-                                "loads.max_q_alpha")[0]
-        for sweep, point in enumerate(definition["sweeps"]):
-            for pid in profiles or reference_winds(qa[qa.sweep == sweep], reference):
-                z, u, v = store.grid_arrays([pid], partitions={where[pid]} if pid in where else None)
-                winds = in_plane_winds(z, u, v, a.azimuth_deg)
-                phi = _outputs(lambda p: _flythrough_outputs(sc, p, winds), sc.condition(a.condition), var, point)
-                _level_rows(phi, var, sc.correlations, a.condition, sweep, pid, parts, gusts, rss_rows,
-                            share_rows)
-    return pd.DataFrame(rss_rows), pd.DataFrame(share_rows)
-
-
-def reference_winds(frame, percentiles_):
-    """The profiles at ``percentiles_`` of their mean q-alpha over their samples (``frame``:
-    ``profile_id`` and ``loads.max_q_alpha`` of a sweep point), the lower order statistic so
-    that each is a profile of the campaign, without repeats."""
-    mean = frame.groupby("profile_id", sort=True)["loads.max_q_alpha"].mean()
-    ranked = mean.sort_values(kind="stable")
-    if ranked.empty:                        # the sweep point has no samples yet
-        return []
-    picks = [ranked.index[int(np.floor(p / 100 * (len(ranked) - 1)))] for p in percentiles_]
-    return list(dict.fromkeys(picks))
-
-
-def _campaign_store(manifest):
-    from dispersion.winds.store import WindStore
-
-    root = manifest.get("wind_store")
-    if not root or not (Path(root) / "imports").is_dir():
-        raise CampaignError(f"the campaign's wind store {root} is gone; the reference fly-throughs need its profiles")
-    return WindStore(root)
-
-
-def _outputs(columns, condition, var, point):
-    """phi(x) for the techniques: variate values (m, n) -> the float outputs of ``columns`` (m, k),
-    in the order of the first call (``phi.outputs``); ``phi.lost``: which runs of the last call
-    lost control (all False for stability outputs)."""
-    from dispersion.sampling.distributions import variates_to_parameters
-
-
-    def phi(x):
-        cols = columns(variates_to_parameters(condition, var, x, fixed=point))
-        if not phi.outputs:
-            phi.outputs.extend(k for k, v in cols.items() if np.asarray(v).dtype.kind == "f")
-        phi.lost = np.asarray(cols.get(LOST, np.zeros(len(x), bool)), bool)
-        return np.stack([cols[k] for k in phi.outputs], axis=1)
-
-    phi.outputs = []
-    phi.lost = None         # the last call's runs that lost control
-    return phi
-
-
-def _stability_outputs(sc, name, p, nominal):
-    from dispersion.campaign.chunk import stability_columns
-    from dispersion.stability.analysis import stability_analysis
-    from dispersion.stability.zone import zone_of_exclusion
-
-    return stability_columns(name, stability_analysis(sc.condition(name).structure, p, zone=zone_of_exclusion(sc.criteria),
-                                                      nominal=nominal, zone_tolerance=sc.campaign.zone_tolerance))[0]
-
-
-def _flythrough_outputs(sc, p, winds):
-    from dispersion.campaign.chunk import flythrough_columns
-
-    m = next(iter(p.values())).shape[0]
-    cols, _ = flythrough_columns(sc, p, winds.take(np.zeros(m, np.int64)))
-    return {k: v for k, v in cols.items() if "_time" not in k and "_altitude" not in k}
-
-
-def _float_columns(table):
-    """A pyarrow table's columns as one (rows, columns) float array, missing values NaN."""
-    out = np.empty((table.num_rows, table.num_columns))
-    for j, col in enumerate(table.columns):
-        out[:, j] = col.to_numpy(zero_copy_only=False).astype(float)
-    return out
-
-
-def _level_rows(phi, var, correlations, name, sweep, pid, parts, gusts, rss_rows, share_rows, memory_mb=128):
-    """The three levels of phi's outputs beside the campaign's samples (through profile ``pid``, if
-    any), the samples' outputs read a group at a time within ``memory_mb``."""
-    from dispersion.sampling.distributions import covariance
-
-    nominal, sigma = np.array([v.nominal for v in var]), np.array([v.sigma for v in var])
-    half = np.array([v.half_width for v in var])
-    value, d1, d2 = sensitivities(phi, nominal, sigma)
-    rss_lost = int(phi.lost.sum())
-    mean, std, shares = rss(value, d1, d2, sigma, covariance(var, correlations) if correlations else None)
-    if rss_lost:                # a difference across a runaway measures the runaway: no RSS
-        mean, std, shares = np.full_like(mean, np.nan), np.full_like(std, np.nan), np.full_like(shares, np.nan)
-    low, high = worst_case(phi, nominal, half, d1)
-    k = len(phi.outputs)
-    low_lost, high_lost = phi.lost[:k], phi.lost[k:]
-    low, high = np.where(low_lost, np.nan, low), np.where(high_lost, np.nan, high)
-    where = (ds.field("sweep") == sweep) & ((ds.field("profile_id") == pid) if pid else True)
-    dataset = samples_dataset(parts)
-    mc_lost = 0
-    if pid and LOST in dataset.schema.names:         # the Monte Carlo side over the controlled flights too
-        mc_lost = dataset.count_rows(filter=where & (ds.field(LOST) == True))  # noqa: E712 (an expression)
-        where = where & (ds.field(LOST) == False)  # noqa: E712
-    x = _float_columns(dataset.to_table(columns=[f"input.{name}.{v.name}" for v in var], filter=where))
-    per_group = max(1, int(memory_mb * 2**20 // (8 * max(len(x), 1))))
-    for g in range(0, len(phi.outputs), per_group):
-        group = _float_columns(dataset.to_table(columns=phi.outputs[g:g + per_group], filter=where))
-        for j, out in enumerate(phi.outputs[g:g + per_group], start=g):
-            y = group[:, j - g]
-            n, mc_mean, mc_std, mc_min, mc_max = moments(y)
-            rss_rows.append({"sweep": sweep, "output": out, "profile_id": pid, "nominal": value[j],
-                             "rss_mean": mean[j], "rss_std": std[j], "rss_lost_control": rss_lost,
-                             "worst_low": low[j], "worst_high": high[j], "worst_low_lost_control": bool(low_lost[j]),
-                             "worst_high_lost_control": bool(high_lost[j]),
-                             "mc_n": n, "mc_mean": mc_mean, "mc_std": mc_std, "mc_min": mc_min, "mc_max": mc_max,
-                             "mc_lost_control": mc_lost,
-                             "mc_gusts": gusts, "rss_over_mc": std[j] / mc_std if mc_std else np.nan})
-            mc_shares, r2 = regression_shares(x, y)
-            share_rows += [{"sweep": sweep, "output": out, "profile_id": pid, "parameter": v.name,
-                            "rss_share": shares[i, j], "mc_share": mc_shares[i], "r2": r2}
-                           for i, v in enumerate(var)]

@@ -6,6 +6,8 @@ for every sample, ``u + j v = ln GH(s_bar) - ln GH_nominal(s_bar)``, and takes t
 that cloud: the two agree where ``ln GH`` is linear over the tolerance band, and the
 difference measures eq 89's linearisation error.
 
+The samples' coordinates come from the campaign's zone tasks
+(:func:`dispersion.campaign.levels.zone_samples`); this module only takes their statistics.
 Both zones are also written in the monograph's own form, eq 103's ``a d^2 + b d phi + c phi^2 = 1``
 (d in dB, phi in deg) with eq 94's rotation gamma (:func:`eq103_ellipse`), so that either can be
 carried into another tool.
@@ -13,39 +15,15 @@ carried into another tool.
 import numpy as np
 from scipy import stats
 
+from types import SimpleNamespace
+
 from dispersion.aggregate.statistics import THREE_SIGMA, ellipse, ellipse_axes, inside_ellipse
-from dispersion.sampling.distributions import variates_to_parameters
-from dispersion.stability.zone import DB_PER_NEPER
-from dispersion.vehicle.assembly import open_loop
+from dispersion.units import DB_PER_NEPER
 
 #: degrees per radian: the zone's plane is (gain dB, phase deg)
 DEG_PER_RAD = 180.0 / np.pi
 #: a zone's ellipse in eq 103's form and eq 94's rotation (:func:`eq103_ellipse`), as zone rows name them
 EQ103_COLUMNS = ("ellipse_a", "ellipse_b", "ellipse_c", "gamma_deg")
-
-
-def log_loop_gain(condition, variates_, values, s, fixed=None):
-    """``ln GH(s)`` of every sample at each point ``s`` (k,), (N, k) complex; ``fixed`` a sweep point."""
-    p = variates_to_parameters(condition, variates_, values, fixed=fixed)
-    loop = open_loop(condition.structure, p)
-    n = loop.A.shape[-1]
-    b = loop.B[..., None].astype(complex)
-    gh = [np.einsum("ni,ni->n", loop.C, np.linalg.solve(sk * np.eye(n) - loop.A, b)[..., 0]) + loop.D
-          for sk in np.atleast_1d(s)]
-    return np.log(np.stack(gh, axis=1))
-
-
-def zone_coordinates(condition, variates_, values, s, fixed=None):
-    """Each sample's (gain dB, phase deg) of ``ln GH(s) - ln GH_nominal(s)`` at each root ``s`` (k,):
-    the zones' plane, two (N, k) arrays.
-
-    The phase is wrapped to (-180, 180] about the nominal's, which holds while the tolerances
-    move arg GH by less than half a turn.
-    """
-    nominal = np.array([[v.nominal for v in variates_]])
-    w = (log_loop_gain(condition, variates_, values, s, fixed)
-         - log_loop_gain(condition, variates_, nominal, s, fixed))
-    return w.real * DB_PER_NEPER, np.angle(np.exp(1j * w.imag)) * DEG_PER_RAD
 
 
 def eq103_ellipse(cov_db_deg, probability=THREE_SIGMA):
@@ -124,8 +102,33 @@ def compare_zones(u, v, zone, probability=THREE_SIGMA):
     }
 
 
-def monte_carlo_zone(condition, variates_, values, zone, probability=THREE_SIGMA, fixed=None):
-    """The zone of ``zone`` rebuilt from samples ``values`` (N, m): :func:`compare_zones` of
-    :func:`zone_coordinates`."""
-    u, v = zone_coordinates(condition, variates_, values, [zone.root], fixed)
-    return compare_zones(u[:, 0], v[:, 0], zone, probability)
+def zone_rows(samples, probability=THREE_SIGMA):
+    """``ellipses.parquet``'s rows of kind ``zone`` from the zone tasks' samples (their ``condition``,
+    ``sweep``, ``mode``, ``u`` dB, ``v`` deg and eq 97's ``root_*`` and ``cov_*``), one per
+    condition, sweep point and mode in the order they come.
+
+    Each row: x ``<condition>.<mode>.gain_db``, y ``<condition>.<mode>.phase_deg``, the Monte
+    Carlo ellipse's columns (:func:`~dispersion.aggregate.statistics.ellipse`), and
+    ``root_real``, ``root_imag``, ``analytic_sigma_x``, ``analytic_sigma_y``,
+    ``analytic_correlation``, ``analytic_semi_major``, ``analytic_semi_minor``,
+    ``analytic_angle_deg`` and ``analytic_coverage`` (the fraction of the samples inside eq
+    97's ellipse); and both ellipses in eq 103's form (:func:`eq103_ellipse`): ``ellipse_a``,
+    ``ellipse_b``, ``ellipse_c`` and ``gamma_deg`` of the Monte Carlo zone, about its centre,
+    and ``analytic_ellipse_a`` ... ``analytic_gamma_deg`` of eq 97's, about the nominal.
+    """
+    rows = []
+    for (name, sweep, mode), sub in samples.groupby(["condition", "sweep", "mode"], sort=False):
+        first = sub.iloc[0]
+        cov = np.array([[first.cov_xx, first.cov_xy], [first.cov_xy, first.cov_yy]])
+        zone = SimpleNamespace(mode=mode, root=complex(first.root_real, first.root_imag), covariance_db_deg=cov)
+        u, v = sub.u.to_numpy(float), sub.v.to_numpy(float)
+        z = compare_zones(u, v, zone, probability)
+        rows.append({"sweep": int(sweep), "kind": "zone", "x": f"{name}.{mode}.gain_db", "y": f"{name}.{mode}.phase_deg",
+                     **ellipse(u, v, probability), "root_real": z["root_real"], "root_imag": z["root_imag"],
+                     "analytic_sigma_x": z["analytic_sigma_db"], "analytic_sigma_y": z["analytic_sigma_deg"],
+                     "analytic_correlation": z["analytic_correlation"],
+                     "analytic_semi_major": z["analytic_semi_major"], "analytic_semi_minor": z["analytic_semi_minor"],
+                     "analytic_angle_deg": z["analytic_angle_deg"], "analytic_coverage": z["analytic_coverage"],
+                     **{k: z[f"mc_{k}"] for k in EQ103_COLUMNS},
+                     **{f"analytic_{k}": z[f"analytic_{k}"] for k in EQ103_COLUMNS}})
+    return rows

@@ -4,9 +4,9 @@ Data flow: :mod:`~dispersion.campaign.runner` prepares a campaign (its
 :class:`~dispersion.sampling.plan.SamplePlan` and definition) and submits one
 :func:`~dispersion.campaign.chunk.run_chunk` task per chunk to the cluster of
 :mod:`~dispersion.campaign.cluster`; every chunk writes one part through
-:mod:`~dispersion.campaign.results`.
+:mod:`~dispersion.results`.
 """
-from dispersion.campaign.results import CampaignError
+from dispersion.results import CampaignError
 
 __all__ = ["CampaignError", "CampaignResult", "prepare_campaign", "run_campaign"]
 

@@ -10,18 +10,7 @@ import os
 import platform
 from pathlib import Path
 
-from dispersion.campaign.results import CampaignError, campaign_dir, part_files, read_manifest
-
-
-def expected_tables(manifest):
-    """The tables :func:`~dispersion.aggregate.tables.aggregate_campaign` writes for this campaign."""
-    d = manifest.get("definition", {})
-    names = {"summary", "ellipses"}
-    if d.get("conditions") or d.get("flythrough"):
-        names |= {"rss", "contributors"}
-    if d.get("flythrough"):
-        names.add("availability")
-    return names
+from dispersion.results import CampaignError, campaign_dir, expected_tables, part_files, read_manifest
 
 
 def campaign_manifests(results):

@@ -31,7 +31,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from dispersion.campaign.results import META_KEY, failure_path, part_is_valid, write_parquet, write_part
+from dispersion.results import META_KEY, failure_path, part_is_valid, write_parquet, write_part
 from dispersion.errors import DispersionError
 from dispersion.loads import add_gusts, condition_reference, dispersion_factors, fly_through, in_plane_winds
 from dispersion.loads.trajectory import relative_paths

@@ -4,7 +4,7 @@ import logging
 import os
 from pathlib import Path
 
-from dispersion.campaign.results import CampaignError
+from dispersion.results import CampaignError
 
 #: dask settings of the embedded cluster (scheduler, nannies and workers; docker-compose.yml sets
 #: the same). A campaign is a few long tasks a second, so dask's defaults for interactive work cost

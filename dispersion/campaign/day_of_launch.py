@@ -19,7 +19,7 @@ import pyarrow.dataset as ds
 
 from dispersion.aggregate.statistics import THREE_SIGMA, binomial_interval
 from dispersion.aggregate.tables import criteria_columns
-from dispersion.campaign.results import CampaignError
+from dispersion.results import CampaignError
 from dispersion.campaign.runner import prepare_campaign, run_prepared
 from dispersion.scenario import read_scenario
 from dispersion.scenario.campaign import WindWindow

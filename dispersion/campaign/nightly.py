@@ -50,7 +50,7 @@ from dispersion.aggregate.compare import compare_tables
 from dispersion.aggregate.statistics import THREE_SIGMA
 from dispersion.aggregate.tables import AGGREGATION_STEPS, aggregate_campaign, campaign_tables, criteria_columns
 from dispersion.campaign.progress import Steps
-from dispersion.campaign.results import (
+from dispersion.results import (
     CampaignError, atomic_write_bytes, check_name, plain, read_manifest, utc_now, write_parquet,
 )
 from dispersion.campaign.runner import prepare_campaign, run_prepared

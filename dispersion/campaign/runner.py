@@ -26,12 +26,13 @@ import pandas as pd
 from dispersion import __version__
 from dispersion.campaign.chunk import CampaignJob, run_chunk, run_with_timeout
 from dispersion.campaign.cluster import connect
+from dispersion.campaign.levels import run_level, stale_levels
 from dispersion.campaign.progress import Progress
-from dispersion.campaign.results import (
-    CampaignError, campaign_dir, campaign_lock, check_name, failure_path, part_is_valid, read_manifest, utc_now,
-    write_manifest,
-)
 from dispersion.loads.flythrough import TRAJECTORY
+from dispersion.results import (
+    CampaignError, atomic_write_bytes, campaign_dir, campaign_lock, check_name, failure_path, part_is_valid,
+    read_manifest, utc_now, write_manifest,
+)
 from dispersion.sampling.design import DESIGNS
 from dispersion.sampling.plan import sample_plan
 from dispersion.scenario import read_scenario
@@ -216,6 +217,7 @@ def _run_locked(job, manifest, workers, scheduler, progress, chunk_task, t0):
     manifest.update(created=(old or {}).get("created", utc_now()), started=utc_now(), ended=None, status="running",
                     chunk_status=status, errors={}, host=platform.node(), pid=os.getpid())
     write_manifest(directory, manifest)
+    keep_scenario(job)
     todo = collections.deque(c for c in range(plan.chunks) if status[c] == "pending")
     show = progress if isinstance(progress, Progress) else Progress(
         plan.chunks, manifest["total_samples"], quiet=not progress)
@@ -224,13 +226,18 @@ def _run_locked(job, manifest, workers, scheduler, progress, chunk_task, t0):
             show.done(rows[c], computed=False)
     computed, busy, errors = 0, 0.0, {}
     try:
-        if todo:
+        if todo or stale_levels(job, manifest["definition"]):
             with connect(scheduler, workers) as client:
                 manifest["cluster"] = {"scheduler": client.scheduler.address, "workers": len(client.nthreads()),
                                        "dashboard": client.dashboard_link}
                 show.note(f"campaign {job.campaign_id}: {len(todo)} of {plan.chunks} chunks to run on "
                           f"{len(client.nthreads())} workers; dashboard {client.dashboard_link}")
-                computed, busy = _run_chunks(client, job, chunk_task, todo, status, errors, manifest, show)
+                if todo:
+                    computed, busy = _run_chunks(client, job, chunk_task, todo, status, errors, manifest, show)
+                stale = stale_levels(job, manifest["definition"]) if any(s == "done" for s in status) else []
+                if stale:
+                    show.note(f"campaign {job.campaign_id}: {len(stale)} sensitivity and zone tasks")
+                    _run_levels(client, job, stale, errors, manifest["retries"])
     except BaseException as e:                     # interrupted, or the cluster could not be reached
         manifest.update(status="interrupted" if isinstance(e, KeyboardInterrupt) else "error", ended=utc_now(),
                         errors=errors, error=f"{type(e).__name__}: {e}")
@@ -238,11 +245,13 @@ def _run_locked(job, manifest, workers, scheduler, progress, chunk_task, t0):
         raise
     finally:
         show.close()
-    final = "complete" if all(s == "done" for s in status) else "failed"
+    final = "complete" if all(s == "done" for s in status) and not any(k.startswith("level") for k in errors) \
+        else "failed"
     manifest.update(status=final, ended=utc_now(), errors=errors)
     write_manifest(directory, manifest)
     return CampaignResult(job.campaign_id, directory, manifest["total_samples"], final,
-                          {int(k): v for k, v in errors.items()}, computed, time.monotonic() - t0, busy)
+                          {(int(k) if k.isdigit() else k): v for k, v in errors.items()}, computed,
+                          time.monotonic() - t0, busy)
 
 
 def profile_cache(results, definition, wind_store):
@@ -345,6 +354,30 @@ def _run_chunks(client, job, chunk_task, todo, status, errors, manifest, show):
             write_manifest(job.directory, manifest)
             last_write = time.monotonic()
     return computed, busy
+
+
+def _run_levels(client, job, keys, errors, retries):
+    """Run the level tasks ``keys`` (:func:`~dispersion.campaign.levels.run_level`) on the cluster;
+    a task that fails after its retries is recorded in ``errors`` as ``level <key>``."""
+    job_data = client.scatter(job, broadcast=True, hash=False)
+    futures = client.map(run_level, [job_data] * len(keys), keys, pure=False, retries=retries,
+                         key=[f"{job.campaign_id}-level-{k}" for k in keys])
+    for key, fut in zip(keys, futures):
+        try:
+            fut.result()
+        except Exception as e:
+            errors[f"level {key}"] = f"{type(e).__name__}: {e}"
+
+
+def keep_scenario(job):
+    """Copy the scenario the campaign runs into its directory (``scenario.toml``), so that its
+    tables and report need neither the file nor its path again."""
+    data = Path(job.scenario.path).read_bytes()
+    if hashlib.sha256(data).hexdigest() != job.scenario.content_hash:
+        raise CampaignError(f"{job.scenario.path} changed since it was read; submit the campaign again")
+    target = Path(job.directory) / "scenario.toml"
+    if not target.is_file() or target.read_bytes() != data:
+        atomic_write_bytes(target, data)
 
 
 def _utc_ns(times):

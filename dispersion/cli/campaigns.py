@@ -105,7 +105,7 @@ def run_list(args):
 
 def run_status(args):
     from dispersion.campaign.catalog import campaign_manifests, campaign_row, find_campaign
-    from dispersion.campaign.results import read_manifest
+    from dispersion.results import read_manifest
 
     if args.id:
         d = find_campaign(args.results, args.id)
@@ -140,13 +140,14 @@ def run_show(args):
     import pandas as pd
     from dispersion.aggregate.tables import campaign_tables
     from dispersion.campaign.catalog import find_campaign
-    from dispersion.campaign.results import read_manifest
+    from dispersion.results import read_manifest
 
     d = find_campaign(args.results, args.id)
     manifest = read_manifest(d)
     if args.table == "failures":
-        frame = pd.DataFrame([{"chunk": int(c), "error": e} for c, e in manifest.get("errors", {}).items()],
-                             columns=["chunk", "error"])
+        # a chunk by its index, a level task by its key ("level stability-0-0")
+        frame = pd.DataFrame([{"chunk": int(c) if c.isdigit() else c, "error": e}
+                              for c, e in manifest.get("errors", {}).items()], columns=["chunk", "error"])
     else:
         tables = campaign_tables(d)
         if args.table not in tables:
@@ -198,7 +199,7 @@ def run_compare(args):
     from dispersion.aggregate.compare import compare_tables
     from dispersion.aggregate.tables import campaign_tables
     from dispersion.campaign.catalog import find_campaign
-    from dispersion.campaign.results import read_manifest
+    from dispersion.results import read_manifest
 
     da, db = find_campaign(args.results, args.a), find_campaign(args.results, args.b)
     system = display_system(args.units, read_manifest(da).get("units"))

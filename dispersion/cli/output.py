@@ -10,7 +10,7 @@ import sys
 
 import numpy as np
 
-from dispersion.campaign.results import plain
+from dispersion.results import plain
 
 FORMATS = ("table", "csv", "json", "markdown")
 

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from dispersion.campaign.results import atomic_write_bytes
+from dispersion.results import atomic_write_bytes
 from dispersion.report.display import display_system, display_table
 from dispersion.report.figures import pyplot, save_figure
 from dispersion.units import display_unit
@@ -237,9 +237,10 @@ def write_report(path, out=None, progress=None, units=None):
         The HTML page.
     """
     from dispersion.aggregate.tables import (
-        LOST, campaign_parts, campaign_scenario, campaign_tables, completeness, controlled_flights, read_columns,
-        root_points, samples_dataset,
+        LOST, campaign_parts, campaign_tables, completeness, controlled_flights, read_columns, root_points,
+        samples_dataset,
     )
+    from dispersion.campaign.levels import campaign_scenario
     from dispersion.stability.zone import zone_of_exclusion
 
     step = progress or (lambda name: None)
@@ -321,7 +322,7 @@ def write_report(path, out=None, progress=None, units=None):
     step("nyquist")
     imgs = []
     if definition["conditions"]:
-        sc = campaign_scenario(manifest)
+        sc = campaign_scenario(path, manifest)
         first = pd.read_parquet(parts[0])
         first = first[first.sweep == 0].head(NYQUIST_CURVES)
         for name in definition["conditions"]:

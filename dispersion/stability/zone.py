@@ -10,8 +10,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
-#: 20 log10(e): nepers to decibels (eq 62)
-DB_PER_NEPER = 20.0 / np.log(10.0)
+from dispersion.units import DB_PER_NEPER
+
 #: radius of the 99.73 % ellipse of a bivariate normal: sqrt(-2 ln 0.0027) = sqrt(chi2.ppf(0.9973, 2))
 ELLIPSE_99_73 = float(np.sqrt(stats.chi2.ppf(0.9973, 2)))
 

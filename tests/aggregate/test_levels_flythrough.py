@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dispersion.aggregate import levels
+from dispersion.aggregate.tables import campaign_tables
 from dispersion.campaign import run_campaign
 from dispersion.winds.store import WindStore, import_files
 
@@ -35,7 +35,8 @@ def campaign(tmp_path_factory):
     scenario.write_text(text.replace('store = "../wind_profiles/embedded"', f'store = "{tmp / "store"}"'))
     res = run_campaign(scenario, seed=7, results=tmp / "results", workers=1, progress=False)
     assert res.status == "complete" and res.samples == VEHICLES
-    rss, contributors = levels(res.results_path)
+    tables = campaign_tables(res.results_path)
+    rss, contributors = tables["rss"], tables["contributors"]
     return rss.set_index("output"), contributors
 
 

@@ -12,7 +12,7 @@ from scipy import stats
 
 from atlas_variants import atlas_text  # tests/aggregate, on the path pytest gives this file
 
-from dispersion.aggregate import availability, ellipses, levels, summary
+from dispersion.aggregate import availability, ellipses, summary
 from dispersion.campaign import run_campaign
 
 LOST = "loads.loss_of_control"
@@ -88,7 +88,12 @@ def test_a_sensitivity_run_that_loses_control_is_not_an_rss(campaign):
     path, t = campaign
     by = t.groupby("profile_id")[LOST].agg(["mean", "size"])
     worst, calm = by[by["mean"] == 1].index[0], by[(by["mean"] == 0) & (by["size"] >= 3)].index[0]
-    rss, _ = levels(path, profiles=[worst, calm])
+    from dispersion.campaign.levels import campaign_scenario, flythrough_levels
+    from dispersion.results import part_files, read_manifest
+    from dispersion.winds.store import WindStore
+    manifest = read_manifest(path)
+    rss, _ = flythrough_levels(campaign_scenario(path, manifest), WindStore(manifest["wind_store"]), 0, {},
+                               part_files(path), profiles=[worst, calm])
     q = rss[rss.output == "loads.max_q_alpha"].set_index("profile_id")
     assert q.loc[worst, "rss_lost_control"] > 0 and np.isnan(q.loc[worst, "rss_std"])
     assert q.loc[worst, "mc_n"] == 0 and q.loc[worst, "mc_lost_control"] == by.loc[worst, "size"]

@@ -5,7 +5,7 @@ import pytest
 from scipy import stats
 
 from dispersion.aggregate import aggregate_campaign, availability, ellipses, summary
-from dispersion.campaign.results import write_manifest, write_part
+from dispersion.results import write_manifest, write_part
 
 
 @pytest.fixture

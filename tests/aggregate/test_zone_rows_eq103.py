@@ -1,7 +1,7 @@
 """The zone rows a campaign writes carry both zones of exclusion in eq 103's form (a, b, c, gamma).
 
 A constructed campaign of the max-q vehicle (Tables 1-3, 20,000 samples drawn as a campaign
-draws them) goes through ``zones``. The test rebuilds the Monte Carlo cloud itself from eq 98's
+draws them) goes through the campaign's zone task and the aggregation's ``zone_rows``. The test rebuilds the Monte Carlo cloud itself from eq 98's
 closed form of GH(s) at the nominal rigid-body root of eq 5, takes its covariance with pandas,
 and forms eq 103's coefficients and the rotation gamma from the covariance's eigenvectors. The
 rows and this derivation share only the samples, so they agree to rounding (1e-9 relative);
@@ -15,8 +15,9 @@ import pyarrow as pa
 import pytest
 from scipy import stats
 
-from dispersion.aggregate.tables import zones
-from dispersion.campaign.results import write_manifest, write_part
+from dispersion.aggregate.zones import zone_rows
+from dispersion.campaign.levels import zone_samples
+from dispersion.results import part_files, write_manifest, write_part
 from dispersion.sampling import variates
 from dispersion.sampling.plan import draw_chunk, sample_plan
 from dispersion.stability.nominal import analyze_condition
@@ -48,7 +49,7 @@ def eq98(s, k_a, k_r_prime, k_i, tau, mu_xi, mu_b):
 
 def test_zone_rows_in_eq103_form(maxq_campaign, maxq):
     path, samples = maxq_campaign
-    rows = zones(path, scenario=maxq)
+    rows = pd.DataFrame(zone_rows(zone_samples(maxq, "maxq", 0, {}, part_files(path))))
     row = rows.set_index("x").loc["maxq.rigid_body.gain_db"]
     # s_bar: eq 5's rigid-body root (-0.754 + j 1.732, Table 4)
     k = K_A * MU_C

@@ -4,7 +4,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from dispersion.aggregate.zones import monte_carlo_zone
+from dispersion.campaign.levels import monte_carlo_zone
 from dispersion.sampling import variates
 from dispersion.sampling.plan import draw_chunk, sample_plan
 from dispersion.stability import statistical_zone

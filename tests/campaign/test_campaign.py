@@ -12,10 +12,11 @@ import pytest
 from distributed import LocalCluster
 
 from dispersion.aggregate import aggregate_campaign
-from dispersion.aggregate.zones import DB_PER_NEPER, monte_carlo_zone
+from dispersion.campaign.levels import monte_carlo_zone
+from dispersion.stability.zone import DB_PER_NEPER
 from dispersion.campaign import CampaignError, prepare_campaign, run_campaign
 from dispersion.campaign.chunk import chunk_table, run_chunk
-from dispersion.campaign.results import campaign_lock, part_files, part_path
+from dispersion.results import campaign_lock, part_files, part_path
 from dispersion.cli.main import main
 from dispersion.sampling import variates
 from dispersion.scenario import read_scenario
@@ -368,3 +369,41 @@ def test_an_exhaustive_draw_gives_every_sample_its_own_vehicle(tmp_path, common)
     else:
         assert s.loc[gm, "std"] == pytest.approx(one[gm].std(), rel=1e-12) and s.loc[gm, "std"] > 0
         assert s.loc[gm, "note"] == ""
+
+
+def test_a_finished_campaign_needs_neither_its_scenario_nor_its_store(tmp_path, capsys):
+    """Issue 21 point 10: the sensitivity runs and zone coordinates are campaign tasks that wrote
+    their own parts, and the scenario was copied into the campaign's directory, so that with the
+    scenario file deleted and the store moved, a fresh aggregation gives the same tables bit for
+    bit, and show and the report work. The aggregation imports no campaign or kernel module."""
+    import shutil
+    import subprocess
+    import pandas as pd
+    store = tmp_path / "store"
+    shutil.copytree(EMBEDDED, store)
+    scenario = tmp_path / "atlas.toml"
+    scenario.write_text(ATLAS.read_text().replace('store = "../wind_profiles/embedded"', f'store = "{store}"'))
+    res = run_campaign(scenario, samples=64, seed=3, results=tmp_path / "results", workers=1, progress=False)
+    assert res.status == "complete"
+    d = res.results_path
+    levels = sorted(p.name for p in (d / "levels").glob("*.parquet"))
+    assert "rss-flythrough-0.parquet" in levels and "coordinates-zones-0-0.parquet" in levels and len(levels) == 2 * 2 + 2 + 2
+    assert (d / "scenario.toml").read_bytes() == scenario.read_bytes()
+    before = aggregate_campaign(d)
+    scenario.unlink()
+    store.rename(tmp_path / "moved")
+    for p in d.glob("*.parquet"):
+        p.unlink()
+    after = aggregate_campaign(d)
+    assert set(after) == set(before)
+    for name, frame in after.items():
+        pd.testing.assert_frame_equal(frame.reset_index(drop=True), before[name].reset_index(drop=True), check_exact=True)
+    assert main(["show", res.campaign_id, "--results", str(tmp_path / "results"), "--table", "rss"]) == 0
+    assert main(["report", res.campaign_id, "--results", str(tmp_path / "results"), "--quiet"]) == 0
+    assert (d / "report" / "index.html").is_file()
+    capsys.readouterr()
+    code = ("import sys, dispersion.aggregate, dispersion.aggregate.tables, dispersion.aggregate.zones; "
+            "print(sorted(m for m in sys.modules if m.startswith(('dispersion.campaign', 'dispersion.loads', "
+            "'dispersion.vehicle', 'dispersion.stability.analysis'))))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]", out

@@ -12,7 +12,7 @@ import pandas as pd
 import pytest
 
 from dispersion.aggregate import summary
-from dispersion.campaign.results import read_manifest, write_manifest
+from dispersion.results import read_manifest, write_manifest
 
 ROOT = Path(__file__).resolve().parents[2]
 RIGID = str(ROOT / "scenarios" / "seed_rigid_maxq.toml")

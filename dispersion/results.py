@@ -1,9 +1,15 @@
-"""A campaign's results on disk: the manifest and one Parquet part per chunk.
+"""A campaign's results on disk: the manifest, one Parquet part per chunk, the level parts and
+the tables. Both the campaign that writes them and the aggregation that reads them depend on
+this schema, not on each other's code.
 
 Layout::
 
     RESULTS/<campaign-id>/manifest.json
+    RESULTS/<campaign-id>/scenario.toml                 the scenario the campaign runs, copied at submit
     RESULTS/<campaign-id>/samples/part-00000.parquet    one row per sample of chunk 0
+    RESULTS/<campaign-id>/levels/<table>-<key>.parquet  the sensitivity and zone tasks' parts
+                                                        (:mod:`dispersion.campaign.levels`)
+    RESULTS/<campaign-id>/<table>.parquet               the aggregated tables
     RESULTS/<campaign-id>/failures/chunk-00003.txt      why a chunk was ended, while it is failing
     RESULTS/<campaign-id>/.lock                         held by the process running the campaign
 
@@ -197,3 +203,53 @@ def plain(x):
 def utc_now():
     """The time now, UTC, ISO 8601 to the second (manifests and summaries)."""
     return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+
+
+def expected_tables(manifest):
+    """The tables :func:`~dispersion.aggregate.tables.aggregate_campaign` writes for this campaign."""
+    d = manifest.get("definition", {})
+    names = {"summary", "ellipses"}
+    if d.get("conditions") or d.get("flythrough"):
+        names |= {"rss", "contributors"}
+    if d.get("flythrough"):
+        names.add("availability")
+    return names
+
+
+#: where a campaign's level parts are, under its directory (:mod:`dispersion.campaign.levels`)
+LEVELS = "levels"
+
+
+def level_keys(definition):
+    """The level tasks of a campaign definition, in the order their rows are tabulated."""
+    sweeps = range(len(definition["sweeps"]))
+    keys = [f"{kind}-{i}-{k}" for kind in ("stability", "zones") for i in range(len(definition["conditions"]))
+            for k in sweeps]
+    return keys + ([f"flythrough-{k}" for k in sweeps] if definition["flythrough"] else [])
+
+
+def level_tables(key):
+    """The tables a level task writes."""
+    return ("coordinates",) if key.startswith("zones-") else ("rss", "contributors")
+
+
+def level_path(directory, table, key):
+    return Path(directory) / LEVELS / f"{table}-{key}.parquet"
+
+
+def sample_rows(directory):
+    """How many sample rows the campaign's parts hold."""
+    return sum(pq.read_metadata(p).num_rows for p in part_files(directory))
+
+
+def level_is_valid(directory, key, definition_hash, rows):
+    """Whether every part of level task ``key`` is there, readable, of this campaign and computed
+    from its ``rows`` sample rows (a campaign resumed since has more: its levels are redone)."""
+    for table in level_tables(key):
+        try:
+            meta = json.loads(pq.read_schema(level_path(directory, table, key)).metadata[META_KEY])
+        except (OSError, KeyError, ValueError, pa.ArrowException):
+            return False
+        if meta.get("definition_hash") != definition_hash or meta.get("key") != key or meta.get("samples") != rows:
+            return False
+    return True

@@ -86,13 +86,17 @@ def compare_zones(u, v, zone, probability=THREE_SIGMA):
     # a degenerate zone (no variate moves the phase, say) has no inside
     inside = (inside_ellipse(np.stack([u, v], axis=1), cov, k) if analytic["semi_minor"] > 0
               else np.full(u.size, np.nan))
-    mc_cov = np.cov(np.stack([u, v]))
+    if u.size > 1:
+        mc_cov = np.cov(np.stack([u, v]))
+        mc_corr = float(mc_cov[0, 1] / np.sqrt(mc_cov[0, 0] * mc_cov[1, 1]))
+    else:                               # one vehicle (common vehicles): no spread, NaN
+        mc_cov, mc_corr = np.full((2, 2), np.nan), np.nan
     return {
         "mode": zone.mode, "root_real": zone.root.real, "root_imag": zone.root.imag, "n": int(u.size),
         "analytic_sigma_db": float(np.sqrt(cov[0, 0])), "mc_sigma_db": float(np.sqrt(mc_cov[0, 0])),
         "analytic_sigma_deg": float(np.sqrt(cov[1, 1])), "mc_sigma_deg": float(np.sqrt(mc_cov[1, 1])),
         "analytic_correlation": float(cov[0, 1] / np.sqrt(cov[0, 0] * cov[1, 1])),
-        "mc_correlation": float(mc_cov[0, 1] / np.sqrt(mc_cov[0, 0] * mc_cov[1, 1])),
+        "mc_correlation": mc_corr,
         **{f"analytic_{key}": value for key, value in analytic.items()},
         "mc_semi_major": mc["semi_major"], "mc_semi_minor": mc["semi_minor"], "mc_angle_deg": mc["angle_deg"],
         "mc_mean_db": mc["centre_x"], "mc_mean_deg": mc["centre_y"],

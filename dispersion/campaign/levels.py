@@ -88,7 +88,8 @@ def stability_levels(sc, name, sweep, point, parts):
         (eq 200), ``rss_lost_control`` (how many of the 2n + 1 sensitivity runs lost control:
         the RSS is then NaN, not a difference across a runaway), ``worst_low``, ``worst_high``
         (NaN where that corner's run lost control, said by ``worst_low_lost_control``,
-        ``worst_high_lost_control``), the Monte Carlo ``mc_n``, ``mc_mean``, ``mc_std``,
+        ``worst_high_lost_control``), the Monte Carlo ``mc_n`` (samples with a value),
+        ``mc_vehicles`` (independent vehicles: each is taken once), ``mc_mean``, ``mc_std``,
         ``mc_min``, ``mc_max``, ``mc_lost_control``, ``mc_gusts`` and ``rss_over_mc`` =
         rss_std / mc_std; per output and parameter, ``rss_share`` of the eq 200 variance and
         ``mc_share``, the squared standardised regression coefficient on the samples (with the
@@ -128,7 +129,7 @@ def flythrough_levels(sc, store, sweep, point, parts, profiles=None, reference=R
 
 def zone_samples(sc, name, sweep, point, parts, max_samples=ZONE_SAMPLES):
     """Every oscillatory mode's exact ``ln GH(s_bar) - ln GH_nominal(s_bar)`` in (gain dB, phase
-    deg) for the first ``max_samples`` samples of a sweep point, in chunk order, at the nominal's
+    deg) for the first ``max_samples`` vehicles of a sweep point, in chunk order, at the nominal's
     closed-loop root ``s_bar`` (a real root's GH(s_bar) stays real: no zone), with eq 97's
     analytic covariance of the mode beside it (:func:`~dispersion.stability.analysis.statistical_zone`).
 
@@ -149,12 +150,16 @@ def zone_samples(sc, name, sweep, point, parts, max_samples=ZONE_SAMPLES):
     if not modes or not var:
         return pd.DataFrame(columns=columns)
     roots = list(modes.values())
-    uv, taken = [], 0
+    uv, taken, seen = [], 0, set()
+    ids = ["vehicle"] if "vehicle" in samples_dataset(parts).schema.names else []
     for fragment in samples_dataset(parts).get_fragments():      # a part at a time: bounded memory
         if taken >= max_samples:
             break
-        values = fragment.to_table(columns=inputs, filter=ds.field("sweep") == sweep).to_pandas().to_numpy(float)
-        values = values[:max_samples - taken]
+        t = fragment.to_table(columns=inputs + ids, filter=ds.field("sweep") == sweep).to_pandas()
+        if ids:                         # each vehicle once (common vehicles fly every profile)
+            t = t[~t.vehicle.isin(seen)].drop_duplicates("vehicle")
+            seen.update(t.vehicle)
+        values = t[inputs].to_numpy(float)[:max_samples - taken]
         if len(values):
             uv.append(zone_coordinates(cond, var, values, roots, point))
             taken += len(values)
@@ -284,9 +289,15 @@ def _level_rows(phi, var, correlations, name, sweep, pid, parts, gusts, rss_rows
         mc_lost = dataset.count_rows(filter=where & (ds.field(LOST) == True))  # noqa: E712 (an expression)
         where = where & (ds.field(LOST) == False)  # noqa: E712
     x = _float_columns(dataset.to_table(columns=[f"input.{name}.{v.name}" for v in var], filter=where))
+    # each vehicle once: with common vehicles a stability output repeats through every profile
+    keep = slice(None)
+    if not pid and "vehicle" in dataset.schema.names:
+        vehicle = dataset.to_table(columns=["vehicle"], filter=where).column(0).to_numpy()
+        keep = np.sort(np.unique(vehicle, return_index=True)[1])
+    x = x[keep]
     per_group = max(1, int(memory_mb * 2**20 // (8 * max(len(x), 1))))
     for g in range(0, len(phi.outputs), per_group):
-        group = _float_columns(dataset.to_table(columns=phi.outputs[g:g + per_group], filter=where))
+        group = _float_columns(dataset.to_table(columns=phi.outputs[g:g + per_group], filter=where))[keep]
         for j, out in enumerate(phi.outputs[g:g + per_group], start=g):
             y = group[:, j - g]
             n, mc_mean, mc_std, mc_min, mc_max = moments(y)
@@ -294,7 +305,8 @@ def _level_rows(phi, var, correlations, name, sweep, pid, parts, gusts, rss_rows
                              "rss_mean": mean[j], "rss_std": std[j], "rss_lost_control": rss_lost,
                              "worst_low": low[j], "worst_high": high[j], "worst_low_lost_control": bool(low_lost[j]),
                              "worst_high_lost_control": bool(high_lost[j]),
-                             "mc_n": n, "mc_mean": mc_mean, "mc_std": mc_std, "mc_min": mc_min, "mc_max": mc_max,
+                             "mc_n": n, "mc_vehicles": len(x), "mc_mean": mc_mean, "mc_std": mc_std,
+                             "mc_min": mc_min, "mc_max": mc_max,
                              "mc_lost_control": mc_lost,
                              "mc_gusts": gusts, "rss_over_mc": std[j] / mc_std if mc_std else np.nan})
             mc_shares, r2 = regression_shares(x, y)

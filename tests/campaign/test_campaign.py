@@ -363,6 +363,8 @@ def test_an_exhaustive_draw_gives_every_sample_its_own_vehicle(tmp_path, common)
     assert s.loc[qa, "n"] == len(flown) and s.loc[qa, "lost_control"] == 192 - len(flown)
     assert s.loc[gm, "mean"] == pytest.approx(one[gm].mean(), rel=1e-12)
     assert s.loc[qa, "mean"] == pytest.approx(flown[qa].mean(), rel=1e-12)
+    rss = aggregate_campaign(res.results_path)["rss"].set_index(["output", "profile_id"]).loc[(gm, "")]
+    assert rss.mc_vehicles == rss.mc_n == len(one)                      # the Monte Carlo side: each vehicle once
     if common:
         assert np.isnan(s.loc[gm, "std"]) and np.isnan(s.loc[gm, "p99.865"]) and "undefined" in s.loc[gm, "note"]
         assert not s.loc[gm, "sufficient"]

@@ -5,7 +5,6 @@ the embedded winds, of which a few percent lose control in the winter and spring
 Every figure below is re-derived from the samples with pandas, numpy and scipy.stats.
 """
 import numpy as np
-import pandas as pd
 import pyarrow.dataset as ds
 import pytest
 from scipy import stats

@@ -142,7 +142,7 @@ def summary(path, memory_mb=128, nominal=None):
                 one, lost = controlled_flights(one, col)
                 why = one[f"{col}_reason"].to_numpy() if f"{col}_reason" in names else None
                 rows.append(_row(int(sweep), col, one[col].to_numpy(), units.get(col, ""), limits.get(col),
-                                 n_required, why, _independent(one, winds), lost))
+                                 n_required, why, _independent(one[one[col].notna().to_numpy()], winds), lost))
     out = pd.DataFrame(rows)
     out.insert(1, "point", [sweep_points(manifest)[i] for i in out.sweep])
     out.insert(5, "nominal", [(nominal or {}).get((s, o), np.nan) for s, o in zip(out.sweep, out.output)])
@@ -218,9 +218,12 @@ def write_table(frame, path, name, doc):
 
 
 def criteria_columns(columns):
-    """Pass flags that make up a sample's ``passed``: each loads criterion and stability at each condition."""
-    return [c for c in columns if c.startswith("loads.passed.")] + [c for c in columns if c.endswith(".stable")
-                                                                    and not c.startswith("loads.")]
+    """Pass flags that make up a sample's ``passed``: each loads criterion, and at each condition its
+    stability criteria (``<condition>.passed``; campaigns written before it: its ``stable``)."""
+    conditions = [c for c in columns if c.endswith(".passed") and not c.startswith("loads.")]
+    if not conditions:
+        conditions = [c for c in columns if c.endswith(".stable") and not c.startswith("loads.")]
+    return [c for c in columns if c.startswith("loads.passed.")] + conditions
 
 
 def availability(path, probability=THREE_SIGMA):
@@ -345,7 +348,11 @@ def ellipses(path, pairs=None, probability=THREE_SIGMA, memory_mb=128):
         for sweep, sub in frame.groupby("sweep", sort=True):
             sub = sub if winds or not common else sub.drop_duplicates("vehicle")
             sub, lost = controlled_flights(sub, x) if y is not None else (sub, 0)
-            vehicles, profiles = _independent(sub, winds)
+            if y is None:
+                shown = (np.abs(sub[cols[1]].to_numpy(float)) < 1) & np.isfinite(sub[cols[0]].to_numpy(float))
+            else:
+                shown = (sub[x].notna() & sub[y].notna()).to_numpy()
+            vehicles, profiles = _independent(sub[shown], winds)      # of the points the ellipse is of
             if y is None:
                 a, b = root_points(sub[cols[0]].to_numpy(), sub[cols[1]].to_numpy())
                 if not a.size:

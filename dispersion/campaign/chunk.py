@@ -16,7 +16,8 @@ Columns (SI units and radians; the part's metadata has each column's unit):
   the reason any is missing, Nyquist consistency, complex gain margin, each mode's frequency,
   damping and label ambiguity);
 * ``loads.*``: the fly-through's peaks, flags and pass/fail per criterion;
-* ``passed``: stable at every analysed condition and every loads criterion met.
+* ``<condition>.passed``: stable there and every stability criterion of ``[criteria]`` met;
+* ``passed``: every condition's ``passed`` and every loads criterion met.
 """
 import ctypes
 import json
@@ -31,6 +32,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from dispersion.aggregate.tables import FAILS
 from dispersion.results import META_KEY, failure_path, part_is_valid, write_parquet, write_part
 from dispersion.errors import DispersionError
 from dispersion.loads import add_gusts, condition_reference, dispersion_factors, fly_through, in_plane_winds
@@ -133,9 +135,11 @@ def samples_table(job, d):
         out, u = stability_columns(name, stability_analysis(sc.condition(name).structure, d.params[name],
                                                             zone=zone_of_exclusion(sc.criteria), nominal=nominal,
                                                             zone_tolerance=sc.campaign.zone_tolerance))
+        out[f"{name}.passed"] = meets_criteria(out, name, sc.criteria.limits(name))
+        u[f"{name}.passed"] = "1"
         cols.update(out)
         units.update(u)
-        passed &= out[f"{name}.stable"]
+        passed &= out[f"{name}.passed"]
     if plan.profiles:
         out, u = loads_columns(job, d)
         cols.update(out)
@@ -201,6 +205,19 @@ def input_unit(key):
     si = UnitSystem("SI")
     return "*".join(f"({si.symbol(parameter_dimension(p))})" if "*" in rest else si.symbol(parameter_dimension(p))
                     for p in rest.split("*"))
+
+
+def meets_criteria(out, name, limits):
+    """Whether each sample is stable at condition ``name`` and meets its stability criteria
+    (``limits``, as :meth:`~dispersion.scenario.criteria.Criteria.limits` gives them): a margin
+    with no crossing passes a minimum, an unstable loop fails them all (it is not stable)."""
+    ok = np.asarray(out[f"{name}.stable"], bool).copy()
+    for column, limit in limits.items():
+        kind, value = next(iter(limit.items()))
+        x = np.asarray(out[column], float)
+        with np.errstate(invalid="ignore"):
+            ok &= ~(np.isfinite(x) & FAILS[kind](x, value))
+    return ok
 
 
 def stability_columns(name, res):

@@ -116,7 +116,7 @@ def assessment(res, sc, profile, probability):
 def _criterion(table, column, n, sc):
     ok = table[column].to_numpy(bool)
     low, high = binomial_interval(int(ok.sum()), n)
-    name = column.replace(".passed.", ".")                   # loads.q_alpha, maxq.stable, ...
+    name = column.replace(".passed.", ".")                   # loads.q_alpha, maxq.passed, ...
     where = _altitudes(table, name.removeprefix("loads."), sc)
     failing = where[~ok] if where is not None else None
     at = None

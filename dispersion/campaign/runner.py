@@ -391,6 +391,12 @@ def meaningless(camp, samples, store):
         raise CampaignError(f"--samples {samples}: an exhaustive wind draw flies every profile of its window "
                             f"{camp.winds.per_profile} time(s), which sets N; leave --samples out, or change "
                             "campaign.winds.per_profile, the window or the draw")
+    if (camp.flythrough and camp.winds.draw == "exhaustive" and camp.design != "mc" and camp.winds.per_profile == 1
+            and not camp.winds.common_vehicles):
+        raise CampaignError(f"design {camp.design!r} (campaign.design or --design): an exhaustive draw with one "
+                            "vehicle per profile draws each from its profile's own stream, a design of one point, "
+                            "which is plain Monte Carlo; use design = \"mc\", or per_profile > 1 (the design then "
+                            "stratifies each profile's vehicles)")
     if store is not None and not camp.flythrough:
         raise CampaignError(f"--store {store}: the campaign flies no winds (campaign.flythrough is false or the "
                             "scenario has no [ascent])")

@@ -220,6 +220,7 @@ def fly_segment(samples, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, time
     thk = 0.0                           # the interpolation fraction of Mk
     u = np.empty((2, 2))
     error = np.empty(2)
+    at_stop = np.zeros(2, np.bool_)     # the planes whose command is past the stop in this step
     Lt, dLt, LG, dLG = pool
     along, cross, level, fraction, sin_gamma, altitude, g_base, g_amp, g_half, g_yaw = wind
     wn = np.empty((2, 2))               # [plane, this step / the next]
@@ -330,6 +331,7 @@ def fly_segment(samples, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, time
             if final:
                 break
             stop = False
+            at_stop[0] = at_stop[1] = False
             for p in range(2):
                 cmd = y[p, n]
                 over = abs(cmd) > lim
@@ -353,9 +355,12 @@ def fly_segment(samples, x, Mt, Mt_end, theta, wind, s_plant, inv_v, q, k0, time
                         y[p, o] += (Lt[sl, c, o] + th * dLt[sl, c, o]) * xc
                 if over:
                     flags[i, 0] = True
-                    stop_time[i, p] += times[k0 + j + 1] - times[k0 + j]
+                    at_stop[p] = True
             if stop:
                 break
+            for p in range(2):            # counted once the step is taken, not again when it is redone
+                if at_stop[p]:
+                    stop_time[i, p] += times[k0 + j + 1] - times[k0 + j]
             for p in range(2):
                 if ixd >= 0:                  # the engine stops at its limit
                     xi = y[p, ix]

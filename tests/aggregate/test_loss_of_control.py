@@ -159,3 +159,37 @@ def test_one_display_system_and_units_in_the_parquet_fields(campaign, capsys):
     assert shown["SI"]["unit"] == "kPa*deg" and shown["SI"]["mean"] == pytest.approx(s["mean"] * 0.18 / np.pi, rel=1e-12)
     assert shown[None] == shown["US"]                                     # the scenario file's units
     assert shown["US"]["limit"] == pytest.approx(3600.0, rel=1e-9)        # the file's q_alpha_limit_deg, as written
+
+
+def test_time_at_the_stop_of_every_sample_at_a_stop(campaign):
+    """Issue 21 point 3: each dispersed sample that reached a stop, flown again with its history
+    kept: each plane's time at the stop is the sum of the steps its command was past the limit
+    (to 1e-9 s), among them samples with both planes at their stops, where a step is redone once
+    the second plane's limited matrices are made (it was counted twice before: 2 steps too many
+    for 1 plane of 44 in a review)."""
+    from dispersion.campaign import prepare_campaign
+    from dispersion.loads import add_gusts, condition_reference, dispersion_factors, fly_through, in_plane_winds
+    from dispersion.loads.trajectory import relative_paths
+    from dispersion.results import read_manifest
+    from dispersion.sampling.plan import draw_samples
+    path, t = campaign
+    job, _ = prepare_campaign(path / "scenario.toml", samples=600, seed=7, results=path.parent,
+                              name=read_manifest(path)["campaign_id"])
+    sel = np.sort(t[(t["loads.engine_stop_time_pitch"] > 0) | (t["loads.engine_stop_time_yaw"] > 0)].sample_id.to_numpy())
+    sc, a = job.scenario, job.scenario.ascent
+    d = draw_samples(job.plan, 0, np.arange(len(t)), job.scenario.conditions)     # in order: t is sorted by id
+    ids = np.asarray(job.profiles, dtype=object)[d.profile_index[sel]]
+    z, u, v = job.store.grid_arrays(ids, extent=(0.0, float(np.max(a.columns["altitude"]))))
+    g = {k: x[sel] for k, x in d.gust.items()}
+    winds = add_gusts(in_plane_winds(z, u, v, a.azimuth_deg), g["altitude"], g["amplitude"], g["half_wavelength"],
+                      g["yaw"], g["sign"])
+    c = sc.condition(a.condition)
+    p = {k: x[sel] for k, x in d.params[a.condition].items()}
+    r = fly_through(a, c, winds, dispersion_factors(p, condition_reference(c), relative_paths(sc.tolerances)),
+                    histories=range(sel.size))
+    stored = t.set_index("sample_id").loc[sel, ["loads.engine_stop_time_pitch", "loads.engine_stop_time_yaw"]]
+    np.testing.assert_array_equal(r.engine_stop_time, stored.to_numpy())     # the campaign's own numbers
+    h, dt = r.histories, np.diff(r.histories["time"])
+    over = np.abs(np.nan_to_num(h["command"][:-1])) > a.engine_limit          # (steps, samples, planes)
+    np.testing.assert_allclose(r.engine_stop_time, np.einsum("k,kip->ip", dt, over), atol=1e-9)
+    assert sel.size > 10 and ((r.engine_stop_time > 0).sum(axis=1) == 2).any()

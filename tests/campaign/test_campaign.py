@@ -245,7 +245,10 @@ def test_flythrough_campaign_columns(tmp_path, cluster):
     ft = 0.3048
     assert t["input.gust.amplitude"].between(0, 30 * ft).all()
     assert {"maxq.stable", "maxq_bending.stable", "loads.bending_moment_ratio.interstage", "passed"} <= set(t.columns)
-    assert (t.passed == (t["maxq.stable"] & t["maxq_bending.stable"] & t["loads.passed"])).all()
+    assert (t.passed == (t["maxq.passed"] & t["maxq_bending.passed"] & t["loads.passed"])).all()
+    # a condition passes when stable and its [criteria] hold: the complex gain margin's minimum here
+    for c in ("maxq", "maxq_bending"):
+        assert (t[f"{c}.passed"] == (t[f"{c}.stable"] & (t[f"{c}.complex_gain_margin"] >= 1.0))).all()
     meta = json.loads(pq.read_schema(part_path(res.results_path, 0)).metadata[b"dispersion"])
     assert meta["units"]["loads.max_q_alpha"] == "Pa*rad" and meta["wind_store_snapshot"]
 
@@ -273,7 +276,8 @@ def test_cli_submit_json_and_bad_input(tmp_path, capsys, cluster):
     exhaustive.write_text(ATLAS.read_text().replace('store = "../wind_profiles/embedded"', f'store = "{EMBEDDED}"')
                           .replace('draw = "replacement"', 'draw = "exhaustive"'))
     for scenario, flag, value, message in ((exhaustive, "--samples", "10", "an exhaustive wind draw flies every"),
-                                           (RIGID, "--store", str(EMBEDDED), "the campaign flies no winds")):
+                                           (RIGID, "--store", str(EMBEDDED), "the campaign flies no winds"),
+                                           (exhaustive, "--design", "lhs", "a design of one point")):
         assert main(["submit", str(scenario), "--results", str(tmp_path / "z"), flag, value, "--quiet"]) == 2
         err = capsys.readouterr().err
         assert message in err and err.count("\n") == 1 and "Traceback" not in err

@@ -39,9 +39,9 @@ def test_assessment_of_a_perth_sounding(tmp_path):
     exact = stats.binomtest(met, 300, alternative="greater").proportion_ci(0.95, method="exact").low
     assert a["joint"]["lower_bound_95"] == pytest.approx(exact, rel=1e-9) and not a["joint"]["demonstrated"]
     crit = {c["criterion"]: c for c in a["criteria"]}
-    assert {"loads.q_alpha", "loads.bending_moment", "loads.engine_deflection", "maxq.stable"} <= set(crit)
+    assert {"loads.q_alpha", "loads.bending_moment", "loads.engine_deflection", "maxq.passed"} <= set(crit)
     assert crit["loads.q_alpha"]["met"] == int(samples["loads.passed.q_alpha"].sum())
-    flags = samples[[c for c in samples.columns if c.startswith("loads.passed.") or c.endswith(".stable")]]
+    flags = samples[[c for c in samples.columns if c.startswith("loads.passed.") or (c.endswith(".passed") and not c.startswith("loads."))]]
     worst = flags.mean().sort_values(kind="stable")
     assert a["limiting"]["probability"] == worst.iloc[0]              # from the samples' own flags
     # q-alpha peaks near maximum dynamic pressure: the ascent table has it at 11.8 km, q above 70 % of

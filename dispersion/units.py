@@ -5,6 +5,7 @@ s, rad; the monograph's system). Both are coherent, so a quantity's
 conversion factor follows from its dimension, written as exponents of
 length, mass and time. Angles are always radians and carry no factor.
 """
+import math
 from dataclasses import dataclass
 
 #: Exponents (length, mass, time) of the dimensions the schema uses.
@@ -78,7 +79,7 @@ class UnitSystem:
 
 
 #: 20 log10(e): nepers to decibels (eq 62)
-DB_PER_NEPER = 20.0 / 2.302585092994046          # ln 10, so that it equals 20 / np.log(10.0) bit for bit
+DB_PER_NEPER = 20.0 / math.log(10.0)
 
 #: systems outputs are shown in: SI, or the monograph's US customary units (angles in degrees in both)
 DISPLAY_SYSTEMS = ("SI", "US")
@@ -98,7 +99,7 @@ def display_unit(unit, system="SI"):
     """
     if system not in DISPLAY_SYSTEMS:
         raise ValueError(f"unknown display units {system!r}; expected one of {', '.join(DISPLAY_SYSTEMS)}")
-    deg = 180.0 / 3.141592653589793
+    deg = math.degrees(1.0)
     if unit == "rad":
         return "deg", deg
     if unit == "Pa*rad":

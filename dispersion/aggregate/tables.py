@@ -130,7 +130,7 @@ def summary(path, memory_mb=128, nominal=None):
     rows = []
     names = set(samples_dataset(parts).schema.names)
     ids = [c for c in ("vehicle", "profile_id", LOST) if c in names]
-    common = bool((manifest["definition"].get("winds") or {}).get("common_vehicles"))
+    common = common_vehicles(manifest)
     for g in range(0, len(outputs), per_group):
         cols = outputs[g:g + per_group]
         reasons = [f"{c}_reason" for c in cols if f"{c}_reason" in names]
@@ -167,6 +167,11 @@ def controlled_flights(frame, column):
     return frame[~lost], int(lost.sum())
 
 
+def common_vehicles(manifest):
+    """Whether the campaign flew the same vehicles through every profile (its stability rows repeat)."""
+    return bool((manifest["definition"].get("winds") or {}).get("common_vehicles"))
+
+
 def depends_on_winds(column):
     """Whether an output column depends on the sample's wind (the fly-through's), or on its vehicle alone."""
     return column.startswith("loads.") or column == "passed"
@@ -185,7 +190,7 @@ def _row(sweep, col, x, unit, limit, n_required, reason=None, independent=None, 
     n_true = int(np.sum(x == True)) if flag else -1   # noqa: E712 (pandas' nullable)
     x = x.astype(float)
     n, mean, std, lo, hi = moments(x)
-    vehicles, profiles = independent if independent is not None else (x.size, 0)
+    vehicles, profiles = independent if independent is not None else (x.size, 0)   # a vehicle per value
     p_low, p_high = binomial_interval(n_true, n) if flag else (np.nan, np.nan)
     row = {"sweep": sweep, "output": col, "unit": unit, "n": n, "n_missing": int(x.size - n), "n_true": n_true,
            "p_true": n_true / n if flag and n else np.nan, "p_true_low": float(p_low), "p_true_high": float(p_high),
@@ -336,7 +341,7 @@ def ellipses(path, pairs=None, probability=THREE_SIGMA, memory_mb=128):
     n_rows = sum(pq.read_metadata(p).num_rows for p in parts)
     per_group = max(1, int(memory_mb * 2**20 // (16 * max(n_rows, 1))))       # pairs of columns per read
     ids = [c for c in ("vehicle", "profile_id", LOST) if c in names]
-    common = bool((manifest["definition"].get("winds") or {}).get("common_vehicles"))
+    common = common_vehicles(manifest)
     frames = None
     for i, (x, y) in enumerate(pairs):
         cols = needed(x, y)

@@ -10,9 +10,12 @@ and ``GUSTS`` + (profile key,) (the vehicles and gusts of an exhaustive design, 
 and ``PROFILES`` (the permutation of a draw of profiles without replacement).
 
 * ``mc``: independent uniforms;
-* ``lhs``: a Latin hypercube of each block of ``min(BLOCK, samples)`` samples
-  (``scipy.stats.qmc.LatinHypercube``): the whole campaign's when it has ``BLOCK`` samples
-  or fewer;
+* ``lhs``: a Latin hypercube of each block of ``BLOCK`` samples
+  (``scipy.stats.qmc.LatinHypercube``), the last block a hypercube of the samples left: the
+  whole campaign's when it has ``BLOCK`` samples or fewer, and every sample in a block with
+  one draw per stratum of each variable. Correlated variables are re-paired within each
+  block by ranks (:func:`~dispersion.sampling.correlation.iman_conover`), so they keep
+  their strata;
 * ``sobol``: one scrambled Sobol sequence per stream (``scipy.stats.qmc.Sobol``), each
   chunk its slice of it; its balance holds for power-of-two sizes and starts, which the
   default chunk sizes are.
@@ -21,6 +24,8 @@ import warnings
 
 import numpy as np
 from scipy.stats import qmc
+
+from dispersion.sampling.correlation import iman_conover
 
 DESIGNS = ("mc", "lhs", "sobol")
 
@@ -40,7 +45,7 @@ def rng(seed, key=()):
     return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=tuple(key)))
 
 
-def design_uniforms(design, seed, key, start, n, dims, total=None):
+def design_uniforms(design, seed, key, start, n, dims, total=None, groups=()):
     """Uniforms of samples ``start .. start + n - 1`` of stream ``key``.
 
     Parameters
@@ -55,7 +60,9 @@ def design_uniforms(design, seed, key, start, n, dims, total=None):
     dims : int
         Number of independent inputs.
     total : int, optional
-        Samples in the stream: an LHS block is ``min(BLOCK, total)`` samples.
+        Samples in the stream: the last LHS block holds the samples left, ``total % BLOCK``.
+    groups : sequence of (tuple of int, ndarray)
+        LHS only: columns and the rank correlation induced among them in each block.
 
     Returns
     -------
@@ -65,10 +72,11 @@ def design_uniforms(design, seed, key, start, n, dims, total=None):
     if dims == 0 or n == 0:
         return np.empty((n, dims))
     if design in ("mc", "lhs"):
-        size = BLOCK if design == "mc" else min(BLOCK, total or BLOCK)
-        first, last = start // size, (start + n - 1) // size
-        u = np.concatenate([_block(design, rng(seed, (*key, b)), size, dims) for b in range(first, last + 1)])
-        u = u[start - first * size:start - first * size + n]
+        first, last = start // BLOCK, (start + n - 1) // BLOCK
+        size = lambda b: BLOCK if design == "mc" or not total else min(BLOCK, total - b * BLOCK)
+        u = np.concatenate([_block(design, rng(seed, (*key, b)), size(b), dims, groups)
+                            for b in range(first, last + 1)])
+        u = u[start - first * BLOCK:start - first * BLOCK + n]
     elif design == "sobol":
         engine = qmc.Sobol(dims, scramble=True, rng=rng(seed, key))
         with warnings.catch_warnings():
@@ -81,5 +89,10 @@ def design_uniforms(design, seed, key, start, n, dims, total=None):
     return np.clip(u, EDGE, 1.0 - EDGE)
 
 
-def _block(design, generator, size, dims):
-    return generator.random((size, dims)) if design == "mc" else qmc.LatinHypercube(dims, rng=generator).random(size)
+def _block(design, generator, size, dims, groups=()):
+    if design == "mc":
+        return generator.random((size, dims))
+    u = qmc.LatinHypercube(dims, rng=generator).random(size)
+    for cols, matrix in groups:
+        u[:, cols] = iman_conover(u[:, cols], matrix)
+    return u

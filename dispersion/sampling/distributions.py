@@ -4,9 +4,10 @@ A tolerance (section 4.2.3.4, step 1) becomes one independent *variate*:
 the parameter itself, or, where Figure 16 puts the physical tolerance on an
 end-to-end gain, the product with its partner (K_R' = K_A K_R of Table 3).
 Draws are inverse-CDF transforms of uniforms, so plain Monte Carlo, Latin
-hypercube and Sobol designs share one code path; a truncated normal is the
-exact truncated law (the inverse CDF of ``scipy.stats.truncnorm``, equal in
-law to resampling), never a clamp.
+hypercube and Sobol designs share one code path. A truncated normal is drawn by
+the inverse CDF of the truncated law (``scipy.stats.truncnorm.ppf``), not by
+resampling the draws beyond the bounds: the two are equal in law, and the
+inverse CDF keeps one uniform per draw, as the designs need. Nothing is clamped.
 """
 from dataclasses import dataclass
 
@@ -14,6 +15,7 @@ import numpy as np
 from scipy import stats
 
 from dispersion.errors import ModelError
+from dispersion.sampling.correlation import cholesky_correlate
 
 
 @dataclass(frozen=True)
@@ -165,7 +167,9 @@ def draw(variates_, u, correlations=()):
     u : ndarray, (N, m)
         Uniforms in (0, 1): plain random, Latin hypercube or Sobol.
     correlations : sequence of Correlation
-        Gaussian correlation among normal variates, applied by Cholesky.
+        Gaussian correlation among normal variates, applied to their normal scores by
+        :func:`~dispersion.sampling.correlation.cholesky_correlate`. A Latin hypercube whose
+        correlation is already induced by ranks passes none.
 
     Returns
     -------
@@ -173,21 +177,27 @@ def draw(variates_, u, correlations=()):
     """
     u = np.asarray(u, float)
     out = np.empty_like(u)
-    index = {v.path: i for i, v in enumerate(variates_)}
     done = set()
-    for c in correlations:
-        cols = [index[p] for p in c.parameters if p in index]
-        if len(cols) < 2:
-            continue
-        sub = np.array(c.matrix)[np.ix_([c.parameters.index(variates_[i].path) for i in cols],
-                                        [c.parameters.index(variates_[i].path) for i in cols])]
-        z = stats.norm.ppf(u[:, cols]) @ np.linalg.cholesky(sub).T
+    for cols, matrix in correlation_groups([v.path for v in variates_], correlations):
+        z = cholesky_correlate(stats.norm.ppf(u[:, cols]), matrix)
         for k, i in enumerate(cols):
             out[:, i] = variates_[i].nominal + variates_[i].sigma * z[:, k]
         done.update(cols)
     for i, v in enumerate(variates_):
         if i not in done:
             out[:, i] = v.ppf(u[:, i])
+    return out
+
+
+def correlation_groups(paths, correlations):
+    """The correlation groups among ``paths``: (their positions, the sub-matrix), for every group
+    with at least two of them."""
+    index = {p: i for i, p in enumerate(paths)}
+    out = []
+    for c in correlations:
+        present = [k for k, p in enumerate(c.parameters) if p in index]
+        if len(present) >= 2:
+            out.append(([index[c.parameters[k]] for k in present], np.asarray(c.matrix)[np.ix_(present, present)]))
     return out
 
 

@@ -16,7 +16,9 @@ import numpy as np
 
 from dispersion.errors import ModelError
 from dispersion.sampling.design import GUSTS, PROFILE_VEHICLES, PROFILES, SAMPLES, VEHICLES, design_uniforms, rng
-from dispersion.sampling.distributions import Variate, _sigma, draw, variates, variates_to_parameters
+from dispersion.sampling.distributions import (
+    Variate, _sigma, correlation_groups, draw, variates, variates_to_parameters,
+)
 
 #: gust inputs drawn from uniforms, in design-column order
 GUST_COLUMNS = ("amplitude", "half_wavelength", "altitude", "plane", "sign")
@@ -193,10 +195,11 @@ def _per_profile(plan, stream, prof, k, dims):
     if not plan.profile_keys:
         raise ValueError("an exhaustive draw needs the window's profile keys (sample_plan's profile_ids): its "
                          "vehicles and gusts are keyed by profile, not by position")
+    groups = rank_groups(plan) if stream == PROFILE_VEHICLES else ()
     for p in np.unique(prof):                 # profiles of the batch: a few calls, each drawing a block
         rows = prof == p
         u[rows] = design_uniforms(plan.design, plan.seed, (*stream, plan.profile_keys[p]), 0, plan.per_profile,
-                                  dims, plan.per_profile)[k[rows]]
+                                  dims, plan.per_profile, groups)[k[rows]]
     return u
 
 
@@ -213,7 +216,7 @@ def draw_samples(plan, sweep, sample_id, conditions):
         prof, k = np.divmod(sample_id, plan.per_profile)
         if plan.common_vehicles:
             u_vehicle = design_uniforms(plan.design, plan.seed, VEHICLES, 0, plan.per_profile, len(plan.columns),
-                                        plan.per_profile)[k]
+                                        plan.per_profile, rank_groups(plan))[k]
         else:
             u_vehicle = _per_profile(plan, PROFILE_VEHICLES, prof, k, len(plan.columns))
         g = _per_profile(plan, GUSTS, prof, k, n_gust)
@@ -222,12 +225,12 @@ def draw_samples(plan, sweep, sample_id, conditions):
         if n and not np.array_equal(sample_id, np.arange(start, start + n)):
             raise ValueError("samples of a non-exhaustive draw are drawn as a contiguous range")
         u = design_uniforms(plan.design, plan.seed, SAMPLES, start, n, len(plan.columns) + n_gust + n_profile,
-                            plan.samples)
+                            plan.samples, rank_groups(plan))
         u_vehicle, g = u[:, :len(plan.columns)], u[:, len(plan.columns):len(plan.columns) + n_gust]
     params, inputs = {}, {}
     for name, var in plan.conditions.items():
         cols = [plan.columns.index(v.name) for v in var]
-        values = draw(var, u_vehicle[:, cols], plan.correlations)
+        values = draw(var, u_vehicle[:, cols], () if plan.design == "lhs" else plan.correlations)
         params[name] = variates_to_parameters(conditions[name], var, values, fixed=plan.sweeps[sweep])
         inputs.update({f"{name}.{v.name}": values[:, i] for i, v in enumerate(var)})
     inputs.update({f"sweep.{path}": np.full(n, value) for path, value in plan.sweeps[sweep].items()})
@@ -247,6 +250,15 @@ def draw_samples(plan, sweep, sample_id, conditions):
         else:
             index = sample_id // plan.per_profile
     return ChunkDraws(sample_id, sweep, params, inputs, index, gust)
+
+
+def rank_groups(plan):
+    """The correlation groups a Latin hypercube induces by ranks in its blocks (design columns and
+    matrices); none for the other designs, which correlate the draws' normal scores instead."""
+    if plan.design != "lhs":
+        return ()
+    paths = [next((v.path for vs in plan.conditions.values() for v in vs if v.name == c), c) for c in plan.columns]
+    return tuple(correlation_groups(paths, plan.correlations))
 
 
 def vehicle_index(plan, sample_id):

@@ -165,7 +165,7 @@ TOLERANCE = {
                           "choice:normal|uniform|truncated_normal|lognormal|choice|sweep"),
     "tolerance": Field(None, "tolerance band half-width in file units (normal: 3 sigma; uniform: sigma = tol/sqrt(3))", None, "float"),
     "tolerance_percent": Field(None, "tolerance band half-width in percent of nominal", None, "float"),
-    "truncate_at": Field(None, "truncated_normal: truncation in sigmas (resampled, never clamped)", 3.0, "float"),
+    "truncate_at": Field(None, "truncated_normal: truncation in sigmas (drawn by the truncated law's inverse CDF, equal in law to resampling; never clamped)", 3.0, "float"),
     "end_to_end_with": Field(None, "Figure 16: the physical tolerance sits on the product with this parameter", None, "str"),
     "end_to_end_tolerance_percent": Field(None, "eq 99: tolerance of the product; the parameter's own is derived", None, "float"),
     "values": Field(None, "choice or sweep: the values, in file units", None, "list"),

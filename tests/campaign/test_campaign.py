@@ -126,6 +126,19 @@ def test_the_chunking_does_not_change_the_numbers(scenario, samples, chunks):
     assert all(f.equals(frames[0]) for f in frames[1:])
 
 
+@pytest.mark.parametrize("design", ["sobol", "lhs"])
+def test_one_and_two_sample_chunks_give_the_same_numbers(tmp_path, design):
+    """Correlated tolerances, 35 samples in chunks of 35, 34 (a one-sample chunk last) and 33 (a
+    two-sample one): the outputs are the same bit for bit."""
+    path = tmp_path / "correlated.toml"
+    path.write_text(RIGID.read_text() + '\n[[correlation]]\nparameters = ["rigid_body.mu_alpha", "rigid_body.mu_c", '
+                    '"actuator.tau_c"]\nmatrix = [[1.0, 0.5, 0.2], [0.5, 1.0, -0.3], [0.2, -0.3, 1.0]]\n')
+    frames = [reference(path, samples=35, chunk_size=c, seed=11, design=design).drop(columns="chunk")
+              for c in (35, 34, 33)]
+    assert all(f.equals(frames[0]) for f in frames[1:])
+    assert np.corrcoef(frames[0]["input.maxq.rigid_body.mu_alpha"], frames[0]["input.maxq.rigid_body.mu_c"])[0, 1] > 0.2
+
+
 def test_resume_computes_only_missing_or_invalid_chunks(tmp_path, cluster):
     kw = dict(samples=4000, chunk_size=1000, seed=3, results=tmp_path, name="resume")
     first = run_campaign(RIGID, scheduler=cluster, progress=False, **kw)

@@ -42,6 +42,8 @@ def register(sub):
     gen.add_argument("--seed", type=int, required=True)
     gen.add_argument("--store", default=DEFAULT_STORE)
     gen.add_argument("--year", type=int, default=2000, help="year to date the profiles in (default 2000)")
+    gen.add_argument("--grid-m", type=float, default=50.0,
+                     help="altitude grid the profiles are generated on, the store's (default 50)")
     gen.set_defaults(run=run_generate)
 
     show = wsub.add_parser("show", help="the levels of one profile")
@@ -142,6 +144,7 @@ def run_generate(args):
 
     from dispersion.winds.climatology import STATION, embedded_climatology
     from dispersion.winds.generator import Climatology, generated_profiles
+    from dispersion.winds.qc import QCConfig, grid_levels
     from dispersion.winds.rra import MONTHS, read_rra_winds
     from dispersion.winds.store import WindStore
 
@@ -150,6 +153,9 @@ def run_generate(args):
         raise DispersionError("--count must be at least 1")
     if not 1 <= args.year <= 9999:
         raise DispersionError("--year must be between 1 and 9999")
+    if not args.grid_m > 0:
+        raise DispersionError("--grid-m must be positive")
+    grid = "" if args.grid_m == 50 else f" --grid-m {args.grid_m:g}"
     months = [args.month] if args.month else list(range(1, 13))
     if args.rra:
         tables = read_rra_winds(args.rra)
@@ -159,11 +165,15 @@ def run_generate(args):
         seed = np.random.SeedSequence(args.seed, spawn_key=(m,))
         if args.rra:
             clim = Climatology.from_rra(tables[MONTHS[m - 1]])
-            source = f"generated: dispersion winds generate --rra {args.rra} --month {m} --count {args.count} --seed {args.seed}"
+            # on the store's grid, not the table's 500 m levels (dispersion/winds/generator.py)
+            clim = clim.on_grid(grid_levels(clim.altitude_m[0], clim.altitude_m[-1], args.grid_m))
+            source = (f"generated: dispersion winds generate --rra {args.rra} --month {m} --count {args.count} "
+                      f"--seed {args.seed}{grid}")
         else:
-            clim, station = embedded_climatology(m), STATION
-            source = f"synthetic: dispersion winds generate --climatology embedded --count {args.count} --seed {args.seed}"
+            clim, station = embedded_climatology(m, grid_levels(0.0, 30000.0, args.grid_m)), STATION
+            source = (f"synthetic: dispersion winds generate --climatology embedded --count {args.count} "
+                      f"--seed {args.seed}{grid}")
         profiles += generated_profiles(clim, args.count, seed, station, args.year, m, source)
-    report = WindStore(args.store).import_profiles(profiles)
+    report = WindStore(args.store).import_profiles(profiles, QCConfig(grid_m=args.grid_m))
     print(f"generated {len(profiles)} profiles ({sum(r['new'] for r in report)} new) into {args.store}")
     return 0

@@ -26,8 +26,9 @@ SURFACE_SD_MS = 3.0
 STATION = "SYNTH-CAPE"
 
 
-def embedded_climatology(month, altitude_m=np.arange(0.0, 30001.0, 100.0)):
-    """The synthetic climatology of ``month`` (1-12) on an altitude grid [m]."""
+def embedded_climatology(month, altitude_m=np.arange(0.0, 30001.0, 50.0)):
+    """The synthetic climatology of ``month`` (1-12) on an altitude grid [m] (default: the store's
+    50 m grid from 0 to 30 km, on which profiles must be generated to keep their small-scale shear)."""
     shape = np.exp(-((altitude_m - JET_ALTITUDE_M) / JET_WIDTH_M) ** 2)
     u = SURFACE_WIND_MS + (JET_MEAN_MS[month - 1] - SURFACE_WIND_MS) * shape
     sd = SURFACE_SD_MS + (JET_SD_MS[month - 1] - SURFACE_SD_MS) * shape

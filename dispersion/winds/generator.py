@@ -14,6 +14,11 @@ is positive definite for exponents up to 2. L, the depth over which
 anomalies decorrelate, is not in the monthly tables: 3 km by default (an
 assumption; change it to match a site's measured inter-level correlation).
 Seeded and reproducible: the same seed and inputs give the same profiles.
+
+Profiles are generated on the grid campaigns fly, the store's (50 m by default), not on the
+climatology's own levels: a profile generated at 500 m and interpolated linearly has, over 50 m,
+a tenth of the 500 m difference, 0.67 m/s where the law gives 1.35, and a fly-through would
+miss the small-scale shear that excites loads.
 """
 from dataclasses import dataclass
 
@@ -57,7 +62,8 @@ def generate_profiles(climatology, count, seed, scale_m=3000.0):
     Parameters
     ----------
     climatology : Climatology
-        On the altitude grid wanted (use :meth:`Climatology.on_grid`).
+        On the altitude grid wanted, the store's (:meth:`Climatology.on_grid` with
+        :func:`~dispersion.winds.qc.grid_levels`).
     count : int
     seed : int or numpy.random.SeedSequence
     scale_m : float

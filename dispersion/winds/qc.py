@@ -91,6 +91,11 @@ def quality_control(profile, config=QCConfig()):
     return QCResult(not reasons, reasons)
 
 
+def grid_levels(bottom_m, top_m, grid_m=50.0):
+    """The store's altitude grid over [bottom_m, top_m]: the multiples of ``grid_m`` within it."""
+    return np.arange(np.ceil(bottom_m / grid_m), np.floor(top_m / grid_m) + 1) * grid_m
+
+
 def to_grid(profile, grid_m=50.0):
     """Profile interpolated linearly onto a fixed altitude grid.
 
@@ -105,7 +110,7 @@ def to_grid(profile, grid_m=50.0):
     """
     z, order = np.unique(profile.altitude_m, return_index=True)       # sorted, duplicates dropped
     u, v = profile.u_ms[order], profile.v_ms[order]
-    grid = np.arange(np.ceil(z[0] / grid_m), np.floor(z[-1] / grid_m) + 1) * grid_m
+    grid = grid_levels(z[0], z[-1], grid_m)
     gu, gv = np.interp(grid, z, u), np.interp(grid, z, v)
     k = np.clip(np.searchsorted(z, grid), 1, len(z) - 1)
     nearest = np.minimum(np.abs(grid - z[k - 1]), np.abs(z[k] - grid))

@@ -88,3 +88,38 @@ def test_embedded_climatology_uses_the_rra_jet_numbers():
         assert (tables[name].mean_ws[k], tables[name].sd_ws[k]) == (JET_MEAN_MS[m], JET_SD_MS[m])
     c = embedded_climatology(1)
     assert c.mean_u[c.altitude_m == 12000][0] == JET_MEAN_MS[0]
+
+
+@needs_data
+def test_generated_rra_profiles_keep_the_shear_law_on_the_store_grid(tmp_path):
+    """``winds generate --rra`` into a store, read back on the 50 m grid campaigns fly: over 50, 100,
+    200 and 500 m the standard deviation of the wind difference is the generator's law,
+    sqrt(s1^2 + s2^2 - 2 s1 s2 exp(-(dz/L)^1.4)), at every altitude from 1 to 29 km, and the RRA's
+    moments hold at its own levels. 1,000 profiles: a sample sd is within 5 sd / sqrt(2N) = 11 % of
+    the truth (5 standard errors). Generating on the table's 500 m levels and interpolating gave a
+    50 m difference a tenth of the 500 m one, about half the law's: this test fails it."""
+    from dispersion.cli.main import main
+    from dispersion.winds.store import WindStore
+    rra = DATA / "rra_earthgram" / "T1cap19.txt"
+    n = 1000
+    assert main(["winds", "generate", "--rra", str(rra), "--month", "1", "--count", str(n), "--seed", "3",
+                 "--store", str(tmp_path / "s")]) == 0
+    store = WindStore(tmp_path / "s")
+    z, u, v = store.grid_arrays(list(store.profiles().profile_id))
+    assert u.shape == (n, z.size) and np.all(np.diff(z) == 50.0)
+    jan = read_rra_winds(rra)["January"]
+    clim = Climatology.from_rra(jan).on_grid(z)
+    inside = (z >= 1000) & (z <= 29000)
+    bound = 5 / np.sqrt(2 * n)
+    for dz in (50, 100, 200, 500):
+        k = dz // 50
+        for x, sd in ((u, clim.sd_u), (v, clim.sd_v)):
+            s1, s2 = sd[:-k], sd[k:]
+            law = np.sqrt(s1**2 + s2**2 - 2 * s1 * s2 * vertical_correlation(np.array([0.0, dz]))[0, 1])
+            got = (x[:, k:] - x[:, :-k]).std(axis=0)
+            keep = inside[:-k] & inside[k:]
+            np.testing.assert_array_less(np.abs(got[keep] / law[keep] - 1), bound)
+    levels = np.isin(z, jan.altitude_m) & inside
+    for x, mean, sd in ((u, clim.mean_u, clim.sd_u), (v, clim.mean_v, clim.sd_v)):
+        np.testing.assert_array_less(np.abs(x.mean(0) - mean)[levels], 4 * sd[levels] / np.sqrt(n))
+        np.testing.assert_array_less(np.abs(x.std(0) - sd)[levels], 4 * sd[levels] / np.sqrt(2 * n))

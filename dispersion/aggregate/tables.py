@@ -201,13 +201,7 @@ def _row(sweep, col, x, unit, limit, n_required, reason=None, independent=None, 
            "max": hi}
     if limit:
         kind, value = next(iter(limit.items()))
-        finite = np.isfinite(x)
-        fail = int(np.sum(FAILS[kind](x[finite], value)))
-        judged = n
-        if reason is not None:        # a missing margin counts by what it means (MARGIN_REASONS)
-            unstable = int(np.sum(reason == "unstable"))
-            unlimited = int(np.sum(reason == "no_crossing")) if kind == "min" else 0
-            fail, judged = fail + unstable, judged + unstable + unlimited
+        fail, judged = (int(f.sum()) for f in criterion_failures(x, limit, reason))
         low, high = binomial_interval(fail, judged)
         row.update(limit=float(value), limit_kind=kind, failures=fail, p_fail=fail / judged if judged else np.nan,
                    p_fail_low=float(low), p_fail_high=float(high))
@@ -215,6 +209,27 @@ def _row(sweep, col, x, unit, limit, n_required, reason=None, independent=None, 
         row.update(limit=np.nan, limit_kind="", failures=-1, p_fail=np.nan, p_fail_low=np.nan, p_fail_high=np.nan)
     row.update(n_required=n_required, sufficient=n >= n_required)
     return row
+
+
+def criterion_failures(x, limit, reason=None):
+    """Per sample, whether value ``x`` fails ``limit`` (``{kind: value}``, kinds as :data:`FAILS`)
+    and whether it is judged at all: a value is; a missing margin counts by what it means
+    (its ``reason``): an unstable loop fails, a margin with no crossing passes a minimum.
+
+    Returns
+    -------
+    fail, judged : ndarray of bool
+    """
+    kind, value = next(iter(limit.items()))
+    x = np.asarray(x, float)
+    judged = np.isfinite(x)
+    fail = np.zeros(x.size, bool)
+    fail[judged] = FAILS[kind](x[judged], value)
+    if reason is not None:
+        unstable = reason == "unstable"
+        fail |= unstable
+        judged |= unstable | ((reason == "no_crossing") if kind == "min" else False)
+    return fail, judged
 
 
 def write_table(frame, path, name, doc):
@@ -276,16 +291,24 @@ def availability(path, probability=THREE_SIGMA):
     return out.sort_values(["sweep", "station", "month"], kind="stable").reset_index(drop=True)
 
 
+def profile_available(frame, keys, probability):
+    """Per group of ``keys`` (a profile, with whatever else identifies it): whether the fraction of
+    its samples that ``passed`` is at least ``probability``, as ``available``, with the group's
+    ``samples``."""
+    per = frame.groupby(keys, sort=True).passed.agg(["mean", "size"]).reset_index()
+    return per.assign(available=per["mean"] >= probability).rename(columns={"size": "samples"}).drop(columns="mean")
+
+
 def _availability_row(sweep, station, month, sub, criteria, probability):
-    per_profile = sub.groupby("profile_id", sort=True).passed.agg(["mean", "size"])
-    available = int((per_profile["mean"] >= probability).sum())
+    per_profile = profile_available(sub, "profile_id", probability)
+    available = int(per_profile.available.sum())
     profiles, samples, passed = len(per_profile), len(sub), int(sub.passed.sum())
     a_low, a_high = binomial_interval(available, profiles)
     j_low, j_high = binomial_interval(passed, samples)
     fails = {c: int((~sub[c].astype(bool)).sum()) for c in criteria}
     worst = max(fails, key=lambda c: (fails[c], c)) if fails and max(fails.values()) > 0 else ""
     return {"sweep": sweep, "station": station, "month": month, "profiles": profiles, "samples": samples,
-            "vehicles_per_profile": int(per_profile["size"].min()),
+            "vehicles_per_profile": int(per_profile.samples.min()),
             "vehicles": int(sub["vehicle"].nunique()) if "vehicle" in sub else samples, "available_profiles": available,
             "availability": available / profiles, "availability_low": float(a_low),
             "availability_high": float(a_high), "joint_success": passed / samples,
@@ -446,6 +469,13 @@ def completeness(manifest, parts):
     missing = max(planned - rows, 0)
     label = f"{rows} samples" if not missing else f"PARTIAL: {rows} of {planned} samples, {missing} missing"
     return {"samples": rows, "planned": planned, "missing": missing, "partial": missing > 0, "label": label}
+
+
+def stored_probability(path):
+    """The probability the campaign's tables were aggregated at (0.9973 when none are written)."""
+    files = sorted(Path(path).glob("*.parquet"))
+    stored = json.loads(pq.read_schema(files[0]).metadata[META_KEY]).get("probability") if files else None
+    return THREE_SIGMA if stored is None else stored
 
 
 def campaign_tables(path, probability=None):

@@ -12,7 +12,7 @@ One run (:func:`run_nightly`), under a lock so that a second start says so and l
 3. aggregates each campaign, writes a dated summary (Markdown and JSON) and appends a row per
    campaign to the history table (``history.parquet``): availability, worst margins and
    criteria per night;
-4. compares each campaign with the previous night's (:func:`~dispersion.aggregate.compare.compare_tables`)
+4. compares each campaign with the previous night's (:func:`~dispersion.aggregate.compare.compare_campaigns`)
    and raises an alert when a threshold is crossed or a run failed.
 
 Configuration (TOML; paths relative to the file)::
@@ -46,7 +46,7 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
-from dispersion.aggregate.compare import compare_tables
+from dispersion.aggregate.compare import compare_campaigns
 from dispersion.aggregate.statistics import THREE_SIGMA
 from dispersion.aggregate.tables import AGGREGATION_STEPS, aggregate_campaign, campaign_tables, criteria_columns
 from dispersion.campaign.progress import Steps
@@ -267,7 +267,7 @@ def _night_of(config, c, date, history, alerts, workers, scheduler, quiet):
         last = previous.sort_values("date", kind="stable").iloc[-1] if len(previous) else None
         if last is not None and read_manifest(config.results / last.campaign_id) is not None:
             out["previous"] = last.campaign_id
-            change = compare_tables(campaign_tables(config.results / last.campaign_id), tables)
+            change = compare_campaigns(config.results / last.campaign_id, res.results_path)
             out["changes"] = change[change.significant].to_dict(orient="records")
         alerts.extend(_threshold_alerts(config.thresholds, c.name, tables, row, last))
     except DispersionError as e:

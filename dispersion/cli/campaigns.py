@@ -55,11 +55,18 @@ def register(sub):
     p.set_defaults(run=run_show)
 
     p = sub.add_parser("compare", help="what changed between two campaigns",
-                       description="Criteria failure probabilities, margins and availability of campaign A "
-                                   "beside B, with the changes that are statistically significant.")
+                       description="Criteria failure probabilities, margins (mean, spread, 0.135 % point), "
+                                   "loads (mean, spread, 99.865 % point) and availability of campaign A beside B, "
+                                   "each with the p-value of a test of no change: paired when the two share their "
+                                   "seed and draws (McNemar, paired t, Pitman-Morgan, paired bootstrap), else "
+                                   "for independent samples (Fisher, Welch, Brown-Forsythe, bootstrap); "
+                                   "significant under a Benjamini-Hochberg false discovery rate "
+                                   "(dispersion/aggregate/compare.py).")
     p.add_argument("a", help="campaign id A (the reference, e.g. last night)")
     p.add_argument("b", help="campaign id B")
     p.add_argument("--all", action="store_true", help="every row, not only the significant changes")
+    p.add_argument("--fdr", type=float, default=0.05, metavar="Q",
+                   help="false discovery rate the Benjamini-Hochberg procedure keeps (default 0.05)")
     p.add_argument("--format", choices=FORMATS, default="table")
     units_option(p)
     results_option(p)
@@ -196,27 +203,26 @@ def pair_name(x, y):
 
 
 def run_compare(args):
-    from dispersion.aggregate.compare import compare_tables
-    from dispersion.aggregate.tables import campaign_tables
+    from dispersion.aggregate.compare import compare_campaigns
     from dispersion.campaign.catalog import find_campaign
+    from dispersion.errors import DispersionError
     from dispersion.results import read_manifest
 
+    if not 0 < args.fdr < 1:
+        raise DispersionError(f"--fdr must be between 0 and 1, got {args.fdr}")
     da, db = find_campaign(args.results, args.a), find_campaign(args.results, args.b)
     system = display_system(args.units, read_manifest(da).get("units"))
-    both = []
-    for d in (da, db):
-        tables = campaign_tables(d)
-        tables["summary"] = display_table("summary", tables["summary"], stored_units(tables), system)
-        both.append(tables)
-    rows = compare_tables(*both)
+    rows = display_table("compare", compare_campaigns(da, db, args.fdr), {}, system)
     shown = rows if args.all or args.format in ("csv", "json") else rows[rows.significant]
+    how = "paired (shared draws)" if rows.paired.any() else "independent samples"
+    head = (f"{da.name} ({_completeness(da)}) -> {db.name} ({_completeness(db)}), {how}: "
+            f"{int(rows.significant.sum())} significant changes of {len(rows)} figures "
+            f"(false discovery rate {args.fdr:g})")
     if args.format == "table" and shown.empty:
-        print(f"{da.name} ({_completeness(da)}) -> {db.name} ({_completeness(db)}): no significant change in "
-              f"{len(rows)} figures compared")
+        print(head.replace(": 0 significant changes of", ": no significant change in"))
         return 0
-    write_frame(shown, args.format, ["item", "a", "b", "change", "significant", "section", "point"],
-                f"{da.name} ({_completeness(da)}) -> {db.name} ({_completeness(db)}): "
-                f"{int(rows.significant.sum())} significant changes of {len(rows)}")
+    write_frame(shown, args.format, ["item", "unit", "a", "b", "change", "p_value", "q_value", "significant", "test",
+                                     "n", "section", "point"], head)
     return 0
 
 

@@ -25,13 +25,20 @@ def display_system(choice, scenario_units):
 def display_table(name, frame, units, system):
     """Table ``name`` (a DataFrame of :data:`~dispersion.aggregate.tables.TABLES`) in ``system``.
 
-    ``units`` maps each output to its stored SI unit (the summary's ``unit`` column). The
+    ``units`` maps each output to its stored SI unit (the summary's ``unit`` column); the rows of
+    ``compare`` carry their own. The
     summary and rss rows are scaled by their output's factor and get a ``unit`` column of the
     shown unit; an ellipse's centre by its x and y output's factors, its axes when both share
     one (a pair of planes, a root cloud); the other tables hold ratios and counts only.
     """
     frame = frame.copy()
-    if name in SCALED:
+    if name == "compare":                                   # each row in its own unit (compare_campaigns)
+        shown = [display_unit(u, system) for u in frame.unit]
+        factor = np.array([f for _, f in shown])
+        for c in ("a", "b", "change"):
+            frame[c] = frame[c].to_numpy(float) * factor
+        frame["unit"] = [label for label, _ in shown]
+    elif name in SCALED:
         shown = [display_unit(units.get(o, ""), system) for o in frame.output]
         factor = np.array([f for _, f in shown])
         for c in SCALED[name]:

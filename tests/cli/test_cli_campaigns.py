@@ -82,13 +82,16 @@ def test_show_formats_agree_with_the_library(results):
 
 def test_compare(results):
     r = cli("compare", "rigid-1", "rigid-1", "--results", str(results))
-    assert r.returncode == 0 and "no significant change" in r.stdout
+    assert r.returncode == 0 and "no significant change" in r.stdout and "paired" in r.stdout
     rows = json.loads(cli("compare", "rigid-1", "rigid-2", "--results", str(results), "--format", "json").stdout)
     margin = {x["item"]: x for x in rows}["maxq.gain_margin_low_db mean"]
     s1, s2 = (summary(results / f"rigid-{k}").set_index("output").loc["maxq.gain_margin_low_db"] for k in (1, 2))
     assert margin["a"] == s1["mean"] and margin["change"] == pytest.approx(s2["mean"] - s1["mean"], rel=1e-12)
-    # two seeds of one vehicle: a change beyond 3 standard errors is a 0.3 % event per figure
-    assert sum(x["significant"] for x in rows) <= 1
+    assert margin["unit"] == "dB" and margin["test"] == "Welch t" and 0 <= margin["p_value"] <= 1
+    # two seeds of one vehicle, under a 5 % false discovery rate
+    assert not any(x["significant"] for x in rows) and not any(x["paired"] for x in rows)
+    r = cli("compare", "rigid-1", "rigid-2", "--results", str(results), "--fdr", "2")
+    assert r.returncode == 2 and "--fdr must be between 0 and 1" in r.stderr
 
 
 def test_validate():

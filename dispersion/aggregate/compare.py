@@ -227,7 +227,7 @@ def _availability(a, b):
             p, n, test = fisher(~xa.available.to_numpy(), ~xb.available.to_numpy()), len(xa) + len(xb), "Fisher exact"
         else:
             p, n, test = np.nan, 0, ""
-        item = f"{r.station} " + (f"month {r.month}" if r.month else "all months")
+        item = f"availability {r.station} " + (f"month {r.month}" if r.month else "all months")
         rows.append(_row("availability", item, r.point, r.availability_a, r.availability_b, test, len(m) > 0, n, p))
     return rows
 

@@ -4,29 +4,50 @@ The balloon profile is imported (with the store's quality control) into a store 
 under ``RESULTS/day-of-launch/``, and a campaign of the scenario's dispersed vehicles, with
 its gusts, flies through it: the assessment is an ordinary campaign, kept with its
 provenance. The launch is GO when the fraction of dispersed vehicles that meet every
-criterion is at least the required probability (0.9973 by default), the rule the
-availability of :func:`~dispersion.aggregate.tables.availability` applies to each measured
-profile. Whether the samples also *demonstrate* it (the exact one-sided 95 % lower bound at
-or above it) is reported beside: with no failure that takes ln 0.05 / ln 0.9973 = 1,108
-samples.
+criterion is at least the required probability (``[criteria] launch_probability``, 0.9973),
+the rule the availability of :func:`~dispersion.aggregate.tables.availability` applies to
+each measured profile. Whether the samples also *demonstrate* it, the exact one-sided lower
+bound at ``launch_confidence`` (0.95) at or above it, is reported beside. The default sample
+count is the fewest that can: with no failure the bound is (1 - confidence)^(1/n), at least
+the probability from n = ln(1 - confidence) / ln(probability) = 1,108.03 on at 0.9973 and 95 %,
+so 1,109 samples (1,108 with no failure bound it at 0.99729992, just short).
+
+Each criterion is also given its physical margin: the order statistic of its quantity at the
+required probability (the 99.73 % point of q-alpha, of the bending-moment ratio, of the engine
+deflection; the 0.27 % point of a stability margin) against its limit, as the *use* of the
+limit (point / limit for a maximum, limit / point for a minimum; 1 is the limit). A flight that
+lost control counts beyond every loads limit, an unstable loop below every margin. The
+limiting criterion is the one that uses most of its limit, whether the launch is GO or not.
+
+A verdict needs the samples only: the campaign runs in this process by default (an embedded
+cluster takes longer to start than 1,108 samples take to fly), the verdict is given, and then
+the campaign's level tasks (its sensitivities and zones, for ``show`` and ``report``) complete it.
 """
 import dataclasses
+import json
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pyarrow.dataset as ds
+import pyarrow.parquet as pq
 
-from dispersion.aggregate.statistics import THREE_SIGMA, binomial_interval
-from dispersion.aggregate.tables import criteria_columns
-from dispersion.results import CampaignError
+from dispersion.aggregate.statistics import binomial_interval, samples_for_percentile
+from dispersion.aggregate.tables import LOST, criteria_columns
+from dispersion.results import META_KEY, CampaignError, part_files, read_manifest
 from dispersion.campaign.runner import prepare_campaign, run_prepared
 from dispersion.scenario import read_scenario
 from dispersion.scenario.campaign import WindWindow
 from dispersion.winds.store import WindStore, import_files
 
-#: dispersed vehicles flown through the profile by default
-SAMPLES = 1000
+#: samples per chunk in this process: one chunk for the default count, bounded memory beyond it
+CHUNK_IN_PROCESS = 2048
+
+
+def default_samples(probability, confidence):
+    """The fewest samples that can demonstrate ``probability`` at ``confidence`` (module notes)."""
+    return samples_for_percentile(probability, confidence)
 
 
 @dataclass
@@ -35,6 +56,7 @@ class Assessment:
 
     decision: str
     probability_required: float
+    confidence: float
     profile: dict
     samples: int
     joint: dict
@@ -48,27 +70,54 @@ class Assessment:
         return dataclasses.asdict(self)
 
 
-def assess_profile(scenario_path, profile_file, samples=SAMPLES, results="results", probability=THREE_SIGMA,
-                   workers=None, scheduler=None, progress=False):
+def assess_profile(scenario_path, profile_file, samples=None, results="results", probability=None, confidence=None,
+                   workers=None, scheduler=None, progress=False, on_verdict=None):
     """Fly the scenario's dispersed vehicles through the profile in ``profile_file``.
+
+    Parameters
+    ----------
+    samples : int, optional
+        Default: :func:`default_samples` of the probability and confidence.
+    probability, confidence : float, optional
+        Default: the scenario's ``[criteria] launch_probability`` and ``launch_confidence``.
+    workers, scheduler
+        As :func:`~dispersion.campaign.runner.run_campaign`'s; by default (neither given) the
+        campaign runs in this process.
+    on_verdict : callable, optional
+        Called with the :class:`Assessment` as soon as it is known, before the level tasks.
 
     Returns
     -------
     Assessment
     """
+    t0 = time.monotonic()
     sc = read_scenario(scenario_path)
     if sc.campaign is None or not sc.campaign.flythrough:
         raise CampaignError(f"{scenario_path}: the scenario has no fly-through campaign ([ascent] and [campaign])")
+    probability = sc.criteria.launch_probability if probability is None else probability
+    confidence = sc.criteria.launch_confidence if confidence is None else confidence
+    samples = default_samples(probability, confidence) if samples is None else samples
+    here = workers is None and scheduler is None
     profile = import_profile(profile_file, Path(results) / "day-of-launch")
     window = WindWindow(store=profile["store"])              # this profile alone, whatever the scenario's window
     # the id names the sounding and the definition: the same assessment again is read back, another
     # (more samples, a changed scenario) runs beside it
     job, manifest = prepare_campaign(scenario_path, samples=samples, results=results, winds=window,
+                                     chunk_size=min(samples, CHUNK_IN_PROCESS) if here else None,
                                      name=lambda definition: f"go-nogo-{profile['profile_id']}-{definition[:8]}")
-    res = run_prepared(job, manifest, workers=workers, scheduler=scheduler, progress=progress)
-    if res.status != "complete":
+    workers = 0 if here else workers
+    res = run_prepared(job, manifest, workers=workers, scheduler=scheduler, progress=progress, levels=False)
+    if res.status not in ("samples", "complete"):
         raise CampaignError(f"the assessment campaign {res.campaign_id} {res.status}: {res.failed}")
-    return assessment(res, sc, profile, probability)
+    a = assessment(res.results_path, res.campaign_id, sc, profile, probability, confidence, time.monotonic() - t0)
+    if on_verdict is not None:
+        on_verdict(a)
+    if res.status != "complete":
+        done = run_prepared(job, manifest, workers=workers, scheduler=scheduler, progress=False)
+        if done.status != "complete":
+            raise CampaignError(f"the assessment campaign {done.campaign_id} kept its samples and verdict, but its "
+                                f"level tasks {done.status}: {done.failed}; run go-nogo again to complete it")
+    return a
 
 
 def import_profile(path, root):
@@ -95,25 +144,36 @@ def import_profile(path, root):
             "source_file": str(path.resolve()), "store": str(store.root.resolve())}
 
 
-def assessment(res, sc, profile, probability):
-    """The decision from a finished assessment campaign's samples."""
-    table = ds.dataset(str(res.results_path / "samples")).to_table().to_pandas()
-    criteria = criteria_columns(list(table.columns))
+def assessment(path, campaign_id, sc, profile, probability, confidence, seconds=0.0):
+    """The decision from the samples of the assessment campaign in ``path``."""
+    parts = part_files(path)
+    table = ds.dataset([str(p) for p in parts]).to_table().to_pandas()
+    units = json.loads(pq.read_schema(parts[0]).metadata[META_KEY]).get("units", {})
+    limits = read_manifest(path)["limits"]
     n = len(table)
-    rows = [_criterion(table, c, n, sc) for c in criteria]
+    rows = [_criterion(table, c, n, sc, limits, units, probability) for c in criteria_columns(list(table.columns))]
     passed = int(table.passed.sum())
     low, high = binomial_interval(passed, n)
-    # one-sided 95 % (exact) lower bound: does the sample show the required probability?
-    bound = float(binomial_interval(passed, n, confidence=0.90, method="clopper_pearson")[0])
+    # one-sided exact lower bound at the confidence: does the sample show the required probability?
+    bound = float(binomial_interval(passed, n, confidence=2 * confidence - 1, method="clopper_pearson")[0])
     joint = {"met": passed, "samples": n, "probability": passed / n, "low": float(low), "high": float(high),
-             "lower_bound_95": bound, "demonstrated": bound >= probability}
-    limiting = min(rows, key=lambda r: (r["probability"], r["criterion"])) if rows else {}
+             "lower_bound": bound, "demonstrated": bound >= probability,
+             "samples_to_demonstrate": default_samples(probability, confidence)}
     decision = "GO" if passed / n >= probability else "NO-GO"
-    return Assessment(decision, probability, profile, n, joint, rows, limiting, res.campaign_id,
-                      str(res.results_path), res.seconds)
+    return Assessment(decision, probability, confidence, profile, n, joint, rows, limiting(rows), campaign_id,
+                      str(path), seconds)
 
 
-def _criterion(table, column, n, sc):
+def limiting(rows):
+    """The criterion that uses most of its limit (module notes); by probability of meeting it where
+    none has a physical margin."""
+    margins = [r for r in rows if r["use"] is not None and not np.isnan(r["use"])]
+    if margins:
+        return max(margins, key=lambda r: (r["use"], r["criterion"]))
+    return min(rows, key=lambda r: (r["probability"], r["criterion"])) if rows else {}
+
+
+def _criterion(table, column, n, sc, limits, units, probability):
     ok = table[column].to_numpy(bool)
     low, high = binomial_interval(int(ok.sum()), n)
     name = column.replace(".passed.", ".")                   # loads.q_alpha, maxq.passed, ...
@@ -122,8 +182,48 @@ def _criterion(table, column, n, sc):
     at = None
     if where is not None and np.isfinite(where).any():
         at = float(np.nanmedian(failing if failing is not None and np.isfinite(failing).any() else where))
+    margin = max((use_of_limit(table, cols, limit, probability) for cols, limit in _quantities(name, limits)),
+                 key=lambda m: m["use"], default={"quantity": None, "point": None, "limit": None, "use": None})
     return {"criterion": name, "met": int(ok.sum()), "probability": float(ok.mean()), "low": float(low),
-            "high": float(high), "altitude_m": at}
+            "high": float(high), "altitude_m": at, **margin, "unit": units.get(margin["quantity"], "")}
+
+
+def _quantities(criterion, limits):
+    """The limited quantities a criterion judges: (columns, ``{kind: value}``); a sample's value is
+    the largest of its columns (the engine's deflection: of its two planes)."""
+    loads = {"q_alpha": ["loads.max_q_alpha"], "bending_moment": ["loads.max_bending_moment_ratio"],
+             "engine_deflection": ["loads.max_engine_deflection_pitch", "loads.max_engine_deflection_yaw"]}
+    if criterion.startswith("loads."):
+        cols = loads.get(criterion.removeprefix("loads."), [])
+        return [(cols, limits[cols[0]])] if cols and cols[0] in limits else []
+    condition = criterion.removesuffix(".passed")
+    return [([c], limit) for c, limit in limits.items() if c.startswith(f"{condition}.")]
+
+
+def use_of_limit(table, columns, limit, probability):
+    """The order statistic of ``columns`` at ``probability`` against ``limit`` (module notes).
+
+    Returns
+    -------
+    dict
+        ``quantity`` (the first column), ``point`` (SI), ``limit`` (SI) and ``use``: point / limit
+        for a maximum (``max``, ``below``), limit / point for a minimum; 1 is the limit, inf beyond
+        every value.
+    """
+    kind, value = next(iter(limit.items()))
+    x = table[columns].to_numpy(float).max(axis=1)
+    if kind == "min":
+        reason = table.get(f"{columns[0]}_reason")
+        if reason is not None:
+            x = np.where(reason == "unstable", -np.inf, np.where(reason == "no_crossing", np.inf, x))
+        point = float(np.quantile(x, 1 - probability, method="lower"))
+        use = value / point if point > 0 else np.inf
+    else:
+        if LOST in table:
+            x = np.where(table[LOST].to_numpy(bool), np.inf, x)
+        point = float(np.quantile(x, probability, method="higher"))
+        use = point / value
+    return {"quantity": columns[0], "point": point, "limit": float(value), "use": float(use)}
 
 
 def _altitudes(table, name, sc):

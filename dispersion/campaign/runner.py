@@ -199,16 +199,20 @@ def run_campaign(scenario_path, samples=None, seed=None, design=None, chunk_size
     return run_prepared(job, manifest, workers, scheduler, progress, chunk_task, t0)
 
 
-def run_prepared(job, manifest, workers=None, scheduler=None, progress=True, chunk_task=run_chunk, t0=None):
+def run_prepared(job, manifest, workers=None, scheduler=None, progress=True, chunk_task=run_chunk, t0=None,
+                 levels=True):
     """Run (or resume) the campaign of :func:`prepare_campaign` (``job, manifest``), holding its lock;
-    the other parameters as :func:`run_campaign`'s."""
+    the other parameters as :func:`run_campaign`'s. With ``levels`` false the level tasks (the
+    sensitivities and zones the tables need) are left for a later resume, and a campaign with
+    every sample has status ``samples``, not ``complete``: what a verdict read off the samples
+    needs first."""
     t0 = time.monotonic() if t0 is None else t0
     check_cluster(workers, scheduler)
     with campaign_lock(job.directory, job.campaign_id):
-        return _run_locked(job, manifest, workers, scheduler, progress, chunk_task, t0)
+        return _run_locked(job, manifest, workers, scheduler, progress, chunk_task, t0, levels)
 
 
-def _run_locked(job, manifest, workers, scheduler, progress, chunk_task, t0):
+def _run_locked(job, manifest, workers, scheduler, progress, chunk_task, t0, levels=True):
     directory, plan = Path(job.directory), job.plan
     old = previous_manifest(job, manifest)
     rows = [plan.chunk_range(c)[2] for c in range(plan.chunks)]
@@ -226,7 +230,17 @@ def _run_locked(job, manifest, workers, scheduler, progress, chunk_task, t0):
             show.done(rows[c], computed=False)
     computed, busy, errors = 0, 0.0, {}
     try:
-        if todo or stale_levels(job, manifest["definition"]):
+        stale = lambda: (stale_levels(job, manifest["definition"]) if levels and any(s == "done" for s in status)
+                         else [])
+        if (todo or stale()) and workers == 0:
+            manifest["cluster"] = {"scheduler": None, "workers": 0}
+            computed, busy = _run_here(job, chunk_task, todo, status, errors, manifest["retries"], show)
+            for key in stale():
+                try:
+                    run_level(job, key)
+                except Exception as e:
+                    errors[f"level {key}"] = f"{type(e).__name__}: {e}"
+        elif todo or stale():
             with connect(scheduler, workers) as client:
                 manifest["cluster"] = {"scheduler": client.scheduler.address, "workers": len(client.nthreads()),
                                        "dashboard": client.dashboard_link}
@@ -234,10 +248,10 @@ def _run_locked(job, manifest, workers, scheduler, progress, chunk_task, t0):
                           f"{len(client.nthreads())} workers; dashboard {client.dashboard_link}")
                 if todo:
                     computed, busy = _run_chunks(client, job, chunk_task, todo, status, errors, manifest, show)
-                stale = stale_levels(job, manifest["definition"]) if any(s == "done" for s in status) else []
-                if stale:
-                    show.note(f"campaign {job.campaign_id}: {len(stale)} sensitivity and zone tasks")
-                    _run_levels(client, job, stale, errors, manifest["retries"])
+                keys = stale()
+                if keys:
+                    show.note(f"campaign {job.campaign_id}: {len(keys)} sensitivity and zone tasks")
+                    _run_levels(client, job, keys, errors, manifest["retries"])
     except BaseException as e:                     # interrupted, or the cluster could not be reached
         manifest.update(status="interrupted" if isinstance(e, KeyboardInterrupt) else "error", ended=utc_now(),
                         errors=errors, error=f"{type(e).__name__}: {e}")
@@ -247,6 +261,8 @@ def _run_locked(job, manifest, workers, scheduler, progress, chunk_task, t0):
         show.close()
     final = "complete" if all(s == "done" for s in status) and not any(k.startswith("level") for k in errors) \
         else "failed"
+    if final == "complete" and not levels and stale_levels(job, manifest["definition"]):
+        final = "samples"                          # every sample, its level tasks still to run
     manifest.update(status=final, ended=utc_now(), errors=errors)
     write_manifest(directory, manifest)
     return CampaignResult(job.campaign_id, directory, manifest["total_samples"], final,
@@ -282,8 +298,8 @@ def previous_manifest(job, manifest):
 
 def check_cluster(workers, scheduler):
     """CampaignError unless ``workers`` and ``scheduler`` make sense together."""
-    if workers is not None and workers < 1:
-        raise CampaignError(f"--workers must be at least 1, got {workers}")
+    if workers is not None and workers < 0:
+        raise CampaignError(f"--workers must be 0 (in this process) or more, got {workers}")
     if workers is not None and scheduler is not None:
         raise CampaignError("--workers sizes the embedded cluster; a running cluster at --scheduler has its own")
 
@@ -302,6 +318,27 @@ def queued_in(job, pid):
     m = read_manifest(job.directory)
     if m is not None and m.get("status") == "queued":
         write_manifest(job.directory, {**m, "pid": pid})
+
+
+def _run_here(job, chunk_task, todo, status, errors, retries, show):
+    """The chunks in ``todo`` one after another in this process, no cluster (``--workers 0``: a
+    small campaign that a cluster's start-up would take longer than), with the same timeout and
+    retries as on a cluster. Returns the chunks computed and the seconds they took."""
+    computed, busy = 0, 0.0
+    for c in todo:
+        for attempt in range(retries + 1):
+            try:
+                out = run_with_timeout(chunk_task, job, c)
+            except Exception as e:
+                if attempt == retries:
+                    errors[str(c)] = f"{type(e).__name__}: {e}"
+                    status[c] = "failed"
+                    show.done(0, failed=True)
+                continue
+            status[c], computed, busy = "done", computed + out["computed"], busy + out["seconds"]
+            show.done(out["rows"], computed=out["computed"])
+            break
+    return computed, busy
 
 
 def _run_chunks(client, job, chunk_task, todo, status, errors, manifest, show):

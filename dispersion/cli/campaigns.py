@@ -214,7 +214,8 @@ def run_compare(args):
     system = display_system(args.units, read_manifest(da).get("units"))
     rows = display_table("compare", compare_campaigns(da, db, args.fdr), {}, system)
     shown = rows if args.all or args.format in ("csv", "json") else rows[rows.significant]
-    how = "paired (shared draws)" if rows.paired.any() else "independent samples"
+    samples = rows[rows.section != "availability"]        # availability pairs profiles whatever the seeds
+    how = "paired (shared draws)" if samples.paired.any() else "independent samples"
     head = (f"{da.name} ({_completeness(da)}) -> {db.name} ({_completeness(db)}), {how}: "
             f"{int(rows.significant.sum())} significant changes of {len(rows)} figures "
             f"(false discovery rate {args.fdr:g})")

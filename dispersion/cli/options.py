@@ -10,9 +10,10 @@ def results_option(p):
                    help="results directory (default: $DISPERSION_RESULTS, else results)")
 
 
-def cluster_options(p):
+def cluster_options(p, default="one per core"):
     p.add_argument("--workers", type=int, metavar="W",
-                   help="worker processes of the embedded cluster (default: one per core)")
+                   help=f"worker processes of the embedded cluster; 0: every chunk in this process, no cluster "
+                        f"(default: {default})")
     p.add_argument("--scheduler", metavar="ADDR", default=os.environ.get("DISPERSION_SCHEDULER"),
                    help="tcp://HOST:PORT or scheduler file of a running dask cluster (default: "
                         "$DISPERSION_SCHEDULER, else an embedded cluster)")

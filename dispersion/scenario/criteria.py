@@ -7,7 +7,9 @@ stations' allowables); these are the linear-stability ones, judged at every anal
   ``min``; the zone is eq 79's ellipse in (gain dB, phase deg) with semi-axes
   ``gain_margin_db`` and ``phase_margin_deg`` (the monograph's "typical" +-6 dB, +-30 deg by
   default), or eq 80's ellipse in the GH plane;
-* optional minima of the low- and high-side gain margins and of the phase margin.
+* optional minima of the low- and high-side gain margins and of the phase margin;
+* for the day of launch (``go-nogo``), the fraction of the dispersed vehicles that must meet every
+  criterion for a GO (0.9973) and the confidence at which the samples must demonstrate it (0.95).
 
 A criterion that the file does not state takes the default :mod:`dispersion.scenario.schema`
 documents; none is decided in the code that judges it.
@@ -27,6 +29,8 @@ class Criteria:
     zone_phase_deg: float = 30.0
     complex_gain_margin_min: float = 1.0
     margins: tuple = ()                # (column, minimum) pairs of MARGINS
+    launch_probability: float = 0.9973
+    launch_confidence: float = 0.95
 
     def limits(self, condition):
         """The stability limits of ``condition``: summary column -> ``{"min": value}``."""
@@ -48,4 +52,13 @@ def parse_criteria(p, raw):
                                                     "phase_margin_deg shape eq 79's")
     number = lambda key: p.number(get(key), f"criteria.complex_gain_margin.{key}", "positive")
     margins = tuple((name, p.number(raw[name], f"criteria.{name}", "finite")) for name in MARGINS if name in raw)
-    return Criteria(kind, number("gain_margin_db"), number("phase_margin_deg"), number("min"), margins)
+    launch = [_probability(p, raw.get(key, CRITERIA[key].default), f"criteria.{key}")
+              for key in ("launch_probability", "launch_confidence")]
+    return Criteria(kind, number("gain_margin_db"), number("phase_margin_deg"), number("min"), margins, *launch)
+
+
+def _probability(p, value, where):
+    value = p.number(value, where, "positive")
+    if value >= 1:
+        p.fail(where, f"must be a probability between 0 and 1, got {value}")
+    return value

@@ -224,6 +224,11 @@ CRITERIA = {
     "gain_margin_low_db": Field("dB", "least low-side gain margin (optional)", None, "finite"),
     "gain_margin_high_db": Field("dB", "least high-side gain margin (optional)", None, "finite"),
     "phase_margin_deg": Field("deg", "least phase margin (optional)", None, "finite"),
+    "launch_probability": Field(None, "day of launch: the fraction of the dispersed vehicles that must meet every "
+                                      "criterion for a GO (go-nogo)", 0.9973, "probability"),
+    "launch_confidence": Field(None, "day of launch: the confidence at which go-nogo's samples must demonstrate "
+                                     "that fraction; with it, it sets go-nogo's default sample count", 0.95,
+                               "probability"),
 }
 
 ZONE = {
@@ -237,7 +242,7 @@ ZONE = {
 CAMPAIGN = {
     "samples": Field(None, "samples N per sweep point (an exhaustive wind draw sets N itself)", 1000, "int"),
     "seed": Field(None, "campaign seed: with the chunk index it fixes every draw", 0, "int"),
-    "design": Field(None, "mc (plain Monte Carlo), lhs (Latin hypercube per chunk) or sobol (scrambled, one sequence)", "mc",
+    "design": Field(None, "mc (plain Monte Carlo), lhs (Latin hypercube per block of 1,024) or sobol (scrambled, one sequence)", "mc",
                     "choice:mc|lhs|sobol"),
     "chunk_size": Field(None, "samples per chunk, one task and one Parquet file; by default about a second of work", None, "int"),
     "conditions": Field(None, "flight conditions whose stability is analysed for every sample (default: all)", None, "list"),

@@ -139,6 +139,17 @@ def test_one_and_two_sample_chunks_give_the_same_numbers(tmp_path, design):
     assert np.corrcoef(frames[0]["input.maxq.rigid_body.mu_alpha"], frames[0]["input.maxq.rigid_body.mu_c"])[0, 1] > 0.2
 
 
+def test_in_process_gives_the_cluster_numbers(tmp_path, cluster):
+    """``--workers 0``: every chunk and level task in this process, no cluster; the same bits."""
+    kw = dict(samples=600, chunk_size=200, seed=4, progress=False)
+    here = run_campaign(RIGID, workers=0, results=tmp_path / "here", **kw)
+    there = run_campaign(RIGID, scheduler=cluster, results=tmp_path / "there", **kw)
+    assert here.status == there.status == "complete" and here.computed_chunks == 3
+    assert table(here).drop(columns="chunk").equals(table(there).drop(columns="chunk"))
+    a, b = (aggregate_campaign(r.results_path) for r in (here, there))
+    assert a["rss"].equals(b["rss"]) and a["summary"].equals(b["summary"])
+
+
 def test_resume_computes_only_missing_or_invalid_chunks(tmp_path, cluster):
     kw = dict(samples=4000, chunk_size=1000, seed=3, results=tmp_path, name="resume")
     first = run_campaign(RIGID, scheduler=cluster, progress=False, **kw)
@@ -279,9 +290,10 @@ def test_cli_submit_json_and_bad_input(tmp_path, capsys, cluster):
     assert "not a wind-profile store" in capsys.readouterr().err
     assert main(["submit", str(RIGID), "--results", str(tmp_path), "--scheduler", "tcp://127.0.0.1:9", "--quiet"]) == 2
     assert "cannot reach the dask scheduler" in capsys.readouterr().err
-    for flag, message in (("--workers", "--workers must be at least 1"), ("--chunk-size", "--chunk-size must be at least 1"),
-                          ("--samples", "--samples must be at least 1")):
-        assert main(["submit", str(RIGID), "--results", str(tmp_path / "z"), flag, "0", "--quiet"]) == 2
+    for flag, value, message in (("--workers", "-1", "--workers must be 0 (in this process) or more"),
+                                 ("--chunk-size", "0", "--chunk-size must be at least 1"),
+                                 ("--samples", "0", "--samples must be at least 1")):
+        assert main(["submit", str(RIGID), "--results", str(tmp_path / "z"), flag, value, "--quiet"]) == 2
         assert message in capsys.readouterr().err
     assert not (tmp_path / "z").exists()                  # refused before anything was written
     # options the campaign would ignore are refused (issue 21 point 9)

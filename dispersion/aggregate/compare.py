@@ -7,11 +7,12 @@ keeps the false discovery rate at ``fdr`` (5 % by default; ``q_value`` is the BH
 significant when at most ``fdr``). Two campaigns of one scenario with different seeds then show
 no significant change in all but a few per cent of comparisons.
 
-**Paired or not.** Two campaigns with the same seed and design draw the same vehicle, gust and
-profile for the same sample id (:mod:`dispersion.sampling.design`), so a change of scenario
-shows sample by sample, with the noise of the draws cancelled. They are compared *paired*, on
-the samples they share (the same sweep point, sample id and profile; with common vehicles a
-stability output once per vehicle); otherwise as independent samples:
+**Paired or not.** Two campaigns with the same seed, design, sample count and wind window
+(store snapshot, stations, months) draw the same vehicle, gust and profile for the same sample
+id (:mod:`dispersion.sampling.design`), so a change of scenario shows sample by sample, with the
+noise of the draws cancelled. They are compared *paired*, on the samples they share (the same
+sweep point, sample id and profile; with common vehicles a stability output once per vehicle);
+otherwise as independent samples:
 
 =====================  ==========================================  ===============================
 figure                 paired                                      independent
@@ -29,6 +30,11 @@ availability           McNemar on the profiles both flew (each     Fisher's exac
                        available or not), whatever the seeds:      they share no profile
                        a profile is its own pair
 =====================  ==========================================  ===============================
+
+The tail test's normal p-value is rough where the tail point rests on a few order statistics
+(the 0.135 % point of 1,000 samples lies between the 2nd and 3rd smallest): it flags a tail
+that moved by several of its bootstrap standard errors, not a fine shift. Loads are compared
+where they have a limit (q-alpha, the bending-moment ratios, the engine deflections).
 
 Sweep points are matched by what they are (the ``point`` label, ``path=value``), not by
 their index: a campaign whose sweep gained or lost a point between two nights still
@@ -99,9 +105,11 @@ class Side:
         self.common = common_vehicles(self.manifest)
         d = self.manifest["definition"]
         winds = d.get("winds") or {}
-        # what makes sample i the same draw in two campaigns (dispersion/sampling/design.py)
-        self.seed_design = (d.get("seed"), d.get("design"), winds.get("draw"), winds.get("per_profile"),
-                            winds.get("common_vehicles"))
+        # what makes sample i the same draw in two campaigns (dispersion/sampling/design.py): the
+        # seed, the design and the wind window it draws from
+        self.seed_design = (d.get("seed"), d.get("design"), d.get("samples"), winds.get("draw"),
+                            winds.get("per_profile"), winds.get("common_vehicles"), winds.get("store_snapshot"),
+                            winds.get("stations"), winds.get("months"))
         self.limits = self.manifest.get("limits", {})
         self.points = sweep_points(self.manifest)
         self._names = set(samples_dataset(self.parts).schema.names)
@@ -256,8 +264,10 @@ def mean_test(a, b, paired):
     """(test, p-value) of equal means: the paired t-test, or Welch's."""
     if paired:
         d = b - a
-        if d.size < 2 or not np.any(d):
-            return "paired t", 1.0 if d.size else np.nan
+        if d.size and not np.any(d):
+            return "paired t", 1.0                        # the same values: nothing changed
+        if d.size < 2:
+            return "paired t", np.nan
         return "paired t", float(stats.ttest_rel(b, a).pvalue) if np.std(d) > 0 else 0.0
     if min(a.size, b.size) < 2:
         return "Welch t", np.nan
@@ -268,8 +278,10 @@ def spread_test(a, b, paired):
     """(test, p-value) of equal spread: Pitman-Morgan for pairs, Brown-Forsythe otherwise."""
     if paired:
         s, d = a + b, b - a
-        if d.size < 3 or np.std(d) == 0 or np.std(s) == 0:
-            return "Pitman-Morgan", 1.0 if d.size >= 3 and not np.any(d) else np.nan
+        if d.size < 3 or np.std(s) == 0:
+            return "Pitman-Morgan", np.nan
+        if np.ptp(d) <= 8 * np.finfo(float).eps * np.abs(b).max():
+            return "Pitman-Morgan", 1.0                   # B = A + c (to rounding): the same spread
         return "Pitman-Morgan", float(stats.pearsonr(s, d).pvalue)
     if min(a.size, b.size) < 2:
         return "Brown-Forsythe", np.nan
@@ -286,8 +298,9 @@ def tail_test(a, b, q, paired, resamples=RESAMPLES, seed=BOOTSTRAP_SEED):
     change = percentiles(b, [q])[0] - percentiles(a, [q])[0]
     rng = np.random.default_rng(seed)
     draws = np.empty(resamples)
-    for k in range(0, resamples, 100):              # 100 resamples at a time bound the memory
-        m = min(100, resamples - k)
+    batch = max(1, 2**21 // max(a.size, b.size))     # resamples at a time: 16 MB of indices per side
+    for k in range(0, resamples, batch):
+        m = min(batch, resamples - k)
         ia = rng.integers(0, a.size, (m, a.size))
         ib = ia if paired else rng.integers(0, b.size, (m, b.size))
         draws[k:k + m] = np.percentile(b[ib], q, axis=1) - np.percentile(a[ia], q, axis=1)

@@ -65,6 +65,7 @@ class Assessment:
     campaign_id: str
     results_path: str
     seconds: float
+    campaign_status: str = "samples"                   # "complete" once its level tasks have run
 
     def to_dict(self):
         return dataclasses.asdict(self)
@@ -89,6 +90,8 @@ def assess_profile(scenario_path, profile_file, samples=None, results="results",
     Returns
     -------
     Assessment
+        Its ``campaign_status`` is ``complete``, or ``failed`` when a level task failed after
+        the verdict (which stands: it needs the samples only; go-nogo again completes it).
     """
     t0 = time.monotonic()
     sc = read_scenario(scenario_path)
@@ -112,11 +115,9 @@ def assess_profile(scenario_path, profile_file, samples=None, results="results",
     a = assessment(res.results_path, res.campaign_id, sc, profile, probability, confidence, time.monotonic() - t0)
     if on_verdict is not None:
         on_verdict(a)
+    a.campaign_status = res.status
     if res.status != "complete":
-        done = run_prepared(job, manifest, workers=workers, scheduler=scheduler, progress=False)
-        if done.status != "complete":
-            raise CampaignError(f"the assessment campaign {done.campaign_id} kept its samples and verdict, but its "
-                                f"level tasks {done.status}: {done.failed}; run go-nogo again to complete it")
+        a.campaign_status = run_prepared(job, manifest, workers=workers, scheduler=scheduler, progress=False).status
     return a
 
 
@@ -216,11 +217,15 @@ def use_of_limit(table, columns, limit, probability):
         reason = table.get(f"{columns[0]}_reason")
         if reason is not None:
             x = np.where(reason == "unstable", -np.inf, np.where(reason == "no_crossing", np.inf, x))
+    elif LOST in table:
+        x = np.where(table[LOST].to_numpy(bool), np.inf, x)
+    x = x[~np.isnan(x)]                                # a value with no meaning is no evidence either way
+    if not x.size:
+        return {"quantity": columns[0], "point": np.nan, "limit": float(value), "use": np.nan}
+    if kind == "min":
         point = float(np.quantile(x, 1 - probability, method="lower"))
         use = value / point if point > 0 else np.inf
     else:
-        if LOST in table:
-            x = np.where(table[LOST].to_numpy(bool), np.inf, x)
         point = float(np.quantile(x, probability, method="higher"))
         use = point / value
     return {"quantity": columns[0], "point": point, "limit": float(value), "use": float(use)}

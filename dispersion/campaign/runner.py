@@ -236,10 +236,7 @@ def _run_locked(job, manifest, workers, scheduler, progress, chunk_task, t0, lev
             manifest["cluster"] = {"scheduler": None, "workers": 0}
             computed, busy = _run_here(job, chunk_task, todo, status, errors, manifest["retries"], show)
             for key in stale():
-                try:
-                    run_level(job, key)
-                except Exception as e:
-                    errors[f"level {key}"] = f"{type(e).__name__}: {e}"
+                _run_level_here(job, key, errors, manifest["retries"])
         elif todo or stale():
             with connect(scheduler, workers) as client:
                 manifest["cluster"] = {"scheduler": client.scheduler.address, "workers": len(client.nthreads()),
@@ -339,6 +336,16 @@ def _run_here(job, chunk_task, todo, status, errors, retries, show):
             show.done(out["rows"], computed=out["computed"])
             break
     return computed, busy
+
+
+def _run_level_here(job, key, errors, retries):
+    """Level task ``key`` in this process, with the cluster's retries; a failure goes to ``errors``."""
+    for attempt in range(retries + 1):
+        try:
+            return run_level(job, key)
+        except Exception as e:
+            if attempt == retries:
+                errors[f"level {key}"] = f"{type(e).__name__}: {e}"
 
 
 def _run_chunks(client, job, chunk_task, todo, status, errors, manifest, show):

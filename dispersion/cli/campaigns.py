@@ -56,7 +56,7 @@ def register(sub):
 
     p = sub.add_parser("compare", help="what changed between two campaigns",
                        description="Criteria failure probabilities, margins (mean, spread, 0.135 % point), "
-                                   "loads (mean, spread, 99.865 % point) and availability of campaign A beside B, "
+                                   "limited loads (mean, spread, 99.865 % point) and availability of campaign A beside B, "
                                    "each with the p-value of a test of no change: paired when the two share their "
                                    "seed and draws (McNemar, paired t, Pitman-Morgan, paired bootstrap), else "
                                    "for independent samples (Fisher, Welch, Brown-Forsythe, bootstrap); "

@@ -1,5 +1,6 @@
 """``dispersion go-nogo SCENARIO --profile FILE``: the day-of-launch assessment of one sounding."""
 
+import sys
 from pathlib import Path
 
 from dispersion.cli.options import cluster_options, results_option, units_option
@@ -49,6 +50,9 @@ def run(args):
     a = assess_profile(args.scenario, args.profile, samples=args.samples, results=args.results,
                        probability=args.probability, confidence=args.confidence, workers=args.workers,
                        scheduler=args.scheduler, progress=not args.quiet, on_verdict=show)
+    if a.campaign_status != "complete":
+        print(f"note: the verdict stands, but the campaign {a.campaign_id}'s sensitivity and zone tasks "
+              f"{a.campaign_status}; go-nogo again completes it for show and report", file=sys.stderr)
     return 0 if a.decision == "GO" else 1
 
 

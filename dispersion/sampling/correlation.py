@@ -9,12 +9,12 @@ and W. J. Conover, "A distribution-free approach to inducing rank correlation am
 variables", Commun. Statist. B 11 (3), 1982). For normal variates the matrix is the Pearson
 correlation in both; the Spearman rank correlation is then (6/pi) asin(rho/2).
 
-Both are written as element-wise sums in a fixed order, not as matrix products: a BLAS product
-takes another path for a one-row batch, and a sample's draws must not depend on the chunk it
-falls in.
+Products with a batch of samples are written as element-wise sums in a fixed order, not as
+matrix products: a BLAS product takes another path for a one-row batch, and a sample's draws
+must not depend on the chunk it falls in.
 """
 import numpy as np
-from scipy import stats
+from scipy import linalg, stats
 
 
 def lower_product(z, factor):
@@ -89,7 +89,8 @@ def iman_conover(u, matrix):
     except np.linalg.LinAlgError:
         return u.copy()
     p = np.linalg.cholesky(np.asarray(matrix, float))
-    target = lower_product(scores, np.tril(p @ np.linalg.inv(q)))   # P Q^-1 is lower triangular
+    # P Q^-1, lower triangular like both factors
+    target = lower_product(scores, np.tril(linalg.solve_triangular(q, p.T, trans="T", lower=True).T))
     out = np.empty_like(u)
     for j in range(k):
         order = np.argsort(np.argsort(target[:, j], kind="stable"), kind="stable")

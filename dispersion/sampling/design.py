@@ -11,11 +11,14 @@ and ``PROFILES`` (the permutation of a draw of profiles without replacement).
 
 * ``mc``: independent uniforms;
 * ``lhs``: a Latin hypercube of each block of ``BLOCK`` samples
-  (``scipy.stats.qmc.LatinHypercube``), the last block a hypercube of the samples left: the
-  whole campaign's when it has ``BLOCK`` samples or fewer, and every sample in a block with
-  one draw per stratum of each variable. Correlated variables are re-paired within each
-  block by ranks (:func:`~dispersion.sampling.correlation.iman_conover`), so they keep
-  their strata;
+  (``scipy.stats.qmc.LatinHypercube``): one draw per stratum of each variable in every block.
+  The samples left over make a last hypercube of their own when there are at least
+  ``RANK_BLOCK`` of them, else they join the block before (a last block of up to
+  ``BLOCK + RANK_BLOCK - 1``); a campaign of ``BLOCK`` samples or fewer is one hypercube.
+  Correlated variables are re-paired within each block by ranks
+  (:func:`~dispersion.sampling.correlation.iman_conover`), so they keep their strata; a
+  design of fewer than ``RANK_BLOCK`` samples, where re-pairing by ranks falls short of the
+  correlation (by 0.01 at 64 samples, 0.05 at 8), correlates them as plain Monte Carlo does;
 * ``sobol``: one scrambled Sobol sequence per stream (``scipy.stats.qmc.Sobol``), each
   chunk its slice of it; its balance holds for power-of-two sizes and starts, which the
   default chunk sizes are.
@@ -39,6 +42,10 @@ SAMPLES, VEHICLES, PROFILES, GUSTS, PROFILE_VEHICLES = (1,), (0, 1), (0, 2), (0,
 #: samples per block of a stream
 BLOCK = 1024
 
+#: fewest samples in a Latin hypercube block whose correlation is induced by ranks: the
+#: induced correlation falls short by about 0.5 / n (0.003 at 256 samples, 0.0005 at 1,024)
+RANK_BLOCK = 256
+
 
 def rng(seed, key=()):
     """The random generator of stream ``key`` of a campaign."""
@@ -60,9 +67,10 @@ def design_uniforms(design, seed, key, start, n, dims, total=None, groups=()):
     dims : int
         Number of independent inputs.
     total : int, optional
-        Samples in the stream: the last LHS block holds the samples left, ``total % BLOCK``.
+        Samples in the stream, which fix the LHS blocks (:func:`lhs_blocks`).
     groups : sequence of (tuple of int, ndarray)
-        LHS only: columns and the rank correlation induced among them in each block.
+        LHS only: columns and the rank correlation induced among them in each block
+        (pass none when :func:`ranks_correlate` is false).
 
     Returns
     -------
@@ -72,8 +80,10 @@ def design_uniforms(design, seed, key, start, n, dims, total=None, groups=()):
     if dims == 0 or n == 0:
         return np.empty((n, dims))
     if design in ("mc", "lhs"):
-        first, last = start // BLOCK, (start + n - 1) // BLOCK
-        size = lambda b: BLOCK if design == "mc" or not total else min(BLOCK, total - b * BLOCK)
+        blocks = lhs_blocks(total) if design == "lhs" and total else None
+        index = (lambda i: i // BLOCK) if blocks is None else (lambda i: min(i // BLOCK, blocks - 1))
+        size = lambda b: BLOCK if blocks is None or b < blocks - 1 else total - b * BLOCK
+        first, last = index(start), index(start + n - 1)
         u = np.concatenate([_block(design, rng(seed, (*key, b)), size(b), dims, groups)
                             for b in range(first, last + 1)])
         u = u[start - first * BLOCK:start - first * BLOCK + n]
@@ -87,6 +97,17 @@ def design_uniforms(design, seed, key, start, n, dims, total=None, groups=()):
     else:
         raise ValueError(f"unknown design {design!r}; expected one of {', '.join(DESIGNS)}")
     return np.clip(u, EDGE, 1.0 - EDGE)
+
+
+def lhs_blocks(total):
+    """How many Latin hypercube blocks a stream of ``total`` samples has (module notes)."""
+    full, left = divmod(total, BLOCK)
+    return max(1, full + (left >= RANK_BLOCK))
+
+
+def ranks_correlate(total):
+    """Whether a Latin hypercube of ``total`` samples induces its correlations by ranks."""
+    return total >= RANK_BLOCK
 
 
 def _block(design, generator, size, dims, groups=()):

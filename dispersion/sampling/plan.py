@@ -15,7 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from dispersion.errors import ModelError
-from dispersion.sampling.design import GUSTS, PROFILE_VEHICLES, PROFILES, SAMPLES, VEHICLES, design_uniforms, rng
+from dispersion.sampling.design import (
+    GUSTS, PROFILE_VEHICLES, PROFILES, SAMPLES, VEHICLES, design_uniforms, ranks_correlate, rng,
+)
 from dispersion.sampling.distributions import (
     Variate, _sigma, correlation_groups, draw, variates, variates_to_parameters,
 )
@@ -230,7 +232,7 @@ def draw_samples(plan, sweep, sample_id, conditions):
     params, inputs = {}, {}
     for name, var in plan.conditions.items():
         cols = [plan.columns.index(v.name) for v in var]
-        values = draw(var, u_vehicle[:, cols], () if plan.design == "lhs" else plan.correlations)
+        values = draw(var, u_vehicle[:, cols], () if rank_groups(plan) else plan.correlations)
         params[name] = variates_to_parameters(conditions[name], var, values, fixed=plan.sweeps[sweep])
         inputs.update({f"{name}.{v.name}": values[:, i] for i, v in enumerate(var)})
     inputs.update({f"sweep.{path}": np.full(n, value) for path, value in plan.sweeps[sweep].items()})
@@ -254,8 +256,11 @@ def draw_samples(plan, sweep, sample_id, conditions):
 
 def rank_groups(plan):
     """The correlation groups a Latin hypercube induces by ranks in its blocks (design columns and
-    matrices); none for the other designs, which correlate the draws' normal scores instead."""
-    if plan.design != "lhs":
+    matrices); none for the other designs, or a hypercube too small for ranks
+    (:func:`~dispersion.sampling.design.ranks_correlate`), which correlate the draws' normal
+    scores instead."""
+    exhaustive = plan.profile_draw == "exhaustive" and plan.profiles
+    if plan.design != "lhs" or not ranks_correlate(plan.per_profile if exhaustive else plan.samples):
         return ()
     paths = [next((v.path for vs in plan.conditions.values() for v in vs if v.name == c), c) for c in plan.columns]
     return tuple(correlation_groups(paths, plan.correlations))

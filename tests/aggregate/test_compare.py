@@ -140,3 +140,13 @@ def test_tests_hold_their_level_and_have_power():
     a = rng.standard_normal(2000)
     assert spread_test(a, 1.5 * a + 0.3 * rng.standard_normal(2000), True)[1] < 1e-6
     assert tail_test(a, a - 0.5, 5, True)[1] < 1e-6
+
+
+def test_degenerate_pairs():
+    """One pair says nothing (NaN, left out of the false-discovery family); a constant shift keeps
+    the spread (Pitman-Morgan p = 1); the same values change nothing."""
+    from dispersion.aggregate.compare import mean_test
+    assert np.isnan(mean_test(np.array([1.0]), np.array([2.0]), True)[1])
+    a = np.random.default_rng(3).standard_normal(50)
+    assert spread_test(a, a + 0.7, True)[1] == 1.0
+    assert mean_test(a, a, True)[1] == 1.0 and spread_test(a, a.copy(), True)[1] == 1.0

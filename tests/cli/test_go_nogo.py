@@ -87,3 +87,21 @@ def test_bad_profile_is_one_line_and_status_2(tmp_path):
     assert r.returncode == 2 and str(bad) in r.stderr and len(r.stderr.strip().splitlines()) == 1
     r = go_nogo("--profile", str(tmp_path / "missing.txt"), "--results", str(tmp_path / "r"))
     assert r.returncode == 2 and "no such profile file" in r.stderr
+
+
+def test_margin_of_a_criterion_with_missing_values():
+    """A value with no meaning (NaN, not a lost flight) is left out; a lost flight counts beyond
+    the limit; an unstable loop below a minimum; a margin with no crossing above it."""
+    import pandas as pd
+    from dispersion.campaign.day_of_launch import use_of_limit
+    x = np.r_[np.linspace(1.0, 2.0, 999), np.nan]
+    t = pd.DataFrame({"q": x, "loads.loss_of_control": np.zeros(1000, bool)})
+    m = use_of_limit(t, ["q"], {"max": 4.0}, 0.99)
+    assert m["point"] == pd.Series(x).dropna().quantile(0.99, interpolation="higher") and m["use"] == m["point"] / 4
+    t.loc[:20, "loads.loss_of_control"] = True                          # 21 of 1,000 beyond 1 %
+    assert use_of_limit(t, ["q"], {"max": 4.0}, 0.99)["use"] == np.inf
+    g = pd.DataFrame({"m": np.r_[np.linspace(2.0, 3.0, 998), np.nan, np.nan],
+                      "m_reason": [""] * 998 + ["no_crossing", "unstable"]})
+    m = use_of_limit(g, ["m"], {"min": 1.0}, 0.99)
+    assert m["point"] == pd.Series(np.r_[-np.inf, np.linspace(2.0, 3.0, 998), np.inf]).quantile(0.01, interpolation="lower")
+    assert m["use"] == 1.0 / m["point"]

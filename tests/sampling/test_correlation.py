@@ -66,6 +66,40 @@ def test_the_last_partial_block_is_a_hypercube_of_its_own():
     np.testing.assert_allclose(np.corrcoef(x[1024:, :3].T), MATRIX, atol=0.02)
 
 
+def test_a_short_remainder_joins_the_block_before():
+    """1,100 samples: 76 left over are too few for ranks (the induced correlation falls short by
+    about 0.5 / n), so the last block is one hypercube of 1,100, stratified in every variable."""
+    x, u = correlated_draws("lhs", 1100, chunk=300)
+    assert empty_strata(u) == [0, 0, 0]
+    np.testing.assert_allclose(np.corrcoef(x[:, :3].T), MATRIX, atol=0.01)
+
+
+@pytest.mark.parametrize("samples", [100, 2])
+def test_a_small_hypercube_keeps_the_correlation(samples):
+    """Below 256 samples ranks would lose the correlation (pooled over blocks of 8, 0.75 for
+    0.8): such a design correlates the normal scores as Monte Carlo does. 100 samples: within
+    4 sd of a correlation estimate, 4 (1 - rho^2) / sqrt(n)."""
+    x, _ = correlated_draws("lhs", samples)
+    assert np.isfinite(x).all()
+    if samples > 2:
+        bound = 4 * (1 - np.array(MATRIX) ** 2) / np.sqrt(samples)
+        np.testing.assert_array_less(np.abs(np.corrcoef(x[:, :3].T) - MATRIX), bound + 1e-12)
+
+
+def test_exhaustive_latin_hypercube_vehicles_keep_the_correlation():
+    """An exhaustive wind draw with a few vehicles per profile draws each profile's vehicles as a
+    design of their own: too small for ranks, so correlated as Monte Carlo. 400 profiles x 5."""
+    import dataclasses
+    sc = parse_scenario({**BASE, "tolerances": TOLERANCES, "campaign": {"design": "lhs", "flythrough": False},
+                         "correlation": [{"parameters": CORRELATED, "matrix": MATRIX}]})
+    plan = dataclasses.replace(sample_plan(sc, sc.campaign, 2000, 2000, 0), profiles=400, profile_draw="exhaustive",
+                               per_profile=5, profile_keys=tuple(range(1000, 1400)))
+    d = draw_chunk(plan, 0, sc.conditions)
+    x = np.column_stack([d.inputs[f"a.{p}"] for p in CORRELATED])
+    bound = 4 * (1 - np.array(MATRIX) ** 2) / np.sqrt(2000)
+    np.testing.assert_array_less(np.abs(np.corrcoef(x.T) - MATRIX), bound + 1e-12)
+
+
 def test_iman_conover_permutes_each_column_and_keeps_the_first():
     u = design_uniforms("lhs", 3, (1,), 0, 300, 3, 300)
     v = iman_conover(u, MATRIX)

@@ -47,3 +47,7 @@ class WindFormatError(DispersionError, ValueError):
         self.path, self.line, self.problem = str(path), line, problem
         where = f"{self.path}:{line}: " if line else f"{self.path}: "
         super().__init__(where + problem)
+
+
+class StoreError(DispersionError, ValueError):
+    """A wind-profile store holds something it cannot have written (a crafted or damaged file)."""

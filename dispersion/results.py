@@ -23,6 +23,7 @@ match, and a valid part is never computed again.
 import contextlib
 import datetime
 import fcntl
+import hashlib
 import io
 import json
 import os
@@ -51,6 +52,15 @@ def check_name(name, what="campaign name"):
     if not isinstance(name, str) or not NAME.fullmatch(name) or name in (".", ".."):
         raise CampaignError(f"{what} {name!r}: use 1-100 letters, digits, '.', '_' or '-', not starting with '.'")
     return name
+
+
+def child_path(root, *parts):
+    """``root / parts``, resolved, refusing any part that would take it out of ``root``."""
+    base = Path(root).resolve()
+    path = base.joinpath(*map(str, parts)).resolve()
+    if path == base or not path.is_relative_to(base):
+        raise CampaignError(f"{'/'.join(map(str, parts))!r} would leave {base}")
+    return path
 
 
 def campaign_dir(results, campaign_id):
@@ -150,6 +160,12 @@ def write_parquet(path, table, meta):
     """Write ``table`` to ``path`` atomically, with ``meta`` (JSON, sorted keys) in its schema
     metadata; a column named in ``meta["units"]`` carries its unit in its own field metadata too
     (:data:`UNIT_KEY`), so that any Parquet reader finds it beside the column."""
+    atomic_write_bytes(path, parquet_bytes(table, meta))
+    return Path(path)
+
+
+def parquet_bytes(table, meta):
+    """The Parquet file :func:`write_parquet` writes, as bytes."""
     buf = io.BytesIO()
     meta_bytes = json.dumps(meta, sort_keys=True).encode()
     units = meta.get("units") or {}
@@ -157,13 +173,68 @@ def write_parquet(path, table, meta):
               for f in table.schema]
     table = table.cast(pa.schema(fields, metadata={META_KEY: meta_bytes}))
     pq.write_table(table, buf, compression="zstd")
-    atomic_write_bytes(path, buf.getvalue())
-    return Path(path)
+    return buf.getvalue()
 
 
 def write_part(directory, chunk, table, meta):
-    """Write one chunk's table atomically, with its provenance ``meta``."""
-    return write_parquet(part_path(directory, chunk), table, meta)
+    """Write one chunk's table atomically, with its provenance ``meta``; the SHA-256 of what was
+    written, which the manifest records (:func:`part_checksum_ok`)."""
+    data = parquet_bytes(table, meta)
+    atomic_write_bytes(part_path(directory, chunk), data)
+    return hashlib.sha256(data).hexdigest()
+
+
+def file_sha256(path):
+    """SHA-256 of a file's bytes, read 1 MB at a time; None if it cannot be read."""
+    h = hashlib.sha256()
+    try:
+        with open(path, "rb") as f:
+            for block in iter(lambda: f.read(2**20), b""):
+                h.update(block)
+    except OSError:
+        return None
+    return h.hexdigest()
+
+
+def part_checksum_ok(directory, chunk, checksums):
+    """Whether chunk ``chunk``'s part has the checksum the manifest recorded when it was written.
+
+    A part with no recorded checksum (written before they were recorded) is read whole instead:
+    its footer alone says nothing of its data pages."""
+    path = part_path(directory, chunk)
+    recorded = checksums.get(str(chunk))
+    if recorded is not None:
+        return file_sha256(path) == recorded
+    try:
+        pq.read_table(path)
+    except (OSError, ValueError, pa.ArrowException):
+        return False
+    return True
+
+
+def set_aside(directory, chunk):
+    """Move chunk ``chunk``'s part, if there is one, to ``damaged/`` beside ``samples/`` (kept for a
+    look, never read as a sample again, even by a reader of the whole samples directory): the path
+    of the moved file, or None."""
+    path = part_path(directory, chunk)
+    if not path.exists():
+        return None
+    target = Path(directory) / "damaged" / f"{path.stem}.{uuid.uuid4().hex[:8]}.parquet"
+    target.parent.mkdir(exist_ok=True)
+    os.replace(path, target)
+    return target
+
+
+def damaged_parts(directory, manifest):
+    """The chunks whose part is missing, unreadable or not what was written (checksums), in order."""
+    checksums = manifest.get("checksums", {})
+    out = []
+    for chunk, state in enumerate(manifest.get("chunk_status", [])):
+        if state != "done":
+            continue
+        if part_meta(part_path(directory, chunk)) is None or not part_checksum_ok(directory, chunk, checksums):
+            out.append(chunk)
+    return out
 
 
 def part_meta(path):

@@ -23,8 +23,8 @@ from dispersion.aggregate.statistics import (
     PERCENTILES, THREE_SIGMA, binomial_interval, ellipse, moments, percentiles, samples_for_percentile,
 )
 from dispersion.results import (
-    META_KEY, CampaignError, expected_tables, level_is_valid, level_keys, level_path, level_tables, part_files,
-    read_manifest, sample_rows, write_parquet,
+    META_KEY, CampaignError, damaged_parts, expected_tables, level_is_valid, level_keys, level_path, level_tables,
+    part_files, part_path, read_manifest, sample_rows, write_parquet,
 )
 from dispersion.scenario.ascent import STOP_TOLERANCE
 
@@ -407,6 +407,11 @@ def aggregate_campaign(path, probability=THREE_SIGMA, progress=None):
 
     step = progress or (lambda name: None)
     manifest, parts = campaign_parts(path)
+    damaged = damaged_parts(path, manifest)
+    if damaged:
+        raise CampaignError(f"{part_path(path, damaged[0])}: the part is missing, unreadable or not what was written "
+                            f"(its checksum), with {len(damaged) - 1} more; 'dispersion verify "
+                            f"{manifest['campaign_id']} --repair' recomputes them")
     definition = manifest["definition"]
     tables, nominal = {}, {}
     step("levels")

@@ -33,7 +33,9 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from dispersion.aggregate.tables import FAILS
-from dispersion.results import META_KEY, failure_path, part_is_valid, write_parquet, write_part
+from dispersion.results import (
+    META_KEY, child_path, failure_path, file_sha256, part_is_valid, part_path, write_parquet, write_part,
+)
 from dispersion.errors import DispersionError
 from dispersion.loads import add_gusts, condition_reference, dispersion_factors, fly_through, in_plane_winds
 from dispersion.loads.trajectory import relative_paths
@@ -98,13 +100,14 @@ def run_chunk(job, chunk):
     t0 = time.perf_counter()
     _, _, rows = job.plan.chunk_range(chunk)
     if part_is_valid(job.directory, chunk, job.definition_hash, rows):
-        return {"chunk": chunk, "rows": rows, "seconds": 0.0, "computed": False}
+        return {"chunk": chunk, "rows": rows, "seconds": 0.0, "computed": False,
+                "sha256": file_sha256(part_path(job.directory, chunk))}
     table, units = chunk_table(job, chunk)
     meta = dict(job.provenance, campaign_id=job.campaign_id, definition_hash=job.definition_hash, chunk=chunk,
                 rows=table.num_rows, units=units)
-    write_part(job.directory, chunk, table, meta)
+    sha = write_part(job.directory, chunk, table, meta)
     failure_path(job.directory, chunk).unlink(missing_ok=True)
-    return {"chunk": chunk, "rows": rows, "seconds": time.perf_counter() - t0, "computed": True}
+    return {"chunk": chunk, "rows": rows, "seconds": time.perf_counter() - t0, "computed": True, "sha256": sha}
 
 
 def chunk_table(job, chunk):
@@ -181,7 +184,8 @@ def cached_table(job, sweep, ids):
 
 
 def cache_path(job, sweep, p):
-    return Path(job.cache) / f"sweep-{sweep}" / f"{job.profiles[p]}.parquet"
+    """The cached rows of profile ``p`` at sweep point ``sweep``: under the cache, whatever the id."""
+    return child_path(job.cache, f"sweep-{sweep}", f"{job.profiles[p]}.parquet")
 
 
 def read_cached_profile(job, sweep, p):

@@ -35,7 +35,7 @@ import pyarrow.parquet as pq
 
 from dispersion.aggregate.statistics import binomial_interval, samples_for_percentile
 from dispersion.aggregate.tables import LOST, criteria_columns
-from dispersion.results import META_KEY, CampaignError, part_files, read_manifest
+from dispersion.results import META_KEY, CampaignError, child_path, part_files, read_manifest
 from dispersion.campaign.runner import prepare_campaign, run_prepared
 from dispersion.scenario import read_scenario
 from dispersion.scenario.campaign import WindWindow
@@ -138,7 +138,7 @@ def import_profile(path, root):
     if len(accepted) > 1:
         raise CampaignError(f"{path}: {len(accepted)} profiles in the file; give a file with the one to assess")
     p = accepted[0]
-    store = WindStore(root / f"profile-{p['profile_id']}")
+    store = WindStore(child_path(root, f"profile-{p['profile_id']}"))
     if not (store.root / "imports").is_dir():                 # the same sounding again: its store is there
         import_files([path], store)
     return {"profile_id": p["profile_id"], "station": p["station"], "time_utc": str(p["time_utc"]),

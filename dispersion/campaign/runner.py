@@ -30,12 +30,13 @@ from dispersion.campaign.levels import run_level, stale_levels
 from dispersion.campaign.progress import Progress
 from dispersion.loads.flythrough import TRAJECTORY
 from dispersion.results import (
-    CampaignError, atomic_write_bytes, campaign_dir, campaign_lock, check_name, failure_path, part_is_valid,
-    read_manifest, utc_now, write_manifest,
+    CampaignError, atomic_write_bytes, campaign_dir, campaign_lock, check_name, failure_path, part_checksum_ok,
+    part_is_valid, read_manifest, set_aside, utc_now, write_manifest,
 )
 from dispersion.sampling.design import DESIGNS
 from dispersion.sampling.plan import sample_plan
 from dispersion.scenario import read_scenario
+from dispersion.scenario.campaign import WindWindow
 from dispersion.winds.store import WindStore
 
 #: default samples per chunk, one to two seconds of one core's work (benchmarks/README.md):
@@ -199,6 +200,38 @@ def run_campaign(scenario_path, samples=None, seed=None, design=None, chunk_size
     return run_prepared(job, manifest, workers, scheduler, progress, chunk_task, t0)
 
 
+def reopen_campaign(directory):
+    """The job and a fresh manifest of the campaign in ``directory``, rebuilt from its manifest and
+    the scenario it kept (``scenario.toml``): to resume it without the command that started it.
+
+    Raises
+    ------
+    CampaignError
+        If what is rebuilt is not the campaign recorded (another definition hash).
+    """
+    directory = Path(directory)
+    manifest = read_manifest(directory)
+    scenario = directory / "scenario.toml"
+    if manifest is None or not scenario.is_file():
+        raise CampaignError(f"{directory}: no campaign with its scenario.toml here")
+    d, winds = manifest["definition"], manifest["definition"].get("winds")
+    window = None
+    if winds:
+        window = WindWindow(store=manifest["wind_store"], stations=tuple(winds["stations"] or ()) or None,
+                            months=tuple(winds["months"] or ()) or None, draw=winds["draw"],
+                            per_profile=winds["per_profile"], common_vehicles=winds["common_vehicles"])
+    exhaustive = bool(winds) and winds["draw"] == "exhaustive"
+    job, fresh = prepare_campaign(scenario, samples=None if exhaustive else d["samples"], seed=d["seed"],
+                                  design=d["design"], chunk_size=d["chunk_size"], results=directory.parent,
+                                  name=manifest["campaign_id"], store=manifest["wind_store"],
+                                  timeout_s=manifest["timeout_s"], retries=manifest["retries"], winds=window)
+    if job.definition_hash != manifest["definition_hash"]:
+        raise CampaignError(f"{directory}: the campaign cannot be rebuilt from its manifest and scenario.toml "
+                            f"({_difference(manifest['definition'], fresh['definition'])}); submit it again as it "
+                            "was first submitted")
+    return job, fresh
+
+
 def run_prepared(job, manifest, workers=None, scheduler=None, progress=True, chunk_task=run_chunk, t0=None,
                  levels=True):
     """Run (or resume) the campaign of :func:`prepare_campaign` (``job, manifest``), holding its lock;
@@ -216,10 +249,15 @@ def _run_locked(job, manifest, workers, scheduler, progress, chunk_task, t0, lev
     directory, plan = Path(job.directory), job.plan
     old = previous_manifest(job, manifest)
     rows = [plan.chunk_range(c)[2] for c in range(plan.chunks)]
-    status = ["done" if part_is_valid(directory, c, job.definition_hash, rows[c]) else "pending"
-              for c in range(plan.chunks)]
+    checksums = dict((old or {}).get("checksums", {}))
+    status = ["done" if part_is_valid(directory, c, job.definition_hash, rows[c])
+              and part_checksum_ok(directory, c, checksums) else "pending" for c in range(plan.chunks)]
+    for c in range(plan.chunks):
+        if status[c] == "pending":
+            set_aside(directory, c)                # a damaged part is recomputed, never read again
+            checksums.pop(str(c), None)
     manifest.update(created=(old or {}).get("created", utc_now()), started=utc_now(), ended=None, status="running",
-                    chunk_status=status, errors={}, host=platform.node(), pid=os.getpid())
+                    chunk_status=status, errors={}, host=platform.node(), pid=os.getpid(), checksums=checksums)
     write_manifest(directory, manifest)
     keep_scenario(job)
     todo = collections.deque(c for c in range(plan.chunks) if status[c] == "pending")
@@ -234,7 +272,8 @@ def _run_locked(job, manifest, workers, scheduler, progress, chunk_task, t0, lev
                          else [])
         if (todo or stale()) and workers == 0:
             manifest["cluster"] = {"scheduler": None, "workers": 0}
-            computed, busy = _run_here(job, chunk_task, todo, status, errors, manifest["retries"], show)
+            computed, busy = _run_here(job, chunk_task, todo, status, errors, manifest["retries"], show,
+                                       manifest["checksums"])
             for key in stale():
                 _run_level_here(job, key, errors, manifest["retries"])
         elif todo or stale():
@@ -317,7 +356,7 @@ def queued_in(job, pid):
         write_manifest(job.directory, {**m, "pid": pid})
 
 
-def _run_here(job, chunk_task, todo, status, errors, retries, show):
+def _run_here(job, chunk_task, todo, status, errors, retries, show, checksums):
     """The chunks in ``todo`` one after another in this process, no cluster (``--workers 0``: a
     small campaign that a cluster's start-up would take longer than), with the same timeout and
     retries as on a cluster. Returns the chunks computed and the seconds they took."""
@@ -333,6 +372,7 @@ def _run_here(job, chunk_task, todo, status, errors, retries, show):
                     show.done(0, failed=True)
                 continue
             status[c], computed, busy = "done", computed + out["computed"], busy + out["seconds"]
+            checksums[str(c)] = out["sha256"]
             show.done(out["rows"], computed=out["computed"])
             break
     return computed, busy
@@ -386,6 +426,7 @@ def _run_chunks(client, job, chunk_task, todo, status, errors, manifest, show):
             show.done(0, failed=True)
         else:
             status[c] = "done"
+            manifest["checksums"][str(c)] = out["sha256"]
             computed += out["computed"]
             busy += out["seconds"]
             show.done(out["rows"], computed=out["computed"])

@@ -8,7 +8,7 @@ import sys
 
 from rich.text import Text
 
-from dispersion.cli.options import results_option, units_option
+from dispersion.cli.options import cluster_options, results_option, units_option
 from dispersion.cli.output import FORMATS, STYLES, cell, console, write_frame, write_json
 from dispersion.report.display import display_system, display_table
 
@@ -82,6 +82,20 @@ def register(sub):
     units_option(p)
     results_option(p)
     p.set_defaults(run=run_report)
+
+    p = sub.add_parser("verify", help="check a campaign's parts against the checksums recorded when written",
+                       description="Read every part of campaign ID and compare it with the SHA-256 its manifest "
+                                   "recorded when it was written: a part whose data pages are damaged, though its "
+                                   "footer reads, is found. With --repair the damaged parts are set aside "
+                                   "(damaged/, beside samples/), recomputed and the tables aggregated again. Exit status 0: "
+                                   "every part intact (after a repair); 1: damaged parts left.")
+    p.add_argument("id", help="campaign id (or a unique prefix)")
+    p.add_argument("--repair", action="store_true", help="recompute the damaged parts, then the tables")
+    cluster_options(p)
+    results_option(p)
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(run=run_verify)
 
     p = sub.add_parser("validate", help="check a scenario without running it",
                        description="Read the scenario, check every key, unit and value, plan its campaign "
@@ -225,6 +239,32 @@ def run_compare(args):
     write_frame(shown, args.format, ["item", "unit", "a", "b", "change", "p_value", "q_value", "significant", "test",
                                      "n", "section", "point"], head)
     return 0
+
+
+def run_verify(args):
+    from dispersion.aggregate.tables import aggregate_campaign
+    from dispersion.campaign.catalog import find_campaign
+    from dispersion.results import damaged_parts, part_path, read_manifest
+
+    d = find_campaign(args.results, args.id)
+    manifest = read_manifest(d)
+    damaged = damaged_parts(d, manifest)
+    doc = {"campaign_id": d.name, "parts": sum(s == "done" for s in manifest.get("chunk_status", [])),
+           "damaged": [part_path(d, c).name for c in damaged], "repaired": False}
+    if damaged and args.repair:
+        from dispersion.campaign.runner import reopen_campaign, run_prepared
+        job, fresh = reopen_campaign(d)
+        res = run_prepared(job, fresh, workers=args.workers, scheduler=args.scheduler, progress=not args.quiet)
+        if res.status == "complete":
+            aggregate_campaign(d)
+        doc["repaired"] = res.status == "complete" and not damaged_parts(d, read_manifest(d))
+    if args.json:
+        write_json(doc)
+    else:
+        state = "intact" if not damaged else "repaired" if doc["repaired"] else "damaged"
+        print(f"{d.name}: {doc['parts']} parts checked, {len(damaged)} damaged ({state})"
+              + (": " + ", ".join(doc["damaged"]) if damaged else ""))
+    return 0 if not damaged or doc["repaired"] else 1
 
 
 def run_report(args):

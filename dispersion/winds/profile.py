@@ -117,6 +117,9 @@ class Profile:
         self.u_ms = np.asarray(self.u_ms, float)
         self.v_ms = np.asarray(self.v_ms, float)
 
+    #: what every profile id is: the first 16 hex digits of its content hash (and so a safe file name)
+    ID_PATTERN = r"[0-9a-f]{16}"
+
     @property
     def profile_id(self):
         """Stable id: a hash of the normalised content (station, time, levels to 1 cm, 1 mm/s)."""

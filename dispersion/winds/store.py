@@ -13,6 +13,7 @@ file twice adds nothing. See ``wind_profiles/README.md`` for the schemas.
 """
 import hashlib
 import os
+import re
 import shutil
 from datetime import timezone
 from pathlib import Path
@@ -24,6 +25,8 @@ import pyarrow.compute as pc
 import pyarrow.dataset as ds
 import pyarrow.parquet as pq
 
+from dispersion.errors import StoreError
+from dispersion.winds.profile import Profile
 from dispersion.winds.qc import QCConfig, quality_control, to_grid
 
 PROFILE_SCHEMA = pa.schema([
@@ -42,6 +45,17 @@ LEVEL_SCHEMA = pa.schema([
     ("profile_id", pa.string()), ("station", pa.string()), ("time_utc", pa.timestamp("s", tz="UTC")),
     ("month", pa.int8()), ("altitude_m", pa.float64()), ("u_ms", pa.float64()), ("v_ms", pa.float64()),
 ])
+
+
+def _refuse_ids(files):
+    """StoreError naming the first file with a profile id the store cannot have written: ids
+    become file names (the nightly job's profile cache), so a crafted one could leave its root."""
+    for f in files:
+        ids = pq.read_table(f, columns=["profile_id"]).column("profile_id").to_pylist()
+        bad = next((i for i in ids if not re.fullmatch(Profile.ID_PATTERN, str(i))), None)
+        if bad is not None:
+            raise StoreError(f"{f}: profile id {bad!r} is not one the store writes (16 hex digits of the profile's "
+                             "hash); the store is damaged or was crafted: import the soundings again into a new store")
 
 
 def _safe(station):
@@ -152,7 +166,10 @@ class WindStore:
         if not files:
             return PROFILE_SCHEMA.empty_table().to_pandas()
         flt = ds.field("station") == station if station is not None else None
-        return ds.dataset(files, schema=PROFILE_SCHEMA, format="parquet").to_table(columns=columns, filter=flt).to_pandas()
+        frame = ds.dataset(files, schema=PROFILE_SCHEMA, format="parquet").to_table(columns=columns, filter=flt).to_pandas()
+        if "profile_id" in frame and not frame.profile_id.str.fullmatch(Profile.ID_PATTERN).all():
+            _refuse_ids(files)
+        return frame
 
     def levels(self, profile_id):
         """Measured levels of one profile (pandas), ordered by altitude."""

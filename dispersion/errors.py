@@ -51,3 +51,8 @@ class WindFormatError(DispersionError, ValueError):
 
 class StoreError(DispersionError, ValueError):
     """A wind-profile store holds something it cannot have written (a crafted or damaged file)."""
+
+
+class OversizeFileError(WindFormatError):
+    """A wind-profile file is larger than the reader's limits (a decompression bomb, or a file
+    that should be split): it is set aside, never read whole."""

@@ -56,10 +56,11 @@ from dispersion.results import (
 from dispersion.campaign.runner import prepare_campaign, run_prepared
 from dispersion.errors import DispersionError
 from dispersion.scenario.campaign import WindWindow
+from dispersion.winds.formats import ReadLimits
 from dispersion.winds.store import WindStore, import_files, profile_files
 
 THRESHOLDS = {"min_availability": None, "max_availability_drop": None, "max_failure_probability": None}
-TOP_KEYS = {"results", "store", "inboxes", "probability", "campaign", "thresholds"}
+TOP_KEYS = {"results", "store", "inboxes", "probability", "campaign", "thresholds", "max_file_mb", "max_file_lines"}
 CAMPAIGN_KEYS = {"name", "scenario", "per_profile", "stations", "months"}
 
 
@@ -85,6 +86,7 @@ class NightlyConfig:
     campaigns: tuple
     probability: float = THREE_SIGMA
     thresholds: dict = field(default_factory=dict)
+    limits: ReadLimits = ReadLimits()        # what an inbox file may hold (max_file_mb, max_file_lines)
 
     @property
     def directory(self):
@@ -157,10 +159,17 @@ def read_config(path):
     probability = raw.get("probability", THREE_SIGMA)
     if not isinstance(probability, (int, float)) or not 0 < probability < 1:
         raise fail("probability", "must be between 0 and 1")
+    limits = {}
+    for key, field_, scale in (("max_file_mb", "max_bytes", 2**20), ("max_file_lines", "max_lines", 1)):
+        v = raw.get(key)
+        if v is not None:
+            if not isinstance(v, (int, float)) or isinstance(v, bool) or not 0 < v <= 2**40 / scale:
+                raise fail(key, "must be a positive number")
+            limits[field_] = int(v * scale)
     return NightlyConfig(path, where(raw.get("results", "results"), "results"),
                          where(raw.get("store", "wind_store"), "store"),
                          tuple(where(v, "inboxes") for v in inboxes), tuple(out), float(probability),
-                         dict(thresholds))
+                         dict(thresholds), ReadLimits(**limits))
 
 
 def _string(v, key, fail):
@@ -209,13 +218,17 @@ def import_inboxes(config, quiet=True):
     stamp = lambda p: [p.stat().st_size, p.stat().st_mtime_ns]
     new = [p for p in files if ledger.get(str(p)) != stamp(p)]
     store = WindStore(config.store)
-    report = {"files_seen": len(files), "files_new": len(new), "profiles_new": 0, "unreadable": []}
+    report = {"files_seen": len(files), "files_new": len(new), "profiles_new": 0, "unreadable": [],
+              "quarantined": []}
     if new:
         with Steps("importing", len(new) + 1, quiet=quiet) as steps:
-            got = import_files(new, store, progress=steps)
+            got = import_files(new, store, progress=steps, limits=config.limits)
         report["profiles_new"] = sum(1 for p in got["profiles"] if p["new"] and p["accepted"])
         report["rejected"] = sum(1 for p in got["profiles"] if p["new"] and not p["accepted"])
-        report["unreadable"] = [f"{f['path']}: {f['error']}" for f in got["files"] if "error" in f]
+        # a file past the reader's limits is set aside, never read whole: the rest are imported
+        report["quarantined"] = [f"{f['path']}: {f['error']}" for f in got["files"] if f.get("quarantined")]
+        report["unreadable"] = [f"{f['path']}: {f['error']}" for f in got["files"]
+                                if "error" in f and not f.get("quarantined")]
         ledger.update({str(p): stamp(p) for p in new})
         atomic_write_bytes(ledger_path, json.dumps(ledger, indent=1, sort_keys=True).encode())
     report["snapshot"] = store.snapshot()
@@ -369,6 +382,7 @@ def summary_text(night):
              f"{inbox['profiles_new']} new profiles accepted, {inbox.get('rejected', 0)} rejected by quality "
              f"control; wind store snapshot {inbox['snapshot']}.", ""]
     lines += [f"- unreadable: {u}" for u in inbox["unreadable"]]
+    lines += [f"- quarantined (too large to read): {u}" for u in inbox.get("quarantined", [])]
     for c in night["campaigns"]:
         lines += [f"## {c['name']}: {c.get('status')}", ""]
         h = c.get("history")

@@ -22,6 +22,10 @@ def register(sub):
     imp.add_argument("--max-gap-km", type=float, default=3.0,
                      help="reject gaps between wind levels in the 5-16 km band wider than this (default 3)")
     imp.add_argument("--grid-m", type=float, default=50.0, help="altitude grid of accepted profiles (default 50)")
+    imp.add_argument("--max-file-mb", type=float, default=512.0,
+                     help="refuse a file holding more than this once decompressed (default 512)")
+    imp.add_argument("--max-file-lines", type=int, default=16_000_000,
+                     help="refuse a file of more lines than this (default 16,000,000)")
     imp.set_defaults(run=run_import)
 
     ls = wsub.add_parser("list", help="profiles per station and month, with QC rejects")
@@ -57,15 +61,19 @@ def register(sub):
 def run_import(args):
     from dispersion.errors import DispersionError
     from dispersion.campaign.progress import Steps
+    from dispersion.winds.formats import ReadLimits
     from dispersion.winds.qc import QCConfig
     from dispersion.winds.store import WindStore, import_files, profile_files
 
-    if min(args.min_top_km, args.max_gap_km, args.grid_m) <= 0:
+    if not all(x > 0 for x in (args.min_top_km, args.max_gap_km, args.grid_m)):      # NaN fails too
         raise DispersionError("--min-top-km, --max-gap-km and --grid-m must be positive")
     config = QCConfig(min_top_m=1000 * args.min_top_km, max_gap_m=1000 * args.max_gap_km, grid_m=args.grid_m)
+    if not (0 < args.max_file_mb <= 2**20 and args.max_file_lines > 0):
+        raise DispersionError("--max-file-mb and --max-file-lines must be positive (--max-file-mb at most 1048576)")
+    limits = ReadLimits(int(args.max_file_mb * 2**20), args.max_file_lines)
     files = profile_files(args.paths)
     with Steps("importing", len(files) + 1, quiet=args.quiet) as steps:
-        report = import_files(files, WindStore(args.store), config, progress=steps)
+        report = import_files(files, WindStore(args.store), config, progress=steps, limits=limits)
     failed = [f for f in report["files"] if "error" in f]
     if args.json:
         json.dump(report, sys.stdout, indent=2)

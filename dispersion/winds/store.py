@@ -89,12 +89,13 @@ def profile_files(paths):
     return files
 
 
-def import_files(paths, store, config=QCConfig(), progress=None):
+def import_files(paths, store, config=QCConfig(), progress=None, limits=None):
     """Read wind-profile files (directories recursively) and import their profiles in one step.
 
-    A file that cannot be read is reported with its error and skipped; the
-    others are imported together, atomically. ``progress``, if given, is called
-    with each file's name as it is read, then with ``"store"``.
+    A file that cannot be read is reported with its error and skipped (``quarantined`` when it is
+    beyond the reader's ``limits``, :class:`~dispersion.winds.formats.ReadLimits`); the others are
+    imported together, atomically. ``progress``, if given, is called with each file's name as it
+    is read, then with ``"store"``.
 
     Returns
     -------
@@ -103,19 +104,19 @@ def import_files(paths, store, config=QCConfig(), progress=None):
         ``profiles`` (per profile, see :meth:`WindStore.import_profiles`),
         ``snapshot``.
     """
-    from dispersion.errors import WindFormatError
-    from dispersion.winds.formats import read_file
+    from dispersion.errors import OversizeFileError, WindFormatError
+    from dispersion.winds.formats import ReadLimits, read_file
 
     step = progress or (lambda name: None)
     per_file, profiles = [], []
     for f in profile_files(paths):
         step(f.name)
         try:
-            fmt, got = read_file(f)
+            fmt, got = read_file(f, limits=limits or ReadLimits())
             per_file.append({"path": str(f), "format": fmt, "profiles": len(got)})
             profiles.extend(got)
         except WindFormatError as e:
-            per_file.append({"path": str(f), "error": str(e)})
+            per_file.append({"path": str(f), "error": str(e), "quarantined": isinstance(e, OversizeFileError)})
     step("store")
     report = store.import_profiles(profiles, config)
     return {"files": per_file, "profiles": report, "snapshot": store.snapshot()}

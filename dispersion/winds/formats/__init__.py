@@ -4,9 +4,11 @@ Readers take the text of a file and return a list of :class:`~dispersion.winds.p
 A garbled line raises :class:`~dispersion.errors.WindFormatError` naming file and line.
 """
 import gzip
+import zlib
+from dataclasses import dataclass
 from pathlib import Path
 
-from dispersion.errors import WindFormatError
+from dispersion.errors import OversizeFileError, WindFormatError
 from dispersion.winds.formats import igra2, plain_csv, sharppy, uwyo
 
 READERS = {
@@ -18,18 +20,31 @@ READERS = {
 }
 
 
-def read_text(path):
-    """Decode a (possibly gzip'd) text file, refusing binary content."""
+@dataclass(frozen=True)
+class ReadLimits:
+    """The most a wind-profile file may hold once decompressed, so that a small file that
+    expands without end (a decompression bomb) cannot exhaust memory. The defaults hold the
+    longest station records (IGRA v2 files of several decades, about 100-300 MB); beyond them a
+    file is refused (:class:`~dispersion.errors.OversizeFileError`) before it is read whole.
+    ``winds import --max-file-mb --max-file-lines`` and the nightly job's ``max_file_mb``,
+    ``max_file_lines`` change them."""
+
+    max_bytes: int = 512 * 2**20
+    max_lines: int = 16_000_000
+
+
+def read_text(path, limits=ReadLimits()):
+    """Decode a (possibly gzip'd) text file within ``limits``, refusing binary content."""
     path = Path(path)
     try:
-        raw = path.read_bytes()
+        with open(path, "rb") as f:
+            gzipped = f.read(2) == b"\x1f\x8b"
+            f.seek(0)
+            raw = _bounded(gzip.GzipFile(fileobj=f) if gzipped else f, path, limits, gzipped)
+    except (gzip.BadGzipFile, EOFError, zlib.error) as e:
+        raise WindFormatError(path, None, f"truncated or corrupt gzip file ({e})") from e
     except OSError as e:
-        raise WindFormatError(path, None, f"cannot read file: {e.strerror}") from e
-    if raw[:2] == b"\x1f\x8b":
-        try:
-            raw = gzip.decompress(raw)
-        except (OSError, EOFError) as e:
-            raise WindFormatError(path, None, f"truncated or corrupt gzip file ({e})") from e
+        raise WindFormatError(path, None, f"cannot read file: {e.strerror or e}") from e
     if not raw.strip():
         raise WindFormatError(path, None, "empty file")
     if b"\x00" in raw[:65536]:
@@ -38,6 +53,22 @@ def read_text(path):
         return raw.decode("utf-8")
     except UnicodeDecodeError:
         return raw.decode("latin-1")
+
+
+def _bounded(stream, path, limits, gzipped):
+    """Read ``stream`` 1 MB at a time, stopping past ``limits`` (counted after decompression)."""
+    parts, size, lines = [], 0, 0
+    while block := stream.read(2**20):
+        size += len(block)
+        lines += block.count(b"\n")
+        if size > limits.max_bytes or lines > limits.max_lines:
+            what = (f"more than {limits.max_bytes / 2**20:g} MB" if size > limits.max_bytes
+                    else f"more than {limits.max_lines:,} lines")
+            raise OversizeFileError(path, None, f"holds {what}{' once decompressed' if gzipped else ''}: set "
+                                                "aside unread (raise --max-file-mb or --max-file-lines if it "
+                                                "is a real record)")
+        parts.append(block)
+    return b"".join(parts)
 
 
 def detect_format(text, path="<text>"):
@@ -66,7 +97,7 @@ def detect_format(text, path="<text>"):
                                    "TEXT:CSV, SHARPpy %RAW% or a CSV with an altitude_<unit> column)")
 
 
-def read_file(path, format=None):
+def read_file(path, format=None, limits=ReadLimits()):
     """Read every profile in a file, and say which reader did.
 
     Parameters
@@ -75,13 +106,14 @@ def read_file(path, format=None):
         Plain or gzip'd file.
     format : str, optional
         One of :data:`READERS`; detected from content when omitted.
+    limits : ReadLimits
 
     Returns
     -------
     format : str
     profiles : list of Profile
     """
-    text = read_text(path)
+    text = read_text(path, limits)
     name = format or detect_format(text, path)
     return name, parse(name, text, path)
 

@@ -8,6 +8,9 @@ can print it on one line and exit with status 2.
 class DispersionError(Exception):
     """Base class of the errors the CLI reports without a traceback."""
 
+    #: the CLI's exit status for it (dispersion/cli/exit_codes.py): bad usage or input
+    exit_status = 2
+
 
 class ScenarioError(DispersionError, ValueError):
     """A scenario file is malformed or physically impossible.

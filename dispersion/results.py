@@ -47,6 +47,12 @@ class CampaignError(DispersionError, ValueError):
     """A campaign cannot be started or resumed as asked."""
 
 
+class IncompleteRun(CampaignError):
+    """A campaign ran but did not complete (failed chunks or level tasks): exit status 3."""
+
+    exit_status = 3
+
+
 def check_name(name, what="campaign name"):
     """``name`` if it is a safe single path component (module notes), else CampaignError."""
     if not isinstance(name, str) or not NAME.fullmatch(name) or name in (".", ".."):

@@ -35,7 +35,7 @@ import pyarrow.parquet as pq
 
 from dispersion.aggregate.statistics import binomial_interval, samples_for_percentile
 from dispersion.aggregate.tables import LOST, criteria_columns
-from dispersion.results import META_KEY, CampaignError, child_path, part_files, read_manifest
+from dispersion.results import META_KEY, CampaignError, IncompleteRun, child_path, part_files, read_manifest
 from dispersion.campaign.runner import prepare_campaign, run_prepared
 from dispersion.scenario import read_scenario
 from dispersion.scenario.campaign import WindWindow
@@ -111,7 +111,7 @@ def assess_profile(scenario_path, profile_file, samples=None, results="results",
     workers = 0 if here else workers
     res = run_prepared(job, manifest, workers=workers, scheduler=scheduler, progress=progress, levels=False)
     if res.status not in ("samples", "complete"):
-        raise CampaignError(f"the assessment campaign {res.campaign_id} {res.status}: {res.failed}")
+        raise IncompleteRun(f"the assessment campaign {res.campaign_id} {res.status}: {res.failed}")
     a = assessment(res.results_path, res.campaign_id, sc, profile, probability, confidence, time.monotonic() - t0)
     if on_verdict is not None:
         on_verdict(a)

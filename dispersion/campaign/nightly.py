@@ -39,6 +39,7 @@ import fcntl
 import json
 import os
 import tomllib
+import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -102,6 +103,10 @@ def read_config(path):
         raise CampaignError(f"{path}: {e.strerror}") from None
     except tomllib.TOMLDecodeError as e:
         raise CampaignError(f"{path}: TOML syntax error: {e}") from None
+    except RecursionError:
+        raise CampaignError(f"{path}: arrays or tables nested too deeply to be a nightly configuration") from None
+    except UnicodeDecodeError as e:
+        raise CampaignError(f"{path}: not a UTF-8 text file (byte {e.start})") from None
     fail = lambda key, why: CampaignError(f"{path}: {key}: {why}")
     unknown = sorted(set(raw) - TOP_KEYS)
     if unknown:
@@ -240,8 +245,8 @@ def run_nightly(config, date=None, workers=None, scheduler=None, quiet=True):
     date = date or datetime.datetime.now(datetime.timezone.utc).date().isoformat()
     with NightlyLock(config.directory):
         inbox = import_inboxes(config, quiet)
-        night = {"date": date, "started": utc_now(), "inbox": inbox, "campaigns": [], "alerts": []}
-        history = read_history(config)
+        night = {"date": date, "started": utc_now(), "inbox": inbox, "campaigns": [], "alerts": [], "notes": []}
+        history = read_history(config, night["notes"])
         for c in config.campaigns:
             night["campaigns"].append(_night_of(config, c, date, history, night["alerts"], workers, scheduler,
                                                 quiet))
@@ -353,9 +358,22 @@ def history_path(config):
     return config.directory / "history.parquet"
 
 
-def read_history(config):
+def read_history(config, notes=None):
+    """The history of earlier nights. One that cannot be read (a damaged file) is set aside as
+    ``history.parquet.damaged-<id>`` and a new history begins; ``notes``, if given, is told so."""
     path = history_path(config)
-    return pd.read_parquet(path) if path.exists() else pd.DataFrame(columns=["date", "name", "campaign_id"])
+    empty = pd.DataFrame(columns=["date", "name", "campaign_id"])
+    if not path.exists():
+        return empty
+    try:
+        return pd.read_parquet(path)
+    except (OSError, ValueError, pa.ArrowException) as e:
+        aside = path.with_name(f"{path.name}.damaged-{uuid.uuid4().hex[:8]}")
+        os.replace(path, aside)
+        if notes is not None:
+            notes.append(f"{path} could not be read ({type(e).__name__}: {e}); set aside as {aside.name}, "
+                         "a new history begins tonight (no comparison with earlier nights)")
+        return empty
 
 
 def append_history(config, rows):
@@ -383,6 +401,7 @@ def summary_text(night):
              f"control; wind store snapshot {inbox['snapshot']}.", ""]
     lines += [f"- unreadable: {u}" for u in inbox["unreadable"]]
     lines += [f"- quarantined (too large to read): {u}" for u in inbox.get("quarantined", [])]
+    lines += [f"- note: {n}" for n in night.get("notes", [])]
     for c in night["campaigns"]:
         lines += [f"## {c['name']}: {c.get('status')}", ""]
         h = c.get("history")

@@ -8,6 +8,7 @@ import sys
 
 from rich.text import Text
 
+from dispersion.cli.exit_codes import ExitCode
 from dispersion.cli.options import cluster_options, results_option, units_option
 from dispersion.cli.output import FORMATS, STYLES, cell, console, write_frame, write_json
 from dispersion.report.display import display_system, display_table
@@ -88,7 +89,7 @@ def register(sub):
                                    "recorded when it was written: a part whose data pages are damaged, though its "
                                    "footer reads, is found. With --repair the damaged parts are set aside "
                                    "(damaged/, beside samples/), recomputed and the tables aggregated again. Exit status 0: "
-                                   "every part intact (after a repair); 1: damaged parts left.")
+                                   "every part intact (after a repair); 3: damaged parts left.")
     p.add_argument("id", help="campaign id (or a unique prefix)")
     p.add_argument("--repair", action="store_true", help="recompute the damaged parts, then the tables")
     cluster_options(p)
@@ -264,7 +265,7 @@ def run_verify(args):
         state = "intact" if not damaged else "repaired" if doc["repaired"] else "damaged"
         print(f"{d.name}: {doc['parts']} parts checked, {len(damaged)} damaged ({state})"
               + (": " + ", ".join(doc["damaged"]) if damaged else ""))
-    return 0 if not damaged or doc["repaired"] else 1
+    return ExitCode.OK if not damaged or doc["repaired"] else ExitCode.PARTIAL
 
 
 def run_report(args):

@@ -3,6 +3,7 @@
 import sys
 from pathlib import Path
 
+from dispersion.cli.exit_codes import ExitCode
 from dispersion.cli.options import cluster_options, results_option, units_option
 from dispersion.cli.output import console, write_json
 from dispersion.report.display import display_system
@@ -53,7 +54,7 @@ def run(args):
     if a.campaign_status != "complete":
         print(f"note: the verdict stands, but the campaign {a.campaign_id}'s sensitivity and zone tasks "
               f"{a.campaign_status}; go-nogo again completes it for show and report", file=sys.stderr)
-    return 0 if a.decision == "GO" else 1
+    return ExitCode.OK if a.decision == "GO" else ExitCode.VERDICT
 
 
 def print_assessment(a, units=None):

@@ -1,12 +1,14 @@
 """``dispersion`` command: parse flags, call the library, report errors on one line.
 
-Exit status: 0 success, 1 a failed run, 2 bad usage or bad input (one-line
-message, no traceback unless ``--debug``).
+Exit status: :mod:`dispersion.cli.exit_codes` (0 success or GO, 1 a verdict, 2 bad usage or
+input, 3 partial, 70 internal error, 130 interrupted); one-line messages, no traceback unless
+``--debug``.
 """
 import argparse
 import sys
 
 from dispersion import __version__
+from dispersion.cli.exit_codes import EPILOG, ExitCode
 from dispersion.errors import DispersionError
 
 
@@ -15,7 +17,8 @@ def build_parser():
 
     parser = argparse.ArgumentParser(
         prog="dispersion",
-        description="Monte Carlo dispersion and launch-availability analysis for launch-vehicle flight control.")
+        description="Monte Carlo dispersion and launch-availability analysis for launch-vehicle flight control.",
+        epilog=EPILOG)
     parser.add_argument("--version", action="version", version=f"dispersion {__version__}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks for errors")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -33,20 +36,26 @@ def main(argv=None):
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return args.run(args) or 0
+        return int(args.run(args) or ExitCode.OK)
     except DispersionError as e:
         if args.debug:
             raise
         print(f"dispersion: error: {e}", file=sys.stderr)
-        return 2
+        return ExitCode(e.exit_status)
     except KeyboardInterrupt:
         print("dispersion: interrupted", file=sys.stderr)
-        return 1
+        return ExitCode.INTERRUPTED
     except BrokenPipeError:                      # output piped into head and closed
         sys.stderr.close()
-        return 0
+        return ExitCode.OK
+    except OSError as e:                         # a path the user gave that cannot be read or written
+        if args.debug:
+            raise
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"dispersion: error: {where}{e.strerror or e}", file=sys.stderr)
+        return ExitCode.BAD_INPUT
     except Exception as e:                       # a bug: still one line, the traceback on request
         if args.debug:
             raise
         print(f"dispersion: internal error: {type(e).__name__}: {e} (--debug shows where)", file=sys.stderr)
-        return 1
+        return ExitCode.INTERNAL

@@ -3,6 +3,7 @@ import datetime
 import sys
 import time
 
+from dispersion.cli.exit_codes import ExitCode
 from dispersion.cli.options import cluster_options
 
 
@@ -73,4 +74,4 @@ def run_once(config, args):
         write_json(night)
     else:
         sys.stdout.write(summary_text(night))
-    return 1 if night["alerts"] else 0
+    return ExitCode.VERDICT if night["alerts"] else ExitCode.OK

@@ -4,6 +4,7 @@ import os
 import subprocess
 import sys
 
+from dispersion.cli.exit_codes import ExitCode
 from dispersion.cli.options import cluster_options, results_option
 from dispersion.cli.output import write_json
 
@@ -58,7 +59,7 @@ def run(args):
               + (f"; tables {', '.join(doc['tables'])}" if doc.get("tables") else ""))
         for chunk, error in sorted(res.failed.items()):
             print(f"  chunk {chunk} failed: {error}")
-    return 0 if res.status == "complete" else 1
+    return ExitCode.OK if res.status == "complete" else ExitCode.PARTIAL
 
 
 def detach(args):

@@ -154,6 +154,8 @@ def read_scenario(path):
         raise ScenarioError(path, "", f"not a UTF-8 text file (byte {e.start})") from e
     except tomllib.TOMLDecodeError as e:
         raise ScenarioError(path, "", f"TOML syntax error: {e}") from e
+    except RecursionError:
+        raise ScenarioError(path, "", "arrays or tables nested too deeply to be a scenario") from None
     return parse_scenario(doc, path, hashlib.sha256(data).hexdigest())
 
 

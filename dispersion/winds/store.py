@@ -150,6 +150,8 @@ class WindStore:
 
     def __init__(self, root):
         self.root = Path(root)
+        if self.root.exists() and not self.root.is_dir():
+            raise StoreError(f"{self.root}: not a directory; a wind-profile store is a directory")
 
     def _files(self, table, station=None, month=None):
         base = self.root / "imports"

@@ -65,7 +65,7 @@ def test_verify_reports_and_repairs(campaign):
     cli = lambda *a: subprocess.run([sys.executable, "-m", "dispersion", "verify", "c", "--results",
                                      str(campaign.parent), *a], capture_output=True, text=True)
     r = cli()
-    assert r.returncode == 1 and "3 parts checked, 1 damaged (damaged): part-00002.parquet" in r.stdout
+    assert r.returncode == 3 and "3 parts checked, 1 damaged (damaged): part-00002.parquet" in r.stdout
     r = cli("--repair", "--workers", "0", "--quiet", "--json")
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout) == {"campaign_id": "c", "parts": 3, "damaged": ["part-00002.parquet"], "repaired": True}

@@ -1,0 +1,91 @@
+"""One exit code per meaning (dispersion/cli/exit_codes.py), and one line, never a traceback,
+for bad input: a deeply nested TOML file, a results directory that cannot be written, a store
+path that is a file; a damaged nightly history is set aside and the night goes on."""
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from dispersion.cli import campaigns
+from dispersion.cli.exit_codes import ExitCode
+from dispersion.cli.main import main
+
+ROOT = Path(__file__).resolve().parents[2]
+RIGID = ROOT / "scenarios" / "seed_rigid_maxq.toml"
+ATLAS = ROOT / "scenarios" / "atlas_centaur_ascent.toml"
+SOUNDING = ROOT.parent / "shared" / "wind_data" / "uwyo_text" / "94610.2010032200.txt"
+
+
+def cli(*args):
+    return subprocess.run([sys.executable, "-m", "dispersion", *args], capture_output=True, text=True)
+
+
+def one_line(r, code, *words):
+    assert r.returncode == code, (r.returncode, r.stderr)
+    assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert all(w in r.stderr for w in words), r.stderr
+
+
+def test_the_table_is_in_the_help():
+    assert [int(c) for c in ExitCode] == [0, 1, 2, 3, 70, 130]
+    out = cli("--help").stdout
+    assert "exit status: 0 success or GO; 1 a verdict (NO-GO, alert); 2 bad usage or input" in " ".join(out.split())
+
+
+def test_bad_input_is_one_line_and_2(tmp_path):
+    deep = tmp_path / "deep.toml"
+    deep.write_text('[scenario]\nname = "x"\nunits = "SI"\na = ' + "[" * 5000 + "]" * 5000 + "\n")
+    one_line(cli("validate", str(deep)), ExitCode.BAD_INPUT, str(deep), "nested too deeply")
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a directory")
+    one_line(cli("submit", str(RIGID), "--samples", "10", "--workers", "0", "--results", str(blocker / "r"), "--quiet"),
+             ExitCode.BAD_INPUT, str(blocker))
+    one_line(cli("winds", "import", str(RIGID), "--store", str(blocker)), ExitCode.BAD_INPUT, str(blocker),
+             "not a directory")
+    one_line(cli("winds", "list", "--store", str(blocker)), ExitCode.BAD_INPUT, "not a directory")
+    one_line(cli("submit", str(RIGID), "--workers", "-1"), ExitCode.BAD_INPUT, "--workers")
+    assert cli("validate", str(RIGID)).returncode == ExitCode.OK
+
+
+def test_a_bug_is_70_and_an_interrupt_130(monkeypatch, capsys):
+    def bug(args):
+        raise RuntimeError("a bug")
+
+    def interrupt(args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(campaigns, "run_validate", bug)
+    assert main(["validate", str(RIGID)]) == ExitCode.INTERNAL
+    assert "internal error: RuntimeError: a bug (--debug shows where)" in capsys.readouterr().err
+    monkeypatch.setattr(campaigns, "run_validate", interrupt)
+    assert main(["validate", str(RIGID)]) == ExitCode.INTERRUPTED
+
+
+@pytest.mark.skipif(not SOUNDING.is_file(), reason="../shared/wind_data not present")
+def test_a_no_go_is_1(tmp_path):
+    """A q-alpha limit no flight meets: NO-GO, exit 1, the verdict printed (not an error)."""
+    low = tmp_path / "low.toml"
+    low.write_text(ATLAS.read_text().replace("q_alpha_limit_deg = 3600.0", "q_alpha_limit_deg = 100.0")
+                   .replace('store = "../wind_profiles/embedded"', f'store = "{ROOT / "wind_profiles" / "embedded"}"'))
+    r = cli("go-nogo", str(low), "--profile", str(SOUNDING), "--samples", "20", "--results", str(tmp_path / "r"),
+            "--quiet")
+    assert r.returncode == ExitCode.VERDICT and r.stdout.startswith("NO-GO") and not r.stderr
+
+
+def test_a_damaged_history_is_set_aside(tmp_path):
+    from dispersion.campaign.nightly import read_config, read_history, summary_text
+    config = tmp_path / "nightly.toml"
+    config.write_text(f'store = "wind_store"\n[[campaign]]\nname = "a"\nscenario = "{ATLAS}"\n')
+    cfg = read_config(config)
+    cfg.directory.mkdir(parents=True)
+    (cfg.directory / "history.parquet").write_bytes(b"PAR1 this is not a parquet file PAR1")
+    notes = []
+    assert read_history(cfg, notes).empty and len(notes) == 1 and "set aside as history.parquet.damaged-" in notes[0]
+    assert not (cfg.directory / "history.parquet").exists() and len(list(cfg.directory.glob("history.parquet.damaged-*"))) == 1
+    night = {"date": "2026-12-22", "inbox": {"files_new": 0, "files_seen": 0, "profiles_new": 0, "unreadable": [],
+                                             "snapshot": "s"}, "campaigns": [], "alerts": [], "notes": notes}
+    assert "- note: " in summary_text(night)
+    pd.DataFrame({"date": ["2026-12-21"], "name": ["a"], "campaign_id": ["x"]}).to_parquet(cfg.directory / "history.parquet")
+    assert len(read_history(cfg)) == 1

@@ -43,7 +43,9 @@ def binomial_interval(k, n, confidence=0.95, method="wilson"):
             p = k / n
             centre = (p + z * z / (2 * n)) / (1 + z * z / n)
             half = z / (1 + z * z / n) * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
-            low, high = np.clip(centre - half, 0, 1), np.clip(centre + half, 0, 1)
+            # exactly 0 with no success and 1 with no failure (the closed form; rounding left 1.7e-18)
+            low = np.where(k == 0, 0.0, np.clip(centre - half, 0, 1))
+            high = np.where(k == n, 1.0, np.clip(centre + half, 0, 1))
         elif method == "clopper_pearson":
             low = np.where(k > 0, stats.beta.ppf(alpha / 2, k, n - k + 1), 0.0)
             high = np.where(k < n, stats.beta.ppf(1 - alpha / 2, k + 1, n - k), 1.0)

@@ -52,9 +52,11 @@ class Progress:
             self.bar.update(self.task, completed=self.chunks, rate=f"{rate:,.0f} samples/s")
         elif not self.quiet and (time.monotonic() - self.last >= self.every_s or self.chunks == self.total_chunks):
             self.last = time.monotonic()
-            left = (self.total_samples - self.samples) / rate if rate > 0 else float("nan")
-            print(f"chunks {self.chunks}/{self.total_chunks}, samples {self.samples}/{self.total_samples}, "
-                  f"{rate:,.0f} samples/s, {left:,.0f} s left" + (f", {self.failed} failed" if self.failed else ""),
+            # a rate and time left only once samples are computed (a resume's done chunks are not)
+            pace = (f", {rate:,.0f} samples/s, {(self.total_samples - self.samples) / rate:,.0f} s left"
+                    if rate > 0 else "")
+            print(f"chunks {self.chunks}/{self.total_chunks}, samples {self.samples}/{self.total_samples}{pace}"
+                  + (f", {self.failed} failed" if self.failed else ""),
                   file=self.stream, flush=True)
 
     def close(self):

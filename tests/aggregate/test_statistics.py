@@ -18,6 +18,21 @@ def test_binomial_interval_matches_scipy(method, scipy_method):
         lo, hi = binomial_interval(k, n, 0.95, method)
         ref = stats.binomtest(k, n).proportion_ci(0.95, method=scipy_method)
         assert (float(lo), float(hi)) == pytest.approx((ref.low, ref.high), abs=1e-12)
+    # no success and no failure give exactly 0 and 1 (the closed form), not rounding noise such
+    # as 1.7e-18 that a table would print
+    for n in (7, 9, 10, 12, 50, 1024, 2693, 100000):      # 7, 9: 2.8e-17 before; 10, 12: 1 - 1e-16
+        assert binomial_interval(0, n, 0.95, method)[0] == 0.0 and binomial_interval(n, n, 0.95, method)[1] == 1.0
+
+
+def test_progress_without_a_rate_prints_no_nan():
+    """A resume whose chunks were all done computes nothing: no rate, no time left, no 'nan'."""
+    import io
+    from dispersion.campaign.progress import Progress
+    out = io.StringIO()
+    p = Progress(2, 200, stream=out, every_s=0.0)
+    p.done(100, computed=False)
+    p.done(100, computed=False)
+    assert "nan" not in out.getvalue() and out.getvalue().splitlines()[-1] == "chunks 2/2, samples 200/200"
 
 
 @pytest.mark.parametrize("method, floor", [("wilson", 0.93), ("clopper_pearson", 0.95)])

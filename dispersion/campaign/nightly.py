@@ -56,7 +56,7 @@ from dispersion.results import (
 )
 from dispersion.campaign.runner import prepare_campaign, run_prepared
 from dispersion.errors import DispersionError
-from dispersion.scenario.campaign import WindWindow
+from dispersion.scenario.campaign import LIMITS, WindWindow
 from dispersion.winds.formats import ReadLimits
 from dispersion.winds.store import WindStore, import_files, profile_files
 
@@ -136,8 +136,8 @@ def read_config(path):
         except CampaignError as e:
             raise fail(f"{key}.name", str(e)) from None
         per = c.get("per_profile", 1)
-        if not isinstance(per, int) or isinstance(per, bool) or per < 1:
-            raise fail(f"{key}.per_profile", "must be a positive integer")
+        if not isinstance(per, int) or isinstance(per, bool) or not 1 <= per <= LIMITS["per_profile"]:
+            raise fail(f"{key}.per_profile", f"must be an integer from 1 to {LIMITS['per_profile']:,}")
         months = c.get("months")
         if months is not None and (not isinstance(months, list) or not months or not all(
                 isinstance(m, int) and not isinstance(m, bool) and 1 <= m <= 12 for m in months)):

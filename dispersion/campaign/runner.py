@@ -36,7 +36,7 @@ from dispersion.results import (
 from dispersion.sampling.design import DESIGNS
 from dispersion.sampling.plan import sample_plan
 from dispersion.scenario import read_scenario
-from dispersion.scenario.campaign import WindWindow
+from dispersion.scenario.campaign import LIMITS, WindWindow
 from dispersion.winds.store import WindStore
 
 #: default samples per chunk, one to two seconds of one core's work (benchmarks/README.md):
@@ -97,8 +97,8 @@ def prepare_campaign(scenario_path, samples=None, seed=None, design=None, chunk_
     over = {k: v for k, v in dict(samples=samples, seed=seed, design=design, timeout_s=timeout_s,
                                   retries=retries, winds=winds).items() if v is not None}
     camp = dataclasses.replace(sc.campaign, **over)
-    if camp.samples < 1:
-        raise CampaignError(f"--samples must be at least 1, got {camp.samples}")
+    if not 1 <= camp.samples <= LIMITS["samples"]:
+        raise CampaignError(f"--samples must be between 1 and {LIMITS['samples']:,}, got {camp.samples:,}")
     if camp.seed < 0:
         raise CampaignError(f"--seed must be a non-negative integer, got {camp.seed}")
     if camp.design not in DESIGNS:
@@ -122,10 +122,14 @@ def prepare_campaign(scenario_path, samples=None, seed=None, design=None, chunk_
         window = wind_store.window(camp.winds.stations, camp.winds.months)
     chunk = next((c for c in (chunk_size, camp.chunk_size) if c is not None),
                  CHUNK_FLYTHROUGH if camp.flythrough else CHUNK_STABILITY)
-    if chunk < 1:
-        raise CampaignError(f"--chunk-size must be at least 1, got {chunk}")
+    if not 1 <= chunk <= LIMITS["chunk_size"]:
+        raise CampaignError(f"--chunk-size must be between 1 and {LIMITS['chunk_size']:,}, got {chunk:,}")
     plan = sample_plan(sc, camp, camp.samples, chunk, 0 if window is None else len(window),
                        () if window is None else tuple(window.profile_id))
+    if plan.samples > LIMITS["samples"]:           # an exhaustive draw: profiles x per_profile
+        raise CampaignError(f"{plan.profiles:,} profiles x {plan.per_profile:,} vehicles is {plan.samples:,} samples, "
+                            f"more than the {LIMITS['samples']:,} a campaign may have; narrow the window or "
+                            "lower campaign.winds.per_profile")
     plan = dataclasses.replace(plan, chunk_size=min(chunk, plan.samples))
     definition = {
         "scenario_hash": sc.content_hash, "scenario": sc.name, "seed": camp.seed, "samples": plan.samples,
@@ -334,8 +338,8 @@ def previous_manifest(job, manifest):
 
 def check_cluster(workers, scheduler):
     """CampaignError unless ``workers`` and ``scheduler`` make sense together."""
-    if workers is not None and workers < 0:
-        raise CampaignError(f"--workers must be 0 (in this process) or more, got {workers}")
+    if workers is not None and not 0 <= workers <= LIMITS["workers"]:
+        raise CampaignError(f"--workers must be 0 (in this process) to {LIMITS['workers']}, got {workers}")
     if workers is not None and scheduler is not None:
         raise CampaignError("--workers sizes the embedded cluster; a running cluster at --scheduler has its own")
 

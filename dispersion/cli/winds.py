@@ -157,8 +157,9 @@ def run_generate(args):
     from dispersion.winds.store import WindStore
 
     from dispersion.errors import DispersionError
-    if args.count < 1:
-        raise DispersionError("--count must be at least 1")
+    from dispersion.scenario.campaign import LIMITS
+    if not 1 <= args.count <= LIMITS["profiles_per_month"]:
+        raise DispersionError(f"--count must be between 1 and {LIMITS['profiles_per_month']:,} profiles a month")
     if not 1 <= args.year <= 9999:
         raise DispersionError("--year must be between 1 and 9999")
     if not args.grid_m > 0:

@@ -56,7 +56,8 @@ def parse_campaign(p, raw, path, conditions, units, has_ascent):
     """Validate ``[campaign]`` (``raw`` may be empty: every default) into a :class:`Campaign`."""
     raw = p.table({"campaign": raw}, "campaign", "campaign")
     p.only(raw, "campaign", set(CAMPAIGN))
-    integer = lambda key, low: _integer(p, raw.get(key, CAMPAIGN[key].default), f"campaign.{key}", low)
+    integer = lambda key, low: _integer(p, raw.get(key, CAMPAIGN[key].default), f"campaign.{key}", low,
+                                        LIMITS.get(key))
     design = p.flag(raw.get("design", "mc"), "campaign.design", CAMPAIGN["design"].check)
     chunk = raw.get("chunk_size")
     names = raw.get("conditions", list(conditions))
@@ -76,15 +77,25 @@ def parse_campaign(p, raw, path, conditions, units, has_ascent):
     if gust and not fly:
         p.fail("campaign.gust", "a gust needs the fly-through")
     return Campaign(integer("samples", 1), integer("seed", 0), design,
-                    None if chunk is None else _integer(p, chunk, "campaign.chunk_size", 1), tuple(names), fly,
+                    None if chunk is None else _integer(p, chunk, "campaign.chunk_size", 1, LIMITS["chunk_size"]),
+                    tuple(names), fly,
                     p.number(raw.get("timeout_s", 600.0), "campaign.timeout_s", "positive"), integer("retries", 0),
                     winds, gust, None if raw.get("zone_tolerance") is None
                     else p.number(raw["zone_tolerance"], "campaign.zone_tolerance", "positive"))
 
 
-def _integer(p, value, where, low):
+#: the largest sizes a campaign may ask for, refused beyond at validate: past them the memory or
+#: the time of one machine, not the statistics, would end the run (a year-round study is 1.2 M
+#: samples). ``samples`` bounds N, an exhaustive draw's profiles x per_profile included
+LIMITS = {"samples": 100_000_000, "chunk_size": 1_000_000, "per_profile": 100_000, "workers": 256,
+          "profiles_per_month": 100_000}
+
+
+def _integer(p, value, where, low, high=None):
     if isinstance(value, bool) or not isinstance(value, int) or value < low:
         p.fail(where, f"must be an integer >= {low}, got {value!r}")
+    if high is not None and value > high:
+        p.fail(where, f"must be at most {high:,}, got {value:,}")
     return value
 
 
@@ -102,7 +113,7 @@ def _winds(p, raw, path):
             isinstance(m, int) and not isinstance(m, bool) and 1 <= m <= 12 for m in months)):
         p.fail("campaign.winds.months", "must be a non-empty list of months 1-12")
     draw = p.flag(raw.get("draw", "replacement"), "campaign.winds.draw", CAMPAIGN_WINDS["draw"].check)
-    per = _integer(p, raw.get("per_profile", 1), "campaign.winds.per_profile", 1)
+    per = _integer(p, raw.get("per_profile", 1), "campaign.winds.per_profile", 1, LIMITS["per_profile"])
     if "per_profile" in raw and draw != "exhaustive":
         p.fail("campaign.winds.per_profile", "only an exhaustive draw flies several vehicles through every profile")
     common = p.flag(raw.get("common_vehicles", False), "campaign.winds.common_vehicles", "bool")

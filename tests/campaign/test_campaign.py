@@ -290,9 +290,11 @@ def test_cli_submit_json_and_bad_input(tmp_path, capsys, cluster):
     assert "not a wind-profile store" in capsys.readouterr().err
     assert main(["submit", str(RIGID), "--results", str(tmp_path), "--scheduler", "tcp://127.0.0.1:9", "--quiet"]) == 2
     assert "cannot reach the dask scheduler" in capsys.readouterr().err
-    for flag, value, message in (("--workers", "-1", "--workers must be 0 (in this process) or more"),
-                                 ("--chunk-size", "0", "--chunk-size must be at least 1"),
-                                 ("--samples", "0", "--samples must be at least 1")):
+    for flag, value, message in (("--workers", "-1", "--workers must be 0 (in this process) to 256"),
+                                 ("--workers", "1000", "--workers must be 0 (in this process) to 256, got 1000"),
+                                 ("--chunk-size", "0", "--chunk-size must be between 1 and 1,000,000"),
+                                 ("--samples", "0", "--samples must be between 1 and 100,000,000"),
+                                 ("--samples", "1000000000000", "got 1,000,000,000,000")):
         assert main(["submit", str(RIGID), "--results", str(tmp_path / "z"), flag, value, "--quiet"]) == 2
         assert message in capsys.readouterr().err
     assert not (tmp_path / "z").exists()                  # refused before anything was written

@@ -89,3 +89,27 @@ def test_a_damaged_history_is_set_aside(tmp_path):
     assert "- note: " in summary_text(night)
     pd.DataFrame({"date": ["2026-12-21"], "name": ["a"], "campaign_id": ["x"]}).to_parquet(cfg.directory / "history.parquet")
     assert len(read_history(cfg)) == 1
+
+
+def test_sizes_beyond_the_documented_limits_are_refused(tmp_path):
+    """A size that would run the machine out of memory or time is refused before anything runs."""
+    one_line(cli("winds", "generate", "--climatology", "embedded", "--count", "100000000000", "--seed", "1",
+                 "--store", str(tmp_path / "s")), ExitCode.BAD_INPUT, "--count must be between 1 and 100,000")
+    big = tmp_path / "big.toml"
+    big.write_text(RIGID.read_text() + "\n[campaign]\nsamples = 1000000000000\n")
+    one_line(cli("validate", str(big)), ExitCode.BAD_INPUT, "campaign.samples: must be at most 100,000,000")
+    wide = tmp_path / "wide.toml"
+    wide.write_text(ATLAS.read_text().replace('draw = "replacement"', 'draw = "exhaustive"\nper_profile = 100000000000'))
+    one_line(cli("validate", str(wide)), ExitCode.BAD_INPUT, "per_profile: must be at most 100,000")
+    # profiles x per_profile past the samples limit (the embedded window's 192 cannot reach the
+    # real one: the limit is lowered here), refused at planning, before anything runs
+    from dispersion.campaign import runner
+    from dispersion.results import CampaignError
+    six = tmp_path / "six.toml"
+    six.write_text(ATLAS.read_text().replace('draw = "replacement"', 'draw = "exhaustive"\nper_profile = 6')
+                   .replace('store = "../wind_profiles/embedded"', f'store = "{ROOT / "wind_profiles" / "embedded"}"'))
+    with pytest.MonkeyPatch.context() as m:
+        m.setitem(runner.LIMITS, "samples", 1100)
+        with pytest.raises(CampaignError, match="192 profiles x 6 vehicles is 1,152 samples, more than the 1,100"):
+            runner.prepare_campaign(six, results=tmp_path / "r")
+    assert not (tmp_path / "s").exists() and not (tmp_path / "r").exists()

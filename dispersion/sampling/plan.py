@@ -188,7 +188,7 @@ def draw_chunk(plan, chunk, conditions):
     return draw_samples(plan, sweep, np.arange(start, start + n), conditions)
 
 
-def _per_profile(plan, stream, prof, k, dims):
+def _per_profile(plan, stream, prof, k, dims, groups=()):
     """Uniforms of samples (profile ``prof``, vehicle ``k``) of an exhaustive draw from ``stream``
     keyed by each profile's id, so that a sample is the same whatever else the window holds."""
     u = np.empty((prof.size, dims))
@@ -197,7 +197,6 @@ def _per_profile(plan, stream, prof, k, dims):
     if not plan.profile_keys:
         raise ValueError("an exhaustive draw needs the window's profile keys (sample_plan's profile_ids): its "
                          "vehicles and gusts are keyed by profile, not by position")
-    groups = rank_groups(plan) if stream == PROFILE_VEHICLES else ()
     for p in np.unique(prof):                 # profiles of the batch: a few calls, each drawing a block
         rows = prof == p
         u[rows] = design_uniforms(plan.design, plan.seed, (*stream, plan.profile_keys[p]), 0, plan.per_profile,
@@ -210,6 +209,7 @@ def draw_samples(plan, sweep, sample_id, conditions):
     wind draw, else a contiguous range."""
     n = sample_id.size
     exhaustive = plan.profile_draw == "exhaustive" and plan.profiles
+    groups = rank_groups(plan)
     n_gust = len(GUST_COLUMNS) if plan.gust else 0
     n_profile = 1 if plan.profiles and plan.profile_draw == "replacement" else 0
     if exhaustive:
@@ -218,21 +218,21 @@ def draw_samples(plan, sweep, sample_id, conditions):
         prof, k = np.divmod(sample_id, plan.per_profile)
         if plan.common_vehicles:
             u_vehicle = design_uniforms(plan.design, plan.seed, VEHICLES, 0, plan.per_profile, len(plan.columns),
-                                        plan.per_profile, rank_groups(plan))[k]
+                                        plan.per_profile, groups)[k]
         else:
-            u_vehicle = _per_profile(plan, PROFILE_VEHICLES, prof, k, len(plan.columns))
+            u_vehicle = _per_profile(plan, PROFILE_VEHICLES, prof, k, len(plan.columns), groups)
         g = _per_profile(plan, GUSTS, prof, k, n_gust)
     else:
         start = int(sample_id[0]) if n else 0
         if n and not np.array_equal(sample_id, np.arange(start, start + n)):
             raise ValueError("samples of a non-exhaustive draw are drawn as a contiguous range")
         u = design_uniforms(plan.design, plan.seed, SAMPLES, start, n, len(plan.columns) + n_gust + n_profile,
-                            plan.samples, rank_groups(plan))
+                            plan.samples, groups)
         u_vehicle, g = u[:, :len(plan.columns)], u[:, len(plan.columns):len(plan.columns) + n_gust]
     params, inputs = {}, {}
     for name, var in plan.conditions.items():
         cols = [plan.columns.index(v.name) for v in var]
-        values = draw(var, u_vehicle[:, cols], () if rank_groups(plan) else plan.correlations)
+        values = draw(var, u_vehicle[:, cols], () if groups else plan.correlations)
         params[name] = variates_to_parameters(conditions[name], var, values, fixed=plan.sweeps[sweep])
         inputs.update({f"{name}.{v.name}": values[:, i] for i, v in enumerate(var)})
     inputs.update({f"sweep.{path}": np.full(n, value) for path, value in plan.sweeps[sweep].items()})

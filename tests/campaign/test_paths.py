@@ -54,5 +54,4 @@ def test_a_store_with_a_crafted_id_is_refused_when_opened(tmp_path, bad_id):
                         "--results", str(tmp_path / "results"), "--quiet"], capture_output=True, text=True)
     assert r.returncode == 2 and str(part) in r.stderr and "Traceback" not in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
-    assert not list(tmp_path.glob("**/escape*")) and not (tmp_path / "results").exists() or \
-        not list((tmp_path / "results").glob("*/samples/*"))
+    assert not list(tmp_path.glob("**/escape*")) and not (tmp_path / "results").exists()   # nothing written

@@ -61,7 +61,7 @@ def load_profile(spec, store, index=None):
         qc = quality_control(prof)
         if not qc.accepted:
             raise DispersionError(f"{path}:{prof.source_line}: profile fails quality control: {qc.reason}")
-        z, u, v, _ = to_grid(prof)
+        z, u, v, _ = to_grid(qc.profile)                       # reversals repaired, as a store grids it
         return z, u[None, :], v[None, :], prof.profile_id, f"{prof.station} {prof.time_utc:%Y-%m-%d %H:%MZ}"
     if index is not None:
         raise DispersionError("--index applies to a profile file, not to a store id")

@@ -85,9 +85,11 @@ def run_import(args):
         print(f"profiles: {len(profiles)} read, {len(new)} new, {sum(p['accepted'] for p in new)} accepted, "
               f"{sum(not p['accepted'] for p in new)} rejected; store {args.store} snapshot {report['snapshot']}")
         for p in new:
+            where = f"{p['profile_id']} {p['station']} {p['time_utc']} ({p['source_file']}:{p['source_line']})"
             if not p["accepted"]:
-                print(f"  rejected {p['profile_id']} {p['station']} {p['time_utc']} "
-                      f"({p['source_file']}:{p['source_line']}): {p['reason']}")
+                print(f"  rejected {where}: {p['reason']}")
+            if p["notes"]:
+                print(f"  note on {where}: {p['notes']}")
     for f in failed:
         print(f"dispersion: error: {f['error']}", file=sys.stderr)
     if failed:
@@ -96,12 +98,14 @@ def run_import(args):
 
 
 def run_list(args):
-    from dispersion.winds.store import WindStore
+    from dispersion.winds.store import WindStore, superseded_ids
 
     df = WindStore(args.store).profiles(args.station, args.month)
+    df["superseded"] = df.profile_id.isin(superseded_ids(df))
     if args.json:
         out = [{"profile_id": r.profile_id, "station": r.station, "time_utc": r.time_utc.isoformat(),
-                "accepted": bool(r.accepted), "reason": r.reason}
+                "accepted": bool(r.accepted), "superseded": bool(r.superseded), "reason": r.reason,
+                "notes": r.notes or ""}
                for r in df.sort_values(["station", "time_utc"]).itertuples()]
         json.dump(out, sys.stdout, indent=2)
         sys.stdout.write("\n")
@@ -109,8 +113,10 @@ def run_list(args):
     if df.empty:
         print("no profiles")
         return 0
-    counts = df.groupby(["station", "month"]).agg(profiles=("profile_id", "size"), accepted=("accepted", "sum"))
+    counts = df.groupby(["station", "month"]).agg(profiles=("profile_id", "size"), accepted=("accepted", "sum"),
+                                                  superseded=("superseded", "sum"))
     counts["rejected"] = counts.profiles - counts.accepted
+    counts["accepted"] -= counts.superseded         # what a campaign's window draws from
     print(counts.to_string())
     return 0
 
@@ -126,20 +132,26 @@ def run_show(args):
         raise DispersionError(f"no profile {args.profile_id!r} in store {args.store}")
     head = store.profiles(columns=None)
     row = head[head.profile_id == args.profile_id].iloc[0]
+    by = head.profile_id[head.accepted & (head.supersedes == row.profile_id)]
+    status = ("REJECTED: " + row.reason if not row.accepted else
+              f"superseded by {by.iloc[0]} (its complete copy)" if len(by) else "accepted")
     if args.plot:
         from dispersion.report.winds import plot_profile
         plot_profile(levels.altitude_m, levels.u_ms, levels.v_ms,
                      f"{row.station} {row.time_utc:%Y-%m-%d %H:%MZ} ({row.profile_id})", args.plot)
     if args.json:
         doc = {"profile_id": row.profile_id, "station": row.station, "time_utc": row.time_utc.isoformat(),
-               "accepted": bool(row.accepted), "reason": row.reason,
+               "accepted": bool(row.accepted), "superseded_by": by.iloc[0] if len(by) else None,
+               "reason": row.reason, "notes": row.notes or "",
                "levels": [{"altitude_m": float(a), "u_ms": float(u), "v_ms": float(v)}
                           for a, u, v in zip(levels.altitude_m, levels.u_ms, levels.v_ms)]}
         json.dump(doc, sys.stdout, indent=2)
         sys.stdout.write("\n")
         return 0
     print(f"{row.profile_id}  {row.station}  {row.time_utc:%Y-%m-%d %H:%MZ}  "
-          f"{'accepted' if row.accepted else 'REJECTED: ' + row.reason}  ({row.source_file}:{row.source_line})")
+          f"{status}  ({row.source_file}:{row.source_line})")
+    if row.notes:
+        print(f"notes: {row.notes}")
     speed, direction = speed_direction(levels.u_ms, levels.v_ms)
     print(f"{'altitude_m':>10} {'u_ms':>8} {'v_ms':>8} {'speed_ms':>9} {'from_deg':>9}")
     for a, u, v, s, d in zip(levels.altitude_m, levels.u_ms, levels.v_ms, speed, direction):

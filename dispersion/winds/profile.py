@@ -95,6 +95,9 @@ class Profile:
         Where the profile starts in its file (1-based line).
     format : str
         Reader that produced it.
+    truncated : bool
+        The file ends inside this sounding's table (its reader knows the table's end marker):
+        the levels are a prefix of the sounding, flagged by quality control.
     """
 
     station: str
@@ -107,6 +110,7 @@ class Profile:
     source_file: str = ""
     source_line: int = 0
     format: str = ""
+    truncated: bool = False
 
     def __post_init__(self):
         if self.time_utc.tzinfo is None:

@@ -35,6 +35,8 @@ PROFILE_SCHEMA = pa.schema([
     ("source_file", pa.string()), ("source_line", pa.int32()), ("format", pa.string()),
     ("n_levels", pa.int32()), ("bottom_m", pa.float64()), ("top_m", pa.float64()),
     ("accepted", pa.bool_()), ("reason", pa.string()), ("import_id", pa.string()),
+    # added in 0.2: null in older imports
+    ("notes", pa.string()), ("supersedes", pa.string()),
 ])
 GRID_SCHEMA = pa.schema([
     ("profile_id", pa.string()), ("station", pa.string()), ("time_utc", pa.timestamp("s", tz="UTC")),
@@ -137,6 +139,100 @@ def _level_table(items, schema):
     if "interpolated" in schema.names:
         cols["interpolated"] = np.concatenate([f for *_, f in items]) if items else []
     return pa.Table.from_pydict(cols, schema=schema)
+
+
+def superseded_ids(frame):
+    """Ids that a longer copy of their release supersedes, in a profile table (:meth:`WindStore.profiles`)."""
+    return set(frame.supersedes[frame.accepted].dropna())
+
+
+def _levels(altitude_m, u_ms, v_ms):
+    """A profile's levels ordered by altitude, as an (n, 3) array rounded as its id hashes them."""
+    a = np.column_stack([np.round(altitude_m, 2), np.round(u_ms, 3), np.round(v_ms, 3)])
+    return a[np.argsort(a[:, 0], kind="stable")]
+
+
+def sounding_relation(a, b):
+    """How two profiles of one release (station and time) relate, from their levels.
+
+    Parameters
+    ----------
+    a, b : ndarray, (n, 3)
+        Altitude [m], u and v [m/s] of each level, ordered by altitude (:func:`_levels`).
+
+    Returns
+    -------
+    str
+        ``"prefix"`` when ``a`` is ``b`` cut short (its levels are ``b``'s first ones: a
+        truncated file), ``"extends"`` when ``b`` is ``a`` cut short, ``"same"`` when they have
+        the same levels, ``"different"`` otherwise. The winds must agree to 1 mm/s; the
+        altitudes within 0.6 %, what converting geopotential heights at a latitude that a
+        truncated file no longer gives (45 deg then) can move them by.
+    """
+    n = min(len(a), len(b))
+    match = (np.allclose(a[:n, 1:], b[:n, 1:], rtol=0, atol=1.5e-3)
+             and np.allclose(a[:n, 0], b[:n, 0], rtol=6e-3, atol=0.02))
+    if not match:
+        return "different"
+    return "same" if len(a) == len(b) else "prefix" if len(a) < len(b) else "extends"
+
+
+class _Soundings:
+    """The accepted profiles of some releases (station, time): the store's and this import's.
+
+    :meth:`admit` checks a profile that passed quality control against those of its release.
+    """
+
+    def __init__(self, store, keys):
+        self.store, self.held = store, {}
+        if not keys:
+            return
+        frame = store.profiles(columns=["profile_id", "station", "time_utc", "accepted", "supersedes"])
+        frame = frame[frame.accepted & ~frame.profile_id.isin(superseded_ids(frame))]
+        seconds = pd.DatetimeIndex(frame.time_utc).as_unit("s").asi8
+        wanted = {self.key(s, t) for s, t in keys}
+        for pid, station, t in zip(frame.profile_id, frame.station, seconds):
+            if (station, int(t)) in wanted:
+                self.held.setdefault((station, int(t)), []).append((pid, None))
+
+    @staticmethod
+    def key(station, time_utc):
+        return station, int(round(time_utc.timestamp()))
+
+    def _levels_of(self, pid):
+        lv = self.store.levels(pid)
+        return _levels(lv.altitude_m.to_numpy(), lv.u_ms.to_numpy(), lv.v_ms.to_numpy())
+
+    def admit(self, profile, qc):
+        """Accept ``profile`` as its release's sounding, or reject it (``qc`` updated); returns the
+        id of the truncated copy it supersedes, if any."""
+        key, pid = self.key(profile.station, profile.time_utc), profile.profile_id
+        mine = _levels(profile.altitude_m, profile.u_ms, profile.v_ms)
+        held = self.held.setdefault(key, [])
+        superseded = None
+        for k, (other, levels) in enumerate(held):
+            if levels is None:
+                levels = self._levels_of(other)
+                held[k] = (other, levels)
+            relation = sounding_relation(mine, levels)
+            where = f"sounding {other} of {profile.station} at {profile.time_utc:%Y-%m-%d %H:%MZ}"
+            if relation in ("prefix", "same"):
+                qc.accepted = False
+                qc.reasons.append(f"truncated copy: its {len(mine)} levels are the first of the {len(levels)} of "
+                                  f"{where}, already accepted" if relation == "prefix" else
+                                  f"the same levels as {where}, already accepted (another file of one release)")
+                return None
+            if relation == "different":
+                qc.accepted = False
+                qc.reasons.append(f"another profile of one release: {where} is accepted with other levels; a "
+                                  "release is counted once (import the right one into a new store)")
+                return None
+            superseded = other
+            qc.notes.append(f"supersedes its truncated copy {other} ({len(levels)} of its {len(mine)} levels)")
+        if superseded is not None:
+            held[:] = [(o, lv) for o, lv in held if o != superseded]
+        held.append((pid, mine))
+        return superseded
 
 
 class WindStore:
@@ -248,10 +344,12 @@ class WindStore:
         pandas.DataFrame
             ``profile_id``, ``station``, ``month``, ``time_utc``, sorted by station, time and id.
         """
-        cols = ["profile_id", "station", "month", "time_utc", "accepted"]
+        cols = ["profile_id", "station", "month", "time_utc", "accepted", "supersedes"]
         frames = [self.profiles(s, m, columns=cols) for s in (stations or [None]) for m in (months or [None])]
         frame = pd.concat(frames, ignore_index=True) if frames else PROFILE_SCHEMA.empty_table().to_pandas()
-        frame = frame[frame.accepted].drop(columns="accepted").drop_duplicates("profile_id")
+        # a sounding and its truncated copy share station and time (and so month): the copy is left out
+        frame = frame[frame.accepted & ~frame.profile_id.isin(superseded_ids(frame))].drop_duplicates("profile_id")
+        frame = frame.drop(columns=["accepted", "supersedes"])
         return frame.sort_values(["station", "time_utc", "profile_id"], kind="stable").reset_index(drop=True)
 
     def snapshot(self):
@@ -262,6 +360,11 @@ class WindStore:
     def import_profiles(self, profiles, config=QCConfig()):
         """Quality-control and add profiles not yet in the store, atomically.
 
+        One release is one sounding, whatever files it comes in: a profile of the station and
+        time of an accepted one (:func:`sounding_relation`) is rejected when its levels are a
+        prefix of that one's (a truncated copy) or differ from them, and supersedes it when that
+        one's are a prefix of its own (:meth:`window` then leaves the shorter out).
+
         Parameters
         ----------
         profiles : list of Profile
@@ -271,21 +374,23 @@ class WindStore:
         -------
         list of dict
             Per profile: ``profile_id``, ``station``, ``time_utc``, ``accepted``,
-            ``reason``, ``source_file``, ``source_line``, ``new`` (False when it
-            was already stored).
+            ``reason``, ``notes``, ``supersedes``, ``source_file``, ``source_line``, ``new``
+            (False when it was already stored).
         """
         known = set(self.profiles(columns=["profile_id"]).profile_id)
         # the import id is a hash of what it adds: the same data imported into an empty store
         # gives the same layout and snapshot
         fresh = sorted({p.profile_id for p in profiles} - known)
         import_id = hashlib.sha256("\n".join(fresh).encode()).hexdigest()[:12]
+        soundings = _Soundings(self, {(p.station, p.time_utc) for p in profiles if p.profile_id not in known})
         report, rows, levels = [], [], []
         for p in profiles:
             pid = p.profile_id
             qc = quality_control(p, config)
+            supersedes = soundings.admit(p, qc) if pid not in known and qc.accepted else None
             entry = {"profile_id": pid, "station": p.station, "time_utc": p.time_utc.isoformat(),
-                     "accepted": qc.accepted, "reason": qc.reason, "source_file": p.source_file,
-                     "source_line": p.source_line, "new": pid not in known}
+                     "accepted": qc.accepted, "reason": qc.reason, "notes": qc.note, "supersedes": supersedes,
+                     "source_file": p.source_file, "source_line": p.source_line, "new": pid not in known}
             report.append(entry)
             if pid in known:
                 continue
@@ -297,8 +402,9 @@ class WindStore:
                          "n_levels": len(p.altitude_m),
                          "bottom_m": float(np.min(p.altitude_m)) if len(p.altitude_m) else np.nan,
                          "top_m": float(np.max(p.altitude_m)) if len(p.altitude_m) else np.nan,
-                         "accepted": qc.accepted, "reason": qc.reason, "import_id": import_id})
-            levels.append((p, pid, t, qc.accepted))
+                         "accepted": qc.accepted, "reason": qc.reason, "import_id": import_id,
+                         "notes": qc.note, "supersedes": supersedes})
+            levels.append((p, pid, t, qc))
         if rows:
             self._write(import_id, rows, levels, config.grid_m)
         return report
@@ -310,9 +416,9 @@ class WindStore:
         try:
             table = pa.Table.from_pylist(rows, schema=PROFILE_SCHEMA)
             level_table = _level_table([(p, pid, t, p.altitude_m, p.u_ms, p.v_ms, None)
-                                        for p, pid, t, _ in levels], LEVEL_SCHEMA)
-            grid_table = _level_table([(p, pid, t, *to_grid(p, grid_m)) for p, pid, t, ok in levels if ok],
-                                      GRID_SCHEMA)
+                                        for p, pid, t, _ in levels], LEVEL_SCHEMA)      # as measured
+            grid_table = _level_table([(p, pid, t, *to_grid(qc.profile, grid_m)) for p, pid, t, qc in levels
+                                       if qc.accepted], GRID_SCHEMA)                   # as checked
             for name, tab in (("profiles", table), ("levels", level_table), ("grid", grid_table)):
                 keys = tab.select(["station", "month"]).to_pandas().drop_duplicates()
                 for station, month in keys.itertuples(index=False):

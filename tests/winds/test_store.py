@@ -101,7 +101,7 @@ def test_directory_import_keeps_good_files_and_reports_bad(tmp_path):
     assert [f.get("profiles") for f in report["files"]] == [None, 1]
     listed = json.loads(subprocess.run([sys.executable, "-m", "dispersion", "winds", "list", "--store", str(store),
                                         "--json"], capture_output=True, text=True, check=True).stdout)
-    assert [set(x) for x in listed] == [{"profile_id", "station", "time_utc", "accepted", "reason"}]
+    assert [set(x) for x in listed] == [{"profile_id", "station", "time_utc", "accepted", "superseded", "reason", "notes"}]
     shown = json.loads(subprocess.run([sys.executable, "-m", "dispersion", "winds", "show", listed[0]["profile_id"],
                                        "--store", str(store), "--json"], capture_output=True, text=True,
                                       check=True).stdout)
@@ -182,3 +182,82 @@ def test_cli_bad_arguments_exit_2(tmp_path):
                  ["winds", "show", "x", "--store", str(tmp_path), "--plot", "/nonexistent/dir/p.png"]):
         r = subprocess.run([sys.executable, "-m", "dispersion", *args], capture_output=True, text=True)
         assert r.returncode == 2 and "Traceback" not in r.stderr
+
+
+TESTDATA = Path(__file__).resolve().parents[1] / "data"
+
+
+def test_height_reversals_within_resolution_are_repaired_larger_ones_rejected():
+    """A reversal of at most QCConfig.max_reversal_m (3 m, below the resolution of heights derived
+    from pressures to 0.1 hPa) merges its two levels into one at their mean; a larger one rejects."""
+    z = np.r_[np.arange(0, 8001, 500), [7999.0], np.arange(8500, 20001, 500)]
+    p = synthetic(z)
+    p.u_ms[17] = 14.0                      # the level at 7999 m: the merged level's wind is the mean
+    qc = quality_control(p)
+    assert qc.accepted and "1 height reversal(s) of at most 3 m repaired" in qc.note
+    k = int(np.flatnonzero(qc.profile.altitude_m == 7999.5)[0])
+    assert qc.profile.u_ms[k] == 12.0 and len(qc.profile.altitude_m) == len(z) - 1
+    assert np.all(np.diff(qc.profile.altitude_m) > 0)
+    big = synthetic(np.r_[np.arange(0, 8001, 500), [7996.0], np.arange(8500, 20001, 500)])
+    qc = quality_control(big)
+    assert not qc.accepted and "a reversal beyond the 3 m" in qc.reason
+    assert quality_control(big, QCConfig(max_reversal_m=5.0)).accepted
+
+
+def test_a_real_sounding_with_a_1m_reversal_is_stored_repaired(tmp_path):
+    """Perth 2014-02-03 00Z reports 7945 gpm then 7944 gpm (7944.53 and 7943.53 m geometric): it
+    was rejected before; now it is accepted, its levels kept as measured and its grid monotone."""
+    store = WindStore(tmp_path / "s")
+    report = import_files([TESTDATA / "uwyo_perth" / "94610_2014020300.html"], store)["profiles"]
+    assert [r["accepted"] for r in report] == [True]
+    assert "repaired by merging the two levels (largest 1.0 m)" in report[0]["notes"]
+    raw = store.levels(report[0]["profile_id"]).altitude_m.to_numpy()
+    assert np.sum(np.isclose(raw, [[7944.53], [7943.53]], atol=0.01)) == 2     # both as measured
+    grid = store.grid([report[0]["profile_id"]]).altitude_m.to_numpy()
+    assert np.all(np.diff(grid) == 50.0)
+
+
+@needs_data
+@pytest.mark.slow
+def test_no_perth_sounding_is_rejected_for_a_reversal_within_resolution(tmp_path):
+    """The 8 soundings of the 2014-2017 Perth set with a 1 m reversal are all accepted, repaired."""
+    report = import_files([DATA / "uwyo_perth_94610_2014-2017"], WindStore(tmp_path / "s"))["profiles"]
+    assert len(report) == 2850
+    assert not any("heights not increasing" in r["reason"] for r in report)
+    assert sum("height reversal(s)" in r["notes"] for r in report) == 8
+
+
+def _cut(src, dst, lines):
+    dst.write_text("".join(src.read_text().splitlines(keepends=True)[:lines]))
+    return dst
+
+
+def test_a_truncated_sounding_never_replaces_or_passes_for_the_complete_one(tmp_path):
+    full = TESTDATA / "uwyo_text" / "94610.2010032200.txt"
+    cut = _cut(full, tmp_path / "cut.txt", 60)               # 53 of its 96 wind levels, past 18 km
+    changed = tmp_path / "changed.txt"
+    changed.write_text(full.read_text().replace("    100     10  293.8", "    110     10  293.8", 1))
+    # complete first: the truncated copy is rejected as such
+    a = WindStore(tmp_path / "a")
+    first = import_files([full], a)["profiles"][0]
+    second = import_files([cut], a)["profiles"][0]
+    assert not second["accepted"] and second["reason"].startswith("truncated copy: its 53 levels are the first of the 96")
+    assert "truncated: the file ends inside this sounding's table" in second["notes"]
+    assert list(a.window().profile_id) == [first["profile_id"]]
+    # truncated first: it is accepted, flagged, then superseded by the complete one
+    b = WindStore(tmp_path / "b")
+    early = import_files([cut], b)["profiles"][0]
+    assert early["accepted"] and "truncated" in early["notes"]
+    late = import_files([full], b)["profiles"][0]
+    assert late["accepted"] and late["supersedes"] == early["profile_id"]
+    assert list(b.window().profile_id) == [first["profile_id"]]
+    assert a.snapshot() == b.snapshot()                     # the same imports, whatever the order
+    listed = subprocess.run([sys.executable, "-m", "dispersion", "winds", "list", "--store", str(tmp_path / "b")],
+                            capture_output=True, text=True, check=True).stdout.split("\n")[-2].split()
+    assert listed == ["94610", "3", "2", "1", "1", "0"]     # profiles, accepted, superseded, rejected
+    # both in one import, and other levels for the same release: counted once
+    c = WindStore(tmp_path / "c")
+    both = import_files([cut, full, changed], c)["profiles"]
+    assert [r["accepted"] for r in both] == [True, True, False]
+    assert "another profile of one release" in both[2]["reason"]
+    assert list(c.window().profile_id) == [first["profile_id"]]

@@ -104,7 +104,8 @@ def parse_uwyo_list(text, path="<uwyo>"):
         u, v = wind_components(s[ok] * KNOT, d[ok])
         station = info.get("number", m.group(1))
         out.append(Profile(station, _title_time(m, path, i + 1), geopotential_to_geometric(h[ok], lat), u, v,
-                           lat, lon, path, i + 1, "uwyo_list"))
+                           lat, lon, path, i + 1, "uwyo_list",
+                           truncated=not table_done and end == len(lines)))   # no blank, </PRE> or station block
     return out
 
 

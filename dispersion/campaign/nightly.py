@@ -57,6 +57,7 @@ from dispersion.results import (
 from dispersion.campaign.runner import prepare_campaign, run_prepared
 from dispersion.errors import DispersionError
 from dispersion.scenario.campaign import LIMITS, WindWindow
+from dispersion.text import markdown_cell, unprintable_in
 from dispersion.winds.formats import ReadLimits
 from dispersion.winds.store import WindStore, import_files, profile_files
 
@@ -108,6 +109,10 @@ def read_config(path):
     except UnicodeDecodeError as e:
         raise CampaignError(f"{path}: not a UTF-8 text file (byte {e.start})") from None
     fail = lambda key, why: CampaignError(f"{path}: {key}: {why}")
+    bad = unprintable_in(raw)
+    if bad is not None:
+        raise fail(bad[0], f"holds the control or format character {bad[1]}; names are shown on terminals and in "
+                           "the nightly summary as written")
     unknown = sorted(set(raw) - TOP_KEYS)
     if unknown:
         raise fail(unknown[0], f"unknown key (expected one of {', '.join(sorted(TOP_KEYS))})")
@@ -399,11 +404,12 @@ def summary_text(night):
              f"Inbox: {inbox['files_new']} new or changed files of {inbox['files_seen']}, "
              f"{inbox['profiles_new']} new profiles accepted, {inbox.get('rejected', 0)} rejected by quality "
              f"control; wind store snapshot {inbox['snapshot']}.", ""]
-    lines += [f"- unreadable: {u}" for u in inbox["unreadable"]]
-    lines += [f"- quarantined (too large to read): {u}" for u in inbox.get("quarantined", [])]
-    lines += [f"- note: {n}" for n in night.get("notes", [])]
+    md = markdown_cell                             # file names, errors and names are the inputs' own text
+    lines += [f"- unreadable: {md(u)}" for u in inbox["unreadable"]]
+    lines += [f"- quarantined (too large to read): {md(u)}" for u in inbox.get("quarantined", [])]
+    lines += [f"- note: {md(n)}" for n in night.get("notes", [])]
     for c in night["campaigns"]:
-        lines += [f"## {c['name']}: {c.get('status')}", ""]
+        lines += [f"## {md(c['name'])}: {c.get('status')}", ""]
         h = c.get("history")
         if h:
             lines += [f"- campaign {c['campaign_id']}: {h['samples']} samples over {h['profiles']} profiles "
@@ -418,7 +424,7 @@ def summary_text(night):
             changes = c.get("changes", [])
             lines.append(f"- against {c['previous']}: {len(changes)} significant changes")
             at = lambda x: f" at {x['point']}" if x["point"] else ""
-            lines += [f"  - {x['item']}{at(x)}: {x['a']:.4g} -> {x['b']:.4g}" for x in changes]
+            lines += [f"  - {md(x['item'])}{md(at(x))}: {x['a']:.4g} -> {x['b']:.4g}" for x in changes]
         lines.append("")
-    lines += ["## Alerts", ""] + ([f"- {a}" for a in night["alerts"]] or ["none"]) + [""]
+    lines += ["## Alerts", ""] + ([f"- {md(a)}" for a in night["alerts"]] or ["none"]) + [""]
     return "\n".join(lines)

@@ -2,6 +2,8 @@
 import sys
 import time
 
+from dispersion.text import printable
+
 
 class Progress:
     """Chunks done, samples per second and time left, shown as chunks finish.
@@ -36,8 +38,9 @@ class Progress:
     def note(self, text):
         if self.quiet:
             return
+        text = printable(text)
         if self.bar is not None:
-            self.bar.console.print(text)
+            self.bar.console.print(text, markup=False)
         else:
             print(text, file=self.stream, flush=True)
 
@@ -76,12 +79,13 @@ class Steps:
         if not quiet and getattr(self.stream, "isatty", lambda: False)():
             from rich.console import Console
             from rich.progress import BarColumn, MofNCompleteColumn, Progress as Bar, TextColumn
-            self.bar = Bar(TextColumn(what), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[step]}"),
+            self.bar = Bar(TextColumn(what), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[step]}", markup=False),
                            console=Console(file=self.stream), transient=True)
             self.task = self.bar.add_task(what, total=total, step="")
             self.bar.start()
 
     def __call__(self, step):
+        step = printable(step)                     # a file's name, as its author wrote it
         if self.bar is not None:
             self.bar.update(self.task, completed=self.count, step=step)
         elif not self.quiet:

@@ -2,6 +2,8 @@
 import json
 import sys
 
+from dispersion.text import printable
+
 
 def register(sub):
     p = sub.add_parser("analyze", help="nominal stability analysis of a scenario",
@@ -35,16 +37,17 @@ def _fmt(x, spec=".3f"):
 
 def print_report(doc):
     from rich.console import Console
+    from rich.markup import escape
     from rich.table import Table
 
     console = Console(width=100)
-    console.print(f"[bold]{doc['scenario']}[/bold]  ({doc['file']}, units {doc['units']}, "
+    console.print(f"[bold]{escape(doc['scenario'])}[/bold]  ({escape(printable(doc['file']))}, units {doc['units']}, "
                   f"sha256 {doc['content_hash'][:12]}, dispersion {doc['package_version']})")
     for c in doc["conditions"]:
         status = "[green]stable[/green]" if c["stable"] else "[red]UNSTABLE[/red]"
-        console.rule(f"condition {c['name']}: {status}")
+        console.rule(f"condition {escape(c['name'])}: {status}")
         if c["description"]:
-            console.print(c["description"])
+            console.print(escape(c["description"]))
         t = Table("mode", "real", "imag", "freq [rad/s]", "damping", box=None)
         for r in c["roots"]:
             if r["imag"] >= 0:

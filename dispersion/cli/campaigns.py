@@ -12,6 +12,7 @@ from dispersion.cli.exit_codes import ExitCode
 from dispersion.cli.options import cluster_options, results_option, units_option
 from dispersion.cli.output import FORMATS, STYLES, cell, console, write_frame, write_json
 from dispersion.report.display import display_system, display_table
+from dispersion.text import printable
 
 #: each table's columns in a terminal, most important first: those that do not fit its width
 #: are left out, and named under the table (csv and json give them all)
@@ -151,9 +152,9 @@ def run_status(args):
                     + (", aggregated" if doc["aggregated"] else ""))
         con.print(line)
         for chunk, error in sorted(doc["errors"].items(), key=lambda kv: int(kv[0])):
-            con.print(Text(f"  chunk {chunk}: {error}"))
+            con.print(Text(f"  chunk {chunk}: {printable(error)}"))
         if doc["error"] and doc["status"] != "complete":
-            con.print(Text(f"  {doc['error']}"))
+            con.print(Text(f"  {printable(doc['error'])}"))
     failed = args.id and docs[0]["status"] in ("failed", "error")
     return 1 if failed else 0
 

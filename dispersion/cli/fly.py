@@ -8,6 +8,7 @@ import numpy as np
 from dispersion.cli.options import units_option
 from dispersion.cli.winds import DEFAULT_STORE
 from dispersion.report.display import display_system
+from dispersion.text import printable
 from dispersion.units import display_unit
 
 
@@ -190,7 +191,9 @@ def print_summary(doc):
     console = Console(width=100)
     un = doc["units"]
     verdict = "[green]PASS[/green]" if doc["passed"] else "[red]FAIL[/red]"
-    console.print(f"[bold]{doc['scenario']}[/bold] / {doc['condition']} through {doc['profile']}: {verdict}  "
+    from rich.markup import escape
+    console.print(f"[bold]{escape(doc['scenario'])}[/bold] / {escape(doc['condition'])} through "
+                  f"{escape(printable(doc['profile']))}: {verdict}  "
                   f"(sha256 {doc['content_hash'][:12]}, dispersion {doc['package_version']}, step {doc['step']:.4f} s)")
     t = Table("output", "combined", "pitch", "yaw", "limit", box=None)
     p = doc["max_q_alpha_plane"]

@@ -7,6 +7,7 @@ from dispersion.cli.exit_codes import ExitCode
 from dispersion.cli.options import cluster_options, results_option, units_option
 from dispersion.cli.output import console, write_json
 from dispersion.report.display import display_system
+from dispersion.text import printable
 
 
 def register(sub):
@@ -68,7 +69,9 @@ def print_assessment(a, units=None):
     system = display_system(units, read_scenario(Path(a.results_path) / "scenario.toml").units.name
                             if (Path(a.results_path) / "scenario.toml").is_file() else None)
     style = "bold green" if a.decision == "GO" else "bold red"
-    con.print(f"[{style}]{a.decision}[/{style}]  profile {p['profile_id']} ({p['station']}, {p['time_utc']}), "
+    from rich.markup import escape
+    con.print(f"[{style}]{a.decision}[/{style}]  profile {p['profile_id']} ({escape(printable(p['station']))}, "
+              f"{p['time_utc']}), "
               f"{a.samples} dispersed vehicles with gusts, verdict {a.seconds:.1f} s after start-up")
     con.print(f"P(every criterion met) = {j['probability']:.4f}  95 % [{j['low']:.4f}, {j['high']:.4f}]  "
               f"({j['met']}/{j['samples']}; GO needs >= {a.probability_required:g})")

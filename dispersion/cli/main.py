@@ -10,6 +10,7 @@ import sys
 from dispersion import __version__
 from dispersion.cli.exit_codes import EPILOG, ExitCode
 from dispersion.errors import DispersionError
+from dispersion.text import printable
 
 
 def build_parser():
@@ -40,7 +41,7 @@ def main(argv=None):
     except DispersionError as e:
         if args.debug:
             raise
-        print(f"dispersion: error: {e}", file=sys.stderr)
+        print(f"dispersion: error: {printable(e)}", file=sys.stderr)
         return ExitCode(e.exit_status)
     except KeyboardInterrupt:
         print("dispersion: interrupted", file=sys.stderr)
@@ -52,10 +53,10 @@ def main(argv=None):
         if args.debug:
             raise
         where = f"{e.filename}: " if e.filename else ""
-        print(f"dispersion: error: {where}{e.strerror or e}", file=sys.stderr)
+        print(f"dispersion: error: {printable(where)}{printable(e.strerror or e)}", file=sys.stderr)
         return ExitCode.BAD_INPUT
     except Exception as e:                       # a bug: still one line, the traceback on request
         if args.debug:
             raise
-        print(f"dispersion: internal error: {type(e).__name__}: {e} (--debug shows where)", file=sys.stderr)
+        print(f"dispersion: internal error: {type(e).__name__}: {printable(e)} (--debug shows where)", file=sys.stderr)
         return ExitCode.INTERNAL

@@ -9,8 +9,10 @@ import math
 import sys
 
 import numpy as np
+import pandas as pd
 
 from dispersion.results import plain
+from dispersion.text import csv_cell, markdown_cell, printable
 
 FORMATS = ("table", "csv", "json", "markdown")
 
@@ -31,7 +33,7 @@ def console(stream=None):
 
 
 def cell(x):
-    """A value as a short string: 4 significant figures, '-' for missing."""
+    """A value as a short string: 4 significant figures, '-' for missing, text :func:`~dispersion.text.printable`."""
     if x is None or (isinstance(x, float) and math.isnan(x)):
         return "-"
     if isinstance(x, (bool, np.bool_)):
@@ -40,7 +42,7 @@ def cell(x):
         return f"{x:d}"
     if isinstance(x, (float, np.floating)):
         return f"{x:.4g}".replace("e+0", "e").replace("e-0", "e-").replace("e+", "e")   # 1.516e5
-    return str(x)
+    return printable(x)
 
 
 def records(frame):
@@ -52,18 +54,21 @@ def write_frame(frame, fmt="table", columns=None, title=None, stream=None):
     """Write ``frame`` in ``fmt``; ``columns`` picks and orders the terminal table's columns."""
     stream = stream or sys.stdout
     if fmt == "csv":
-        frame.to_csv(stream, index=False)
+        text = [c for c in frame.columns if not pd.api.types.is_numeric_dtype(frame[c])]
+        safe = frame.assign(**{c: frame[c].map(lambda v: csv_cell(printable(v)) if isinstance(v, str) else v)
+                               for c in text})
+        safe.to_csv(stream, index=False)
     elif fmt == "json":
         json.dump(records(frame), stream, indent=1)
         stream.write("\n")
     elif fmt == "markdown":
         shown = frame[[c for c in (columns or frame.columns) if c in frame.columns]]
         if title:
-            stream.write(f"**{title}**\n\n")
-        stream.write("| " + " | ".join(map(str, shown.columns)) + " |\n")
+            stream.write(f"**{markdown_cell(title)}**\n\n")
+        stream.write("| " + " | ".join(map(markdown_cell, shown.columns)) + " |\n")
         stream.write("|" + "|".join("---" for _ in shown.columns) + "|\n")
         for row in shown.itertuples(index=False):
-            stream.write("| " + " | ".join(cell(v).replace("|", "\\|") for v in row) + " |\n")
+            stream.write("| " + " | ".join(markdown_cell(cell(v)) for v in row) + " |\n")
     elif fmt == "table":
         _print_table(frame[[c for c in (columns or frame.columns) if c in frame.columns]], title, console(stream))
     else:
@@ -91,7 +96,7 @@ def _print_table(shown, title, con):
     for j in range(len(shown)):                   # Text: a cell's brackets are not markup
         t.add_row(*(Text(cells[c][j], style=STYLES.get(cells[c][j], "")) for c in shown.columns[:keep]))
     if title:
-        con.print(Text(title, style="bold"))
+        con.print(Text(printable(title), style="bold"))
     con.print(t)
 
 

@@ -3,6 +3,8 @@ import json
 import os
 import sys
 
+from dispersion.text import printable
+
 DEFAULT_STORE = os.environ.get("DISPERSION_WIND_STORE", "wind_store")
 
 
@@ -85,13 +87,13 @@ def run_import(args):
         print(f"profiles: {len(profiles)} read, {len(new)} new, {sum(p['accepted'] for p in new)} accepted, "
               f"{sum(not p['accepted'] for p in new)} rejected; store {args.store} snapshot {report['snapshot']}")
         for p in new:
-            where = f"{p['profile_id']} {p['station']} {p['time_utc']} ({p['source_file']}:{p['source_line']})"
+            where = printable(f"{p['profile_id']} {p['station']} {p['time_utc']} ({p['source_file']}:{p['source_line']})")
             if not p["accepted"]:
                 print(f"  rejected {where}: {p['reason']}")
             if p["notes"]:
                 print(f"  note on {where}: {p['notes']}")
     for f in failed:
-        print(f"dispersion: error: {f['error']}", file=sys.stderr)
+        print(f"dispersion: error: {printable(f['error'])}", file=sys.stderr)
     if failed:
         return 2
     return 0
@@ -148,8 +150,8 @@ def run_show(args):
         json.dump(doc, sys.stdout, indent=2)
         sys.stdout.write("\n")
         return 0
-    print(f"{row.profile_id}  {row.station}  {row.time_utc:%Y-%m-%d %H:%MZ}  "
-          f"{status}  ({row.source_file}:{row.source_line})")
+    print(printable(f"{row.profile_id}  {row.station}  {row.time_utc:%Y-%m-%d %H:%MZ}  "
+                    f"{status}  ({row.source_file}:{row.source_line})"))
     if row.notes:
         print(f"notes: {row.notes}")
     speed, direction = speed_direction(levels.u_ms, levels.v_ms)

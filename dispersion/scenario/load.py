@@ -19,6 +19,7 @@ from dispersion.scenario.schema import (
     CONDITION_KEYS, CORRELATION, FILTER, LOAD_RELIEF, MODE_SECTIONS, MOMENT_TOLERANCE, MOMENTS, REQUIRED,
     RIGID_BODY, SECTIONS, TOLERANCE, moment_from_arm,
 )
+from dispersion.text import unprintable_in
 from dispersion.units import UNIT_SYSTEMS, UnitSystem
 
 
@@ -156,6 +157,10 @@ def read_scenario(path):
         raise ScenarioError(path, "", f"TOML syntax error: {e}") from e
     except RecursionError:
         raise ScenarioError(path, "", "arrays or tables nested too deeply to be a scenario") from None
+    bad = unprintable_in(doc)
+    if bad is not None:
+        raise ScenarioError(path, bad[0], f"holds the control or format character {bad[1]}: names and text of a "
+                                          "scenario are shown on terminals and in tables, as written")
     return parse_scenario(doc, path, hashlib.sha256(data).hexdigest())
 
 

@@ -5,6 +5,8 @@ from datetime import datetime, timezone
 
 import numpy as np
 
+from dispersion.text import printable
+
 #: knots to m/s (exact: 1852 m per nautical mile)
 KNOT = 1852.0 / 3600.0
 #: standard gravity used to define geopotential metres [m/s^2]
@@ -113,6 +115,8 @@ class Profile:
     truncated: bool = False
 
     def __post_init__(self):
+        # a station's name and a file's are the source's own text: what is shown of them is safe
+        self.station, self.source_file = printable(self.station), printable(self.source_file)
         if self.time_utc.tzinfo is None:
             self.time_utc = self.time_utc.replace(tzinfo=timezone.utc)
         else:

@@ -28,6 +28,7 @@ import io
 import json
 import os
 import platform
+import time
 import re
 import uuid
 from pathlib import Path
@@ -78,32 +79,59 @@ def campaign_dir(results, campaign_id):
     return path
 
 
-@contextlib.contextmanager
-def campaign_lock(directory, campaign_id):
-    """Hold the campaign's lock while it runs: a second run of it at the same time is refused.
+class CampaignBusy(CampaignError):
+    """Another process is running the same campaign: exit status 75, try again later."""
 
-    An advisory ``flock`` on ``.lock``: the system releases it when its process ends, however it
-    ends, so a crashed run never leaves the campaign locked.
+    exit_status = 75
+
+
+@contextlib.contextmanager
+def exclusive_lock(path, busy, wait_s=0.0):
+    """Hold an exclusive advisory lock on ``path`` while the block runs.
+
+    A ``flock``: the system releases it when its process ends, however it ends, so a crashed
+    holder never leaves it locked. The holder writes who it is into the file.
+
+    Parameters
+    ----------
+    path : Path
+        The lock file (created, with its folder).
+    busy : callable
+        ``busy(holder)``, the exception raised when another process (or another open of the
+        file in this one) holds the lock for longer than ``wait_s``; ``holder`` is what it wrote.
+    wait_s : float
+        How long to wait for the lock [s]: 0 refuses at once; waiting serializes.
     """
-    path = Path(directory) / ".lock"
+    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "a+") as f:
-        try:
-            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            f.seek(0)
-            holder = f.read().strip() or "another process"
-            raise CampaignError(f"campaign {campaign_id} is already running ({holder}); "
-                                "'dispersion status' follows it") from None
-        f.seek(0)
-        f.truncate()
-        f.write(f"pid {os.getpid()} on {platform.node()}\n")
-        f.flush()
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        deadline = time.monotonic() + wait_s
+        while True:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if time.monotonic() >= deadline:
+                    holder = os.pread(fd, 200, 0).decode(errors="replace").strip() or "another process"
+                    raise busy(holder) from None
+                time.sleep(0.1)
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"pid {os.getpid()} on {platform.node()} since {utc_now()}\n".encode(), 0)
         try:
             yield
         finally:
-            f.truncate(0)
-            fcntl.flock(f, fcntl.LOCK_UN)
+            os.ftruncate(fd, 0)
+            fcntl.flock(fd, fcntl.LOCK_UN)
+    finally:
+        os.close(fd)
+
+
+def campaign_lock(directory, campaign_id):
+    """Hold the campaign's lock (``.lock``) while it runs: a second run of it at the same time is
+    refused (:class:`CampaignBusy`), see :func:`exclusive_lock`."""
+    return exclusive_lock(Path(directory) / ".lock", lambda holder: CampaignBusy(
+        f"campaign {campaign_id} is already running ({holder}); 'dispersion status' follows it"))
 
 
 def part_path(directory, chunk):

@@ -10,8 +10,9 @@ where such text reaches its reader (the HTML report escapes its own).
 #: the first characters that make a spreadsheet read a CSV cell as a formula (OWASP, "CSV injection")
 FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
 
-#: characters with a meaning in a Markdown table cell or as inline HTML, escaped with a backslash
-MARKDOWN_SPECIAL = set("\\`*_[]<>|#")
+#: characters by which a Markdown cell's text could end its cell or become HTML, a link or code,
+#: escaped with a backslash (emphasis marks are left: ``max_q_alpha`` stays readable as text)
+MARKDOWN_SPECIAL = set("\\`[]<>|")
 
 
 def printable(text):

@@ -35,7 +35,6 @@ Configuration (TOML; paths relative to the file)::
     max_failure_probability = 0.01   # of any launch criterion (q-alpha, engine, bending, stability)
 """
 import datetime
-import fcntl
 import json
 import os
 import tomllib
@@ -52,7 +51,7 @@ from dispersion.aggregate.statistics import THREE_SIGMA
 from dispersion.aggregate.tables import AGGREGATION_STEPS, aggregate_campaign, campaign_tables, criteria_columns
 from dispersion.campaign.progress import Steps
 from dispersion.results import (
-    CampaignError, atomic_write_bytes, check_name, plain, read_manifest, utc_now, write_parquet,
+    CampaignError, atomic_write_bytes, check_name, exclusive_lock, plain, read_manifest, utc_now, write_parquet,
 )
 from dispersion.campaign.runner import prepare_campaign, run_prepared
 from dispersion.errors import DispersionError
@@ -188,31 +187,6 @@ def _string(v, key, fail):
     return v
 
 
-class NightlyLock:
-    """An exclusive, non-blocking lock on ``nightly/.lock`` (released when the process ends)."""
-
-    def __init__(self, directory):
-        directory.mkdir(parents=True, exist_ok=True)
-        self.path = directory / ".lock"
-        self.fd = None
-
-    def __enter__(self):
-        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            holder = os.read(fd, 200).decode(errors="replace").strip() or "unknown"
-            os.close(fd)
-            raise NightlyLocked(f"another nightly run holds {self.path} ({holder}); not starting") from None
-        os.ftruncate(fd, 0)
-        os.write(fd, f"pid {os.getpid()}, started {utc_now()}".encode())
-        self.fd = fd
-        return self
-
-    def __exit__(self, *exc):
-        os.close(self.fd)
-
-
 def import_inboxes(config, quiet=True):
     """Import the inbox files that are new or changed since the last run; a report dict."""
     ledger_path = config.directory / "inbox.json"
@@ -248,7 +222,8 @@ def import_inboxes(config, quiet=True):
 def run_nightly(config, date=None, workers=None, scheduler=None, quiet=True):
     """One nightly run (module notes); a dict with every campaign's figures and the alerts."""
     date = date or datetime.datetime.now(datetime.timezone.utc).date().isoformat()
-    with NightlyLock(config.directory):
+    with exclusive_lock(config.directory / ".lock", lambda holder: NightlyLocked(
+            f"another nightly run holds {config.directory / '.lock'} ({holder}); not starting")):
         inbox = import_inboxes(config, quiet)
         night = {"date": date, "started": utc_now(), "inbox": inbox, "campaigns": [], "alerts": [], "notes": []}
         history = read_history(config, night["notes"])

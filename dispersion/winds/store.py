@@ -26,8 +26,12 @@ import pyarrow.dataset as ds
 import pyarrow.parquet as pq
 
 from dispersion.errors import StoreError
+from dispersion.results import exclusive_lock
 from dispersion.winds.profile import Profile
 from dispersion.winds.qc import QCConfig, quality_control, to_grid
+
+#: how long an import waits for another into the same store to end [s]
+IMPORT_WAIT_S = 600.0
 
 PROFILE_SCHEMA = pa.schema([
     ("profile_id", pa.string()), ("station", pa.string()), ("time_utc", pa.timestamp("s", tz="UTC")),
@@ -377,6 +381,13 @@ class WindStore:
             ``reason``, ``notes``, ``supersedes``, ``source_file``, ``source_line``, ``new``
             (False when it was already stored).
         """
+        # imports one after another: each must see what the one before added (a release once)
+        with exclusive_lock(self.root / ".lock", lambda holder: StoreError(
+                f"{self.root}: another import has held the store for {IMPORT_WAIT_S:.0f} s ({holder}); "
+                "try again when it ends"), wait_s=IMPORT_WAIT_S):
+            return self._import_locked(profiles, config)
+
+    def _import_locked(self, profiles, config):
         known = set(self.profiles(columns=["profile_id"]).profile_id)
         # the import id is a hash of what it adds: the same data imported into an empty store
         # gives the same layout and snapshot

@@ -9,8 +9,10 @@
 #
 #   docker compose --profile nightly up -d
 #
-# The scheduler (8786) and its dashboard (8787) are published on the host's loopback only; to reach them
-# from other machines, change the 127.0.0.1 below, knowing that dask's protocol has no authentication.
+# The scheduler (8786) and its dashboard (8787) are published on the host's loopback only. For workers
+# on other hosts, run the cluster over TLS (docker-compose.tls.yml, README "A cluster of several
+# hosts") and publish the scheduler beyond the loopback by asking for it: SCHEDULER_HOST=0.0.0.0.
+# Without TLS, dask's protocol has no authentication: anyone who reaches the port runs code on it.
 # Workers and the submitting client see the same /results and the same /opt/dispersion (scenarios,
 # wind_profiles): a campaign's paths must be the same on every node. Mount your own wind store at the
 # same path in every service (e.g. ./my_store:/winds) and pass --store /winds.
@@ -43,7 +45,7 @@ services:
     command: ["dask", "scheduler", "--host", "0.0.0.0", "--port", "8786", "--dashboard-address", ":8787"]
     environment: *dask
     ports:
-      - "127.0.0.1:${SCHEDULER_PORT:-8786}:8786"
+      - "${SCHEDULER_HOST:-127.0.0.1}:${SCHEDULER_PORT:-8786}:8786"
       - "127.0.0.1:${DASHBOARD_PORT:-8787}:8787"
 
   worker:

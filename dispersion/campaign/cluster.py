@@ -1,4 +1,10 @@
-"""The dask cluster a campaign runs on: an embedded LocalCluster, or any running cluster."""
+"""The dask cluster a campaign runs on: an embedded LocalCluster, or any running cluster.
+
+The embedded cluster listens on the loopback only. A cluster of several hosts is reached over
+TLS (``tls://`` addresses): distributed's :class:`~distributed.Security` with the cluster's CA
+and a client certificate, from :func:`configure_tls` (the CLI's ``--tls-*`` options and
+``DISPERSION_TLS_*`` variables) or from dask's own ``distributed.comm.tls`` configuration.
+"""
 import contextlib
 import logging
 import os
@@ -25,20 +31,68 @@ CLUSTER_CONFIG = {
 }
 
 
+#: what configure_tls sets: dask's keys for a client's TLS, as dask reads them
+TLS_KEYS = {"ca": "distributed.comm.tls.ca-file", "cert": "distributed.comm.tls.client.cert",
+            "key": "distributed.comm.tls.client.key"}
+
+
+def configure_tls(ca=None, cert=None, key=None):
+    """Use TLS with these files for every cluster this process connects to.
+
+    Parameters
+    ----------
+    ca, cert, key : str or Path, optional
+        The cluster's certificate authority, and this client's certificate and private key (PEM):
+        all three, or none (then nothing changes).
+
+    Raises
+    ------
+    CampaignError
+        If only some are given, or a file cannot be read.
+    """
+    import dask
+
+    files = {"ca": ca, "cert": cert, "key": key}
+    if not any(files.values()):
+        return
+    missing = [k for k, v in files.items() if not v]
+    if missing:
+        raise CampaignError(f"TLS needs --tls-ca, --tls-cert and --tls-key together; --tls-{missing[0]} is missing")
+    for name, path in files.items():
+        if not Path(path).is_file():
+            raise CampaignError(f"--tls-{name} {path}: no such file")
+    dask.config.set({TLS_KEYS[k]: str(Path(v).resolve()) for k, v in files.items()}
+                    | {"distributed.comm.require-encryption": True})
+
+
+def cluster_security():
+    """The :class:`~distributed.Security` of dask's configuration (what :func:`configure_tls` set)."""
+    from distributed import Security
+    return Security()
+
+
 @contextlib.contextmanager
 def connect(scheduler=None, workers=None):
     """A ``distributed.Client``: to ``scheduler`` (an address or a scheduler file), else to an embedded cluster.
 
-    The embedded cluster has ``workers`` worker processes (default: one per core) of one thread
-    each, with :data:`CLUSTER_CONFIG`, listens on the loopback only, and stops when the block ends.
+    A ``tls://`` scheduler is reached with :func:`cluster_security`, and refused here, naming the
+    options, without a client certificate. The embedded cluster has ``workers`` worker processes
+    (default: one per core) of one thread each, with :data:`CLUSTER_CONFIG`, listens on the
+    loopback only, and stops when the block ends.
     """
     import dask
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
         kw = {"scheduler_file": scheduler} if Path(scheduler).is_file() else {"address": scheduler}
+        address = _scheduler_address(scheduler)
+        security = cluster_security()
+        if address.startswith("tls://") and not security.tls_client_cert:
+            raise CampaignError(f"the dask scheduler {address} speaks TLS: give the cluster's --tls-ca and this "
+                                "client's --tls-cert and --tls-key (or DISPERSION_TLS_CA, DISPERSION_TLS_CERT, "
+                                "DISPERSION_TLS_KEY)")
         try:
-            client = Client(timeout="20s", **kw)
+            client = Client(timeout="20s", security=security, **kw)
         except (OSError, TimeoutError, ValueError) as e:
             raise CampaignError(f"cannot reach the dask scheduler {scheduler}: {e}") from e
         with client:
@@ -50,3 +104,14 @@ def connect(scheduler=None, workers=None):
                                dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
     with cluster, Client(cluster) as client:
         yield client
+
+
+def _scheduler_address(scheduler):
+    """The address of ``scheduler``: itself, or the one its scheduler file names."""
+    import json
+    if Path(scheduler).is_file():
+        try:
+            return str(json.loads(Path(scheduler).read_text()).get("address", ""))
+        except (OSError, ValueError, AttributeError):
+            raise CampaignError(f"{scheduler}: not a dask scheduler file (JSON with an address)") from None
+    return str(scheduler)

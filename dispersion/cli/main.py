@@ -37,6 +37,9 @@ def main(argv=None):
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        if hasattr(args, "tls_ca"):
+            from dispersion.campaign.cluster import configure_tls
+            configure_tls(args.tls_ca, args.tls_cert, args.tls_key)
         return int(args.run(args) or ExitCode.OK)
     except DispersionError as e:
         if args.debug:

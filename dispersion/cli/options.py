@@ -15,8 +15,14 @@ def cluster_options(p, default="one per core"):
                    help=f"worker processes of the embedded cluster; 0: every chunk in this process, no cluster "
                         f"(default: {default})")
     p.add_argument("--scheduler", metavar="ADDR", default=os.environ.get("DISPERSION_SCHEDULER"),
-                   help="tcp://HOST:PORT or scheduler file of a running dask cluster (default: "
-                        "$DISPERSION_SCHEDULER, else an embedded cluster)")
+                   help="tcp://HOST:PORT, tls://HOST:PORT or scheduler file of a running dask cluster (default: "
+                        "$DISPERSION_SCHEDULER, else an embedded cluster on the loopback)")
+    tls = p.add_argument_group("TLS, for a cluster of several hosts (tls:// addresses; all three together)")
+    for name, what in (("ca", "the cluster's certificate authority"), ("cert", "this client's certificate"),
+                       ("key", "this client's private key")):
+        var = f"DISPERSION_TLS_{name.upper()}"
+        tls.add_argument(f"--tls-{name}", metavar="PEM", default=os.environ.get(var) or None,
+                         help=f"{what} (default: ${var})")
 
 
 def units_option(p):

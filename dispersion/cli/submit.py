@@ -35,7 +35,8 @@ def register(sub):
 
 
 #: options handed on to the background process of --detach
-PASSED = ("samples", "seed", "design", "chunk_size", "workers", "scheduler", "results", "store")
+PASSED = ("samples", "seed", "design", "chunk_size", "workers", "scheduler", "results", "store", "tls_ca",
+          "tls_cert", "tls_key")
 
 
 def run(args):
@@ -78,7 +79,7 @@ def detach(args):
     for key in PASSED:
         value = getattr(args, key)
         if value is not None:
-            value = os.path.abspath(value) if key in ("results", "store") else value
+            value = os.path.abspath(value) if key in ("results", "store") or key.startswith("tls_") else value
             cmd += [f"--{key.replace('_', '-')}", str(value)]
     if args.no_aggregate:
         cmd.append("--no-aggregate")

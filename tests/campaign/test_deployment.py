@@ -34,8 +34,8 @@ def test_compose_file():
         with dask.config.set(dask.config.collect_env(env)):
             for key, value in CLUSTER_CONFIG.items():
                 assert dask.config.get(key) == value, (name, key)
-    ports = services["scheduler"]["ports"]
-    assert len(ports) == 2 and all(p.startswith("127.0.0.1:") for p in ports)
+    ports = [defaults(p) for p in services["scheduler"]["ports"]]
+    assert len(ports) == 2 and all(p.startswith("127.0.0.1:") for p in ports)       # unless asked otherwise
     assert not any("ports" in s for n, s in services.items() if n != "scheduler")
     assert "results" in doc["volumes"] and "winds" in doc["volumes"]
     # the nightly job sees its results and store where every worker does, and runs daily on the cluster
@@ -44,6 +44,31 @@ def test_compose_file():
     assert {"results:/opt/dispersion/results", "winds:/opt/dispersion/wind_store"} <= shared & set(nightly["volumes"])
     assert nightly["command"][:3] == ["dispersion", "nightly", "nightly.toml"] and "--at" in nightly["command"]
     assert nightly["environment"]["DISPERSION_SCHEDULER"] == "tcp://scheduler:8786"
+
+
+def defaults(text):
+    """``text`` with Compose's ``${VAR:-default}`` taken at its default."""
+    return re.sub(r"\$\{\w+:-([^}]*)\}", r"\1", text)
+
+
+def test_tls_compose_file():
+    """docker-compose.tls.yml: every comm port speaks TLS with the cluster's certificates, the
+    workers' HTTP ports (no TLS) stay on their loopback, and the clients reach the scheduler over TLS."""
+    base = yaml.safe_load((ROOT / "docker-compose.yml").read_text())["services"]
+    tls = yaml.safe_load((ROOT / "docker-compose.tls.yml").read_text())["services"]
+    assert set(tls) <= set(base)
+    certs = lambda command, who: all(x in command for x in ("--tls-ca-file", "/certs/ca.pem", "--tls-cert",
+                                                             f"/certs/{who}.pem", "--tls-key", f"/certs/{who}.key"))
+    scheduler, worker = tls["scheduler"]["command"], tls["worker"]["command"]
+    assert scheduler[:2] == ["dask", "scheduler"] and scheduler[scheduler.index("--protocol") + 1] == "tls"
+    assert certs(scheduler, "scheduler") and certs(worker, "worker")
+    assert worker[:3] == ["dask", "worker", "tls://scheduler:8786"]
+    assert worker[worker.index("--dashboard-address") + 1].startswith("127.0.0.1:")
+    for name in ("submit", "nightly"):
+        env = tls[name]["environment"]
+        assert env["DISPERSION_SCHEDULER"].startswith("tls://") and env["DISPERSION_TLS_CERT"] == "/certs/client.pem"
+    assert all("./certs:/certs:ro" in s["volumes"] for s in tls.values())
+    assert "ports" not in str(tls)                     # what is published stays the base file's, on the loopback
 
 
 def test_mount_points_belong_to_the_service_user():

@@ -8,8 +8,8 @@ code   name          meaning
 1      VERDICT       a verdict to act on: NO-GO, a nightly alert
 2      BAD_INPUT     bad usage or input (a file, key, option or path): one line naming it
 3      PARTIAL       the work is incomplete: failed chunks, damaged parts left
-75     BUSY          another process is running the same campaign (EX_TEMPFAIL): try again later
 70     INTERNAL      a bug (EX_SOFTWARE): one line, the traceback with ``--debug``
+75     BUSY          another process is running the same campaign (EX_TEMPFAIL): try again later
 130    INTERRUPTED   interrupted (Ctrl-C, 128 + SIGINT)
 =====  ============  ==========================================================================
 """
@@ -21,8 +21,8 @@ class ExitCode(enum.IntEnum):
     VERDICT = 1
     BAD_INPUT = 2
     PARTIAL = 3
-    BUSY = 75
     INTERNAL = 70
+    BUSY = 75
     INTERRUPTED = 130
 
 
@@ -30,5 +30,5 @@ class ExitCode(enum.IntEnum):
 EPILOG = "exit status: " + "; ".join(
     f"{c.value} {m}" for c, m in zip(ExitCode, ("success or GO", "a verdict (NO-GO, alert)",
                                                  "bad usage or input", "partial (failed chunks, damaged parts)",
-                                                 "busy (the campaign runs elsewhere)", "internal error",
+                                                 "internal error", "busy (the campaign runs elsewhere)",
                                                  "interrupted")))

@@ -29,7 +29,7 @@ def one_line(r, code, *words):
 
 
 def test_the_table_is_in_the_help():
-    assert [int(c) for c in ExitCode] == [0, 1, 2, 3, 70, 130]
+    assert [int(c) for c in ExitCode] == [0, 1, 2, 3, 70, 75, 130]
     out = cli("--help").stdout
     assert "exit status: 0 success or GO; 1 a verdict (NO-GO, alert); 2 bad usage or input" in " ".join(out.split())
 

@@ -58,3 +58,21 @@ def staging():
 def atlas():
     """The illustrative Atlas/Centaur booster-phase ascent (scenarios/atlas_centaur_ascent.toml)."""
     return _scenario("atlas_centaur_ascent.toml")
+
+
+#: examples per property-based test: a bounded number by default, ten times as many under ``slow``
+FUZZ_EXAMPLES, FUZZ_EXAMPLES_SLOW = 25, 250
+
+
+@pytest.fixture(params=[pytest.param(FUZZ_EXAMPLES, id="bounded"),
+                        pytest.param(FUZZ_EXAMPLES_SLOW, id="thorough", marks=pytest.mark.slow)])
+def fuzz(request):
+    """``fuzz(prop, *strategies)`` runs the hypothesis property ``prop`` with this test's budget of
+    examples, derandomized (the same examples every run, so CI cannot flake) and with no example
+    database written into the clone."""
+    from hypothesis import HealthCheck, given, settings
+
+    def run(prop, *strategies):
+        settings(max_examples=request.param, deadline=None, database=None, derandomize=True,
+                 suppress_health_check=list(HealthCheck))(given(*strategies)(prop))()
+    return run

@@ -174,7 +174,7 @@ def parse_scenario(doc, path="<scenario>", content_hash=""):
     head = p.table(doc, "scenario", "scenario", required=True)
     p.only(head, "scenario", {"name", "description", "units", "source"})
     units = head.get("units")
-    if units not in UNIT_SYSTEMS:
+    if not isinstance(units, str) or units not in UNIT_SYSTEMS:
         p.fail("scenario.units", f"must be one of {', '.join(UNIT_SYSTEMS)} (got {units!r})")
     unit_system = UnitSystem(units)
     name = p.string(head, "scenario.name", head.get("name", path.stem if hasattr(path, "stem") else "scenario"))

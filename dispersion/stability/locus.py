@@ -233,9 +233,11 @@ def _refine_crossing(A0, A1, k, iterations=8):
         i = int(np.argmin(np.abs(lam.real)))
         root = lam[i]
         d = (vl[:, i].conj() @ A1 @ vr[:, i]) / (vl[:, i].conj() @ vr[:, i])
-        if d.real == 0:
+        if d.real == 0 or not np.isfinite(d):
             return k, None
         dk = -root.real / d.real
+        if not np.isfinite(k + dk):                # diverged: no crossing to refine here
+            return k, None
         k += dk
         if abs(dk) <= 1e-15 * max(1.0, abs(k)):
             break

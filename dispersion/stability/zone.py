@@ -217,8 +217,16 @@ class StatisticalZone:
 
     @property
     def ellipse(self):
-        """The 99.73 % ellipse in (dB, deg): coefficients of eq 97/103."""
-        m = np.linalg.inv(self.covariance_db_deg) / ELLIPSE_99_73**2
+        """The 99.73 % ellipse in (dB, deg): coefficients of eq 97/103.
+
+        A zone that the tolerances do not spread in two independent directions (a singular
+        covariance: no toleranced parameter moves the mode, or all move it along one line) has
+        no ellipse, and its coefficients are NaN.
+        """
+        cov = self.covariance_db_deg
+        if not np.all(np.isfinite(cov)) or np.linalg.cond(cov) > 1e12:
+            return Ellipse(np.nan, np.nan, np.nan)
+        m = np.linalg.inv(cov) / ELLIPSE_99_73**2
         return Ellipse(float(m[0, 0]), float(2 * m[0, 1]), float(m[1, 1]))
 
     def contributors(self):

@@ -102,7 +102,7 @@ def rigid_body_coefficients(p):
     mu_alpha, mu_c = mu["rigid_body.mu_alpha"], mu["rigid_body.mu_c"]
     M = g("rigid_body.M")
     inertia = g("rigid_body.I")
-    if inertia is None and M is not None and g("rigid_body.T_c") is not None:
+    if inertia is None and M is not None and g("rigid_body.T_c") is not None and g("rigid_body.l_c") is not None:
         inertia = g("rigid_body.T_c") * g("rigid_body.l_c") / mu_c
     fa_m = tc_m = None
     if M is not None:

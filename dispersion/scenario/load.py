@@ -222,6 +222,13 @@ def _merge(base, over):
     return out
 
 
+#: the largest magnitude (and the inverse of the smallest but zero) of any number in a scenario,
+#: in its own units: a launch vehicle's masses, inertias and forces stay below 1e10 in SI or US
+#: units, its time constants and gains above 1e-6; a property-based test found 1e20 or 1e-300 to
+#: overflow or leave the closed loop singular
+MAGNITUDE = 1e12
+
+
 class _Parser:
     """Validation helpers that know the file path for messages."""
 
@@ -257,6 +264,9 @@ class _Parser:
         value = float(value)
         if not math.isfinite(value):
             self.fail(where, f"must be finite, got {value}")
+        if value != 0 and not 1 / MAGNITUDE <= abs(value) <= MAGNITUDE:
+            self.fail(where, f"must be 0 or of magnitude {1 / MAGNITUDE:g} to {MAGNITUDE:g}, got {value:g}: no "
+                             "vehicle's parameter is, and beyond it the analysis' arithmetic keeps no digit")
         if check == "positive" and value <= 0:
             self.fail(where, f"must be > 0, got {value}")
         if check == "nonnegative" and value < 0:

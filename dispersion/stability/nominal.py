@@ -244,5 +244,20 @@ def analyze_scenario(scenario, condition=None):
     return {
         "scenario": scenario.name, "file": scenario.path, "content_hash": scenario.content_hash,
         "units": scenario.units.name, "package_version": __version__,
-        "conditions": [analyze_condition(scenario, n) for n in names],
+        "conditions": [_analyzed(scenario, n) for n in names],
     }
+
+
+def _analyzed(scenario, name):
+    """:func:`analyze_condition`, a numerical breakdown (parameters within the scenario's bounds
+    whose combination leaves the loop singular or overflowing) reported as the input's fault."""
+    try:
+        return analyze_condition(scenario, name)
+    except (np.linalg.LinAlgError, OverflowError, FloatingPointError) as e:
+        raise ModelError(f"{scenario.path}: condition {name!r}: the nominal analysis breaks down numerically "
+                         f"({type(e).__name__}: {e}); check the magnitudes of its parameters") from e
+    except ValueError as e:
+        if "infs or NaNs" not in str(e):
+            raise
+        raise ModelError(f"{scenario.path}: condition {name!r}: the nominal analysis overflows ({e}); check the "
+                         "magnitudes of its parameters") from e

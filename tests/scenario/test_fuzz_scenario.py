@@ -83,3 +83,25 @@ def test_any_value_of_any_key(fuzz):
 def test_any_garbled_scenario(fuzz):
     fuzz(lambda s, edits: validates_or_refuses(edited(SCENARIOS[s], edits)),
          st.integers(0, len(SCENARIOS) - 1), st.lists(EDIT, min_size=1, max_size=3))
+
+
+def test_what_the_fuzzing_found():
+    """Each input that once ended in an internal error, now validated or refused at its key."""
+    rigid, slosh = SCENARIOS[0], SCENARIOS[1]
+    line = lambda text, key: next(x for x in text.splitlines() if x.startswith(f"{key} ="))
+    found = [
+        (rigid.replace(line(rigid, "units"), "units = [1.0]"), "scenario.units: must be one of"),
+        (rigid.replace(line(rigid, "l_c") + "\n", ""), None),              # mu_c stated: l_c not needed
+        (slosh.replace(line(slosh, "omega"), "omega = 24515276100243.0"), "must be 0 or of magnitude 1e-12 to 1e+12"),
+        (slosh.replace(line(slosh, "omega_c"), "omega_c = 1e20"), "omega_c: must be 0 or of magnitude"),
+        (rigid.replace(line(rigid, "M"), "M = 5e-324"), "M: must be 0 or of magnitude"),
+    ]
+    for text, refusal in found:
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "scenario.toml"
+            path.write_text(text)
+            err = io.StringIO()
+            with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+                status = main(["validate", str(path)])
+        assert status == (ExitCode.OK if refusal is None else ExitCode.BAD_INPUT), err.getvalue()
+        assert refusal is None or refusal in err.getvalue(), err.getvalue()

@@ -47,7 +47,7 @@ from scipy import stats
 from dispersion.aggregate.statistics import percentiles
 from dispersion.aggregate.tables import (
     LOST, campaign_parts, campaign_tables, common_vehicles, controlled_flights,
-    criterion_failures, depends_on_winds, profile_available, read_columns, samples_dataset, stored_probability,
+    criterion_failures, depends_on_winds, profile_available, read_columns, sample_schema, stored_probability,
     sweep_points,
 )
 
@@ -112,7 +112,7 @@ class Side:
                             winds.get("stations"), winds.get("months"))
         self.limits = self.manifest.get("limits", {})
         self.points = sweep_points(self.manifest)
-        self._names = set(samples_dataset(self.parts).schema.names)
+        self._names = set(sample_schema(self.parts).names)
         self.keys = [c for c in ("sample_id", "profile_id") if c in self._names]
 
     def frame(self, columns):

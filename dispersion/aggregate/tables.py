@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pyarrow as pa
-import pyarrow.dataset as ds
 import pyarrow.parquet as pq
 
 from dispersion.aggregate.statistics import (
@@ -71,24 +70,48 @@ def _units(part):
     return json.loads(pq.read_schema(part).metadata[META_KEY]).get("units", {})
 
 
-def samples_dataset(parts):
-    """The parts as one ``pyarrow.dataset``, fragments in chunk order, on their unified schema:
-    a column a part lacks (a mode no sample of that chunk had, in campaigns written before
-    every chunk carried every mode) reads as missing values."""
-    return _dataset(tuple((str(p), Path(p).stat().st_mtime_ns) for p in parts))
+def sample_schema(parts):
+    """The parts' unified schema: every column of any part (a column a part lacks, a mode no
+    sample of that chunk had in campaigns written before every chunk carried every mode, reads
+    as missing values)."""
+    return _layout(tuple((str(p), Path(p).stat().st_mtime_ns) for p in parts))[0]
 
 
 @functools.lru_cache(maxsize=8)
-def _dataset(files):
+def _layout(files):
     # keyed by path and modification time: a part rewritten since is read again
-    schema = pa.unify_schemas([pq.read_schema(p) for p, _ in files])
-    return ds.dataset([p for p, _ in files], schema=schema, format="parquet")
+    schemas = [pq.read_schema(p) for p, _ in files]
+    shared = {}                                    # one set of names for the parts that share it
+    names = [shared.setdefault(tuple(s.names), frozenset(s.names)) for s in schemas]
+    return pa.unify_schemas(schemas), names
 
 
-def read_columns(parts, columns):
+def read_table(parts, columns, filter=None):
+    """``columns`` of every part (rows ``filter``, a ``pyarrow.dataset`` expression, keeps), one
+    Arrow table in chunk order.
+
+    The parts are read one after another, each with its own reader: a dataset over all of them
+    would keep every part's parsed footer (about 2.2 KB a sample for a fly-through's hundreds of
+    columns: 2.2 GB at a million samples, benchmarks/README.md) for as long as it lives.
+    """
+    schema, names = _layout(tuple((str(p), Path(p).stat().st_mtime_ns) for p in parts))
+    columns = list(columns)
+    tables = []
+    for part, have in zip(parts, names):
+        t = pq.read_table(part, columns=[c for c in columns if c in have], filters=filter)
+        for c in columns:
+            if c not in have:
+                t = t.append_column(schema.field(c), pa.nulls(t.num_rows, schema.field(c).type))
+        tables.append(t.select(columns))
+    if not tables:
+        return schema.empty_table().select(columns)
+    return pa.concat_tables(tables, promote_options="permissive")
+
+
+def read_columns(parts, columns, filter=None):
     """``columns`` of every part, with the sweep index, a pandas DataFrame in chunk order
-    (the fragments are read in the order given, whatever the threads)."""
-    return samples_dataset(parts).to_table(columns=["sweep", *columns]).to_pandas()
+    (:func:`read_table`)."""
+    return read_table(parts, ["sweep", *columns], filter).to_pandas()
 
 
 def summary(path, memory_mb=128, nominal=None):
@@ -128,7 +151,7 @@ def summary(path, memory_mb=128, nominal=None):
     per_group = max(1, int(memory_mb * 2**20 // (8 * max(n_rows, 1))))
     n_required = samples_for_percentile(*CLAIM)
     rows = []
-    names = set(samples_dataset(parts).schema.names)
+    names = set(sample_schema(parts).names)
     ids = [c for c in ("vehicle", "profile_id", LOST) if c in names]
     common = common_vehicles(manifest)
     for g in range(0, len(outputs), per_group):

@@ -30,11 +30,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pyarrow.dataset as ds
 import pyarrow.parquet as pq
 
 from dispersion.aggregate.statistics import binomial_interval, samples_for_percentile
-from dispersion.aggregate.tables import LOST, criteria_columns
+from dispersion.aggregate.tables import LOST, criteria_columns, read_table, sample_schema
 from dispersion.results import META_KEY, CampaignError, IncompleteRun, child_path, part_files, read_manifest
 from dispersion.campaign.runner import prepare_campaign, run_prepared
 from dispersion.scenario import read_scenario
@@ -148,7 +147,7 @@ def import_profile(path, root):
 def assessment(path, campaign_id, sc, profile, probability, confidence, seconds=0.0):
     """The decision from the samples of the assessment campaign in ``path``."""
     parts = part_files(path)
-    table = ds.dataset([str(p) for p in parts]).to_table().to_pandas()
+    table = read_table(parts, sample_schema(parts).names).to_pandas()
     units = json.loads(pq.read_schema(parts[0]).metadata[META_KEY]).get("units", {})
     limits = read_manifest(path)["limits"]
     n = len(table)

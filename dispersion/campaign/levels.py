@@ -24,7 +24,7 @@ import pyarrow as pa
 import pyarrow.dataset as ds
 
 from dispersion.aggregate.statistics import THREE_SIGMA, moments
-from dispersion.aggregate.tables import LOST, controlled_flights, read_columns, samples_dataset
+from dispersion.aggregate.tables import LOST, controlled_flights, read_columns, read_table, sample_schema
 from dispersion.aggregate.techniques import regression_shares, rss, sensitivities, worst_case
 from dispersion.aggregate.zones import DEG_PER_RAD, compare_zones
 from dispersion.campaign.chunk import flythrough_columns, stability_columns
@@ -113,7 +113,7 @@ def flythrough_levels(sc, store, sweep, point, parts, profiles=None, reference=R
     and altitudes are left out: they jump from one peak to another."""
     a = sc.ascent
     var = sampled_variates(sc, a.condition)
-    names = samples_dataset(parts).schema.names
+    names = sample_schema(parts).names
     gusts = any(c.startswith("input.gust.") for c in names)
     qa = read_columns(parts, ["profile_id", "profile_station", "profile_month", "loads.max_q_alpha", LOST])
     qa = qa[qa.sweep == sweep]
@@ -151,11 +151,11 @@ def zone_samples(sc, name, sweep, point, parts, max_samples=ZONE_SAMPLES):
         return pd.DataFrame(columns=columns)
     roots = list(modes.values())
     uv, taken, seen = [], 0, set()
-    ids = ["vehicle"] if "vehicle" in samples_dataset(parts).schema.names else []
-    for fragment in samples_dataset(parts).get_fragments():      # a part at a time: bounded memory
+    ids = ["vehicle"] if "vehicle" in sample_schema(parts).names else []
+    for part in parts:                                           # a part at a time: bounded memory
         if taken >= max_samples:
             break
-        t = fragment.to_table(columns=inputs + ids, filter=ds.field("sweep") == sweep).to_pandas()
+        t = read_table([part], inputs + ids, ds.field("sweep") == sweep).to_pandas()
         if ids:                         # each vehicle once (common vehicles fly every profile)
             t = t[~t.vehicle.isin(seen)].drop_duplicates("vehicle")
             seen.update(t.vehicle)
@@ -283,21 +283,21 @@ def _level_rows(phi, var, correlations, name, sweep, pid, parts, gusts, rss_rows
     low_lost, high_lost = phi.lost[:k], phi.lost[k:]
     low, high = np.where(low_lost, np.nan, low), np.where(high_lost, np.nan, high)
     where = (ds.field("sweep") == sweep) & ((ds.field("profile_id") == pid) if pid else True)
-    dataset = samples_dataset(parts)
+    names = sample_schema(parts).names
     mc_lost = 0
-    if pid and LOST in dataset.schema.names:         # the Monte Carlo side over the controlled flights too
-        mc_lost = dataset.count_rows(filter=where & (ds.field(LOST) == True))  # noqa: E712 (an expression)
+    if pid and LOST in names:                        # the Monte Carlo side over the controlled flights too
+        mc_lost = read_table(parts, [LOST], where & (ds.field(LOST) == True)).num_rows  # noqa: E712
         where = where & (ds.field(LOST) == False)  # noqa: E712
-    x = _float_columns(dataset.to_table(columns=[f"input.{name}.{v.name}" for v in var], filter=where))
+    x = _float_columns(read_table(parts, [f"input.{name}.{v.name}" for v in var], where))
     # each vehicle once: with common vehicles a stability output repeats through every profile
     keep = slice(None)
-    if not pid and "vehicle" in dataset.schema.names:
-        vehicle = dataset.to_table(columns=["vehicle"], filter=where).column(0).to_numpy()
+    if not pid and "vehicle" in names:
+        vehicle = read_table(parts, ["vehicle"], where).column(0).to_numpy()
         keep = np.sort(np.unique(vehicle, return_index=True)[1])
     x = x[keep]
     per_group = max(1, int(memory_mb * 2**20 // (8 * max(len(x), 1))))
     for g in range(0, len(phi.outputs), per_group):
-        group = _float_columns(dataset.to_table(columns=phi.outputs[g:g + per_group], filter=where))[keep]
+        group = _float_columns(read_table(parts, phi.outputs[g:g + per_group], where))[keep]
         for j, out in enumerate(phi.outputs[g:g + per_group], start=g):
             y = group[:, j - g]
             n, mc_mean, mc_std, mc_min, mc_max = moments(y)

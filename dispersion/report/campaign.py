@@ -238,7 +238,7 @@ def write_report(path, out=None, progress=None, units=None):
     """
     from dispersion.aggregate.tables import (
         LOST, campaign_parts, campaign_tables, completeness, controlled_flights, read_columns, root_points,
-        samples_dataset,
+        sample_schema,
     )
     from dispersion.campaign.levels import campaign_scenario
     from dispersion.stability.zone import zone_of_exclusion
@@ -255,7 +255,7 @@ def write_report(path, out=None, progress=None, units=None):
     factor = lambda output: display_unit(stored.get(output, ""), system)[1]
     s = display_table("summary", tables["summary"], stored, system)
     s0 = s[s.sweep == 0]
-    names = set(samples_dataset(parts).schema.names)
+    names = set(sample_schema(parts).names)
     lost = [LOST] if LOST in names else []
     definition = manifest["definition"]
     sections = []

@@ -56,6 +56,12 @@ class StoreError(DispersionError, ValueError):
     """A wind-profile store holds something it cannot have written (a crafted or damaged file)."""
 
 
+class StoreBusy(DispersionError):
+    """Another import has held the store too long: exit status 75 (busy), try again later."""
+
+    exit_status = 75
+
+
 class OversizeFileError(WindFormatError):
     """A wind-profile file is larger than the reader's limits (a decompression bomb, or a file
     that should be split): it is set aside, never read whole."""

@@ -116,8 +116,9 @@ def exclusive_lock(path, busy, wait_s=0.0):
                     holder = os.pread(fd, 200, 0).decode(errors="replace").strip() or "another process"
                     raise busy(holder) from None
                 time.sleep(0.1)
-        os.ftruncate(fd, 0)
-        os.pwrite(fd, f"pid {os.getpid()} on {platform.node()} since {utc_now()}\n".encode(), 0)
+        holder = f"pid {os.getpid()} on {platform.node()} since {utc_now()}\n".encode()
+        os.pwrite(fd, holder, 0)                   # then cut what a longer name before left
+        os.ftruncate(fd, len(holder))
         try:
             yield
         finally:

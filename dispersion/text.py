@@ -7,6 +7,8 @@ table, and a leading ``=`` would make a spreadsheet run a formula. These functio
 where such text reaches its reader (the HTML report escapes its own).
 """
 
+import unicodedata
+
 #: the first characters that make a spreadsheet read a CSV cell as a formula (OWASP, "CSV injection")
 FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
 
@@ -38,7 +40,12 @@ def printable(text):
     text = str(text)
     if text.isprintable():
         return text
-    return "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii") for c in text)
+    return "".join(c if _shown(c) else c.encode("unicode_escape").decode("ascii") for c in text)
+
+
+def _shown(c):
+    """Printable, or a space (no-break and narrow spaces are not ``isprintable`` but are harmless)."""
+    return c.isprintable() or unicodedata.category(c) == "Zs"
 
 
 def markdown_cell(text):
@@ -92,14 +99,14 @@ def unprintable_in(doc):
         where, node = stack.pop()
         if isinstance(node, dict):
             for key, value in node.items():
-                bad = next((c for c in str(key) if not c.isprintable()), None)
+                bad = next((c for c in str(key) if not _shown(c)), None)
                 if bad is not None:
                     return f"{where}.{printable(key)}".lstrip("."), printable(bad)
                 stack.append((f"{where}.{key}".lstrip("."), value))
         elif isinstance(node, list):
             stack.extend((f"{where}[{k}]", v) for k, v in reversed(list(enumerate(node))))
         elif isinstance(node, str):
-            bad = next((c for c in node if not c.isprintable() and c not in "\n\t"), None)
+            bad = next((c for c in node if not _shown(c) and c not in "\n\t"), None)
             if bad is not None:
                 return where, printable(bad)
     return None

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pyarrow as pa
+import pyarrow.dataset as ds
 import pyarrow.parquet as pq
 
 from dispersion.aggregate.statistics import (
@@ -74,38 +75,31 @@ def sample_schema(parts):
     """The parts' unified schema: every column of any part (a column a part lacks, a mode no
     sample of that chunk had in campaigns written before every chunk carried every mode, reads
     as missing values)."""
-    return _layout(tuple((str(p), Path(p).stat().st_mtime_ns) for p in parts))[0]
+    return _unified(tuple((str(p), Path(p).stat().st_mtime_ns) for p in parts))
 
 
 @functools.lru_cache(maxsize=8)
-def _layout(files):
+def _unified(files):
     # keyed by path and modification time: a part rewritten since is read again
-    schemas = [pq.read_schema(p) for p, _ in files]
-    shared = {}                                    # one set of names for the parts that share it
-    names = [shared.setdefault(tuple(s.names), frozenset(s.names)) for s in schemas]
-    return pa.unify_schemas(schemas), names
+    return pa.unify_schemas([pq.read_schema(p) for p, _ in files])
 
 
-def read_table(parts, columns, filter=None):
-    """``columns`` of every part (rows ``filter``, a ``pyarrow.dataset`` expression, keeps), one
-    Arrow table in chunk order.
+def read_table(parts, columns, filter=None, schema=None):
+    """``columns`` (at least one) of every part, rows ``filter`` (a ``pyarrow.dataset``
+    expression) keeps, one Arrow table in chunk order on ``schema`` (default: the parts'
+    :func:`sample_schema`; a column or a filter's field that a part lacks reads as missing).
 
-    The parts are read one after another, each with its own reader: a dataset over all of them
-    would keep every part's parsed footer (about 2.2 KB a sample for a fly-through's hundreds of
-    columns: 2.2 GB at a million samples, benchmarks/README.md) for as long as it lives.
+    The parts are read one after another, each through a dataset of its own: one dataset over all
+    of them would keep every part's parsed footer (about 2.2 KB a sample for a fly-through's
+    hundreds of columns: 2.2 GB at a million samples, benchmarks/README.md) while it lives.
     """
-    schema, names = _layout(tuple((str(p), Path(p).stat().st_mtime_ns) for p in parts))
     columns = list(columns)
-    tables = []
-    for part, have in zip(parts, names):
-        t = pq.read_table(part, columns=[c for c in columns if c in have], filters=filter)
-        for c in columns:
-            if c not in have:
-                t = t.append_column(schema.field(c), pa.nulls(t.num_rows, schema.field(c).type))
-        tables.append(t.select(columns))
-    if not tables:
-        return schema.empty_table().select(columns)
-    return pa.concat_tables(tables, promote_options="permissive")
+    if not parts:
+        raise CampaignError("no sample parts to read")
+    schema = schema or sample_schema(parts)
+    tables = [ds.dataset(str(p), schema=schema, format="parquet").to_table(columns=columns, filter=filter)
+              for p in parts]
+    return pa.concat_tables(tables)
 
 
 def read_columns(parts, columns, filter=None):

@@ -31,13 +31,13 @@ CLUSTER_CONFIG = {
 }
 
 
-#: what configure_tls sets: dask's keys for a client's TLS, as dask reads them
-TLS_KEYS = {"ca": "distributed.comm.tls.ca-file", "cert": "distributed.comm.tls.client.cert",
-            "key": "distributed.comm.tls.client.key"}
+#: the client's TLS files of :func:`configure_tls` (None: dask's own configuration)
+_CLIENT_TLS = {}
 
 
 def configure_tls(ca=None, cert=None, key=None):
-    """Use TLS with these files for every cluster this process connects to.
+    """Use TLS with these files for every running cluster (``--scheduler``) this process reaches;
+    the embedded cluster, on the loopback, is not affected.
 
     Parameters
     ----------
@@ -50,8 +50,6 @@ def configure_tls(ca=None, cert=None, key=None):
     CampaignError
         If only some are given, or a file cannot be read.
     """
-    import dask
-
     files = {"ca": ca, "cert": cert, "key": key}
     if not any(files.values()):
         return
@@ -61,13 +59,17 @@ def configure_tls(ca=None, cert=None, key=None):
     for name, path in files.items():
         if not Path(path).is_file():
             raise CampaignError(f"--tls-{name} {path}: no such file")
-    dask.config.set({TLS_KEYS[k]: str(Path(v).resolve()) for k, v in files.items()}
-                    | {"distributed.comm.require-encryption": True})
+    _CLIENT_TLS.clear()
+    _CLIENT_TLS.update({k: str(Path(v).resolve()) for k, v in files.items()})
 
 
 def cluster_security():
-    """The :class:`~distributed.Security` of dask's configuration (what :func:`configure_tls` set)."""
+    """The :class:`~distributed.Security` for a running cluster: :func:`configure_tls`'s files,
+    with encryption required, else dask's own configuration (``distributed.comm.tls``)."""
     from distributed import Security
+    if _CLIENT_TLS:
+        return Security(tls_ca_file=_CLIENT_TLS["ca"], tls_client_cert=_CLIENT_TLS["cert"],
+                        tls_client_key=_CLIENT_TLS["key"], require_encryption=True)
     return Security()
 
 
@@ -91,6 +93,9 @@ def connect(scheduler=None, workers=None):
             raise CampaignError(f"the dask scheduler {address} speaks TLS: give the cluster's --tls-ca and this "
                                 "client's --tls-cert and --tls-key (or DISPERSION_TLS_CA, DISPERSION_TLS_CERT, "
                                 "DISPERSION_TLS_KEY)")
+        if security.require_encryption and not address.startswith("tls://"):
+            raise CampaignError(f"the dask scheduler {address} is not a tls:// address, and TLS is asked for "
+                                "(--tls-*, DISPERSION_TLS_*, or dask's require-encryption): give its tls:// address")
         try:
             client = Client(timeout="20s", security=security, **kw)
         except (OSError, TimeoutError, ValueError) as e:

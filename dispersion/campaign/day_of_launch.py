@@ -25,6 +25,7 @@ the campaign's level tasks (its sensitivities and zones, for ``show`` and ``repo
 """
 import dataclasses
 import json
+import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -125,8 +126,11 @@ def import_profile(path, root):
     path = Path(path)
     if not path.is_file():
         raise CampaignError(f"{path}: no such profile file")
-    scratch = WindStore(root / "incoming")
-    report = import_files([path], scratch)
+    root.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix=".incoming-", dir=root) as scratch:
+        # quality control in a store of this file alone: an earlier assessment of the same
+        # release (a sounding since corrected) is no reason to refuse this one
+        report = import_files([path], WindStore(scratch))
     bad = [f for f in report["files"] if "error" in f]
     if bad:
         raise CampaignError(f"{path}: {bad[0]['error']}")

@@ -151,11 +151,12 @@ def zone_samples(sc, name, sweep, point, parts, max_samples=ZONE_SAMPLES):
         return pd.DataFrame(columns=columns)
     roots = list(modes.values())
     uv, taken, seen = [], 0, set()
-    ids = ["vehicle"] if "vehicle" in sample_schema(parts).names else []
+    schema = sample_schema(parts)
+    ids = ["vehicle"] if "vehicle" in schema.names else []
     for part in parts:                                           # a part at a time: bounded memory
         if taken >= max_samples:
             break
-        t = read_table([part], inputs + ids, ds.field("sweep") == sweep).to_pandas()
+        t = read_table([part], inputs + ids, ds.field("sweep") == sweep, schema).to_pandas()
         if ids:                         # each vehicle once (common vehicles fly every profile)
             t = t[~t.vehicle.isin(seen)].drop_duplicates("vehicle")
             seen.update(t.vehicle)

@@ -1,7 +1,7 @@
 """``dispersion`` command: parse flags, call the library, report errors on one line.
 
 Exit status: :mod:`dispersion.cli.exit_codes` (0 success or GO, 1 a verdict, 2 bad usage or
-input, 3 partial, 75 busy, 70 internal error, 130 interrupted); one-line messages, no traceback unless
+input, 3 partial, 70 internal error, 75 busy, 130 interrupted); one-line messages, no traceback unless
 ``--debug``.
 """
 import argparse

@@ -107,7 +107,7 @@ def run_list(args):
     if args.json:
         out = [{"profile_id": r.profile_id, "station": r.station, "time_utc": r.time_utc.isoformat(),
                 "accepted": bool(r.accepted), "superseded": bool(r.superseded), "reason": r.reason,
-                "notes": r.notes or ""}
+                "notes": r.notes if isinstance(r.notes, str) else ""}
                for r in df.sort_values(["station", "time_utc"]).itertuples()]
         json.dump(out, sys.stdout, indent=2)
         sys.stdout.write("\n")
@@ -144,7 +144,7 @@ def run_show(args):
     if args.json:
         doc = {"profile_id": row.profile_id, "station": row.station, "time_utc": row.time_utc.isoformat(),
                "accepted": bool(row.accepted), "superseded_by": by.iloc[0] if len(by) else None,
-               "reason": row.reason, "notes": row.notes or "",
+               "reason": row.reason, "notes": row.notes if isinstance(row.notes, str) else "",
                "levels": [{"altitude_m": float(a), "u_ms": float(u), "v_ms": float(v)}
                           for a, u, v in zip(levels.altitude_m, levels.u_ms, levels.v_ms)]}
         json.dump(doc, sys.stdout, indent=2)
@@ -152,8 +152,8 @@ def run_show(args):
         return 0
     print(printable(f"{row.profile_id}  {row.station}  {row.time_utc:%Y-%m-%d %H:%MZ}  "
                     f"{status}  ({row.source_file}:{row.source_line})"))
-    if row.notes:
-        print(f"notes: {row.notes}")
+    if isinstance(row.notes, str) and row.notes:               # null in imports before 0.2
+        print(printable(f"notes: {row.notes}"))
     speed, direction = speed_direction(levels.u_ms, levels.v_ms)
     print(f"{'altitude_m':>10} {'u_ms':>8} {'v_ms':>8} {'speed_ms':>9} {'from_deg':>9}")
     for a, u, v, s, d in zip(levels.altitude_m, levels.u_ms, levels.v_ms, speed, direction):

@@ -222,10 +222,10 @@ def _merge(base, over):
     return out
 
 
-#: the largest magnitude (and the inverse of the smallest but zero) of any number in a scenario,
-#: in its own units: a launch vehicle's masses, inertias and forces stay below 1e10 in SI or US
-#: units, its time constants and gains above 1e-6; a property-based test found 1e20 or 1e-300 to
-#: overflow or leave the closed loop singular
+#: the largest magnitude (and the inverse of the smallest but zero) of a number in a scenario, in
+#: its own units, but a filter's polynomial coefficients and gain: a launch vehicle's masses,
+#: inertias and forces stay below 1e10 in SI or US units, its time constants and gains above
+#: 1e-6; a property-based test found 1e20 or 1e-300 to overflow or leave the closed loop singular
 MAGNITUDE = 1e12
 
 
@@ -258,13 +258,16 @@ class _Parser:
             self.fail(where, "must be a string")
         return value
 
-    def number(self, value, where, check):
+    def number(self, value, where, check, bounded=True):
+        """A finite number passing ``check``, within :data:`MAGNITUDE` unless ``bounded`` is false
+        (a filter's polynomial coefficients and gain, which scale as the n-th power of its
+        frequencies)."""
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             self.fail(where, f"must be a number, got {type(value).__name__} {value!r}")
         value = float(value)
         if not math.isfinite(value):
             self.fail(where, f"must be finite, got {value}")
-        if value != 0 and not 1 / MAGNITUDE <= abs(value) <= MAGNITUDE:
+        if bounded and value != 0 and not 1 / MAGNITUDE <= abs(value) <= MAGNITUDE:
             self.fail(where, f"must be 0 or of magnitude {1 / MAGNITUDE:g} to {MAGNITUDE:g}, got {value:g}: no "
                              "vehicle's parameter is, and beyond it the analysis' arithmetic keeps no digit")
         if check == "positive" and value <= 0:
@@ -450,8 +453,8 @@ class _Parser:
         if "num" in spec or "den" in spec:
             if set(spec) - {"num", "den"}:
                 self.fail(where, "give either num/den or zeros/poles/gain, not both")
-            num = list(np.trim_zeros(self.number_list(spec.get("num", [1.0]), f"{where}.num", 1.0), "f"))
-            den = list(np.trim_zeros(self.number_list(spec.get("den"), f"{where}.den", 1.0), "f"))
+            num = list(np.trim_zeros(self.number_list(spec.get("num", [1.0]), f"{where}.num", 1.0, False), "f"))
+            den = list(np.trim_zeros(self.number_list(spec.get("den"), f"{where}.den", 1.0, False), "f"))
             if not num:
                 self.fail(f"{where}.num", "F(s) = 0 would open the loop")
             if not den:
@@ -465,7 +468,7 @@ class _Parser:
         poles = self.roots(spec.get("poles", []), f"{where}.poles")
         if len(zeros) > len(poles):
             self.fail(f"{where}.zeros", "F(s) must be proper: more zeros than poles")
-        k = self.number(spec.get("gain", 1.0), f"{where}.gain", "finite")
+        k = self.number(spec.get("gain", 1.0), f"{where}.gain", "finite", bounded=False)
         if k == 0:
             self.fail(f"{where}.gain", "F(s) = 0 would open the loop")
         return self.stable_filter(zeros, poles, k, where)
@@ -573,10 +576,10 @@ class _Parser:
             out.append(Tolerance(path, kind, tol, pct, trunc, e2e, e2e_pct, values, weights, spec.get("note", "")))
         return tuple(out)
 
-    def number_list(self, values, where, factor):
+    def number_list(self, values, where, factor, bounded=True):
         if not isinstance(values, list) or not values:
             self.fail(where, "must be a non-empty list of numbers")
-        return tuple(self.number(v, f"{where}[{i}]", "finite") * factor for i, v in enumerate(values))
+        return tuple(self.number(v, f"{where}[{i}]", "finite", bounded) * factor for i, v in enumerate(values))
 
     def correlations(self, entries, tolerances):
         import numpy as np

@@ -25,7 +25,7 @@ import pyarrow.compute as pc
 import pyarrow.dataset as ds
 import pyarrow.parquet as pq
 
-from dispersion.errors import StoreError
+from dispersion.errors import StoreBusy, StoreError
 from dispersion.results import exclusive_lock
 from dispersion.winds.profile import Profile
 from dispersion.winds.qc import QCConfig, quality_control, to_grid
@@ -147,7 +147,7 @@ def _level_table(items, schema):
 
 def superseded_ids(frame):
     """Ids that a longer copy of their release supersedes, in a profile table (:meth:`WindStore.profiles`)."""
-    return set(frame.supersedes[frame.accepted].dropna())
+    return {i for ids in frame.supersedes[frame.accepted].dropna() for i in ids.split(",")}
 
 
 def _levels(altitude_m, u_ms, v_ms):
@@ -213,7 +213,7 @@ class _Soundings:
         key, pid = self.key(profile.station, profile.time_utc), profile.profile_id
         mine = _levels(profile.altitude_m, profile.u_ms, profile.v_ms)
         held = self.held.setdefault(key, [])
-        superseded = None
+        shorter = []
         for k, (other, levels) in enumerate(held):
             if levels is None:
                 levels = self._levels_of(other)
@@ -231,12 +231,14 @@ class _Soundings:
                 qc.reasons.append(f"another profile of one release: {where} is accepted with other levels; a "
                                   "release is counted once (import the right one into a new store)")
                 return None
-            superseded = other
-            qc.notes.append(f"supersedes its truncated copy {other} ({len(levels)} of its {len(mine)} levels)")
-        if superseded is not None:
-            held[:] = [(o, lv) for o, lv in held if o != superseded]
+            shorter.append((other, len(levels)))          # a truncated copy of this one
+        if shorter:
+            qc.notes.append("supersedes its truncated cop" + ("y " if len(shorter) == 1 else "ies ") +
+                            ", ".join(f"{o} ({n} of its {len(mine)} levels)" for o, n in shorter))
+            gone = {o for o, _ in shorter}
+            held[:] = [(o, lv) for o, lv in held if o not in gone]
         held.append((pid, mine))
-        return superseded
+        return ",".join(o for o, _ in shorter) or None
 
 
 class WindStore:
@@ -348,12 +350,15 @@ class WindStore:
         pandas.DataFrame
             ``profile_id``, ``station``, ``month``, ``time_utc``, sorted by station, time and id.
         """
-        cols = ["profile_id", "station", "month", "time_utc", "accepted", "supersedes"]
+        cols = ["profile_id", "station", "month", "time_utc", "accepted", "supersedes", "n_levels"]
         frames = [self.profiles(s, m, columns=cols) for s in (stations or [None]) for m in (months or [None])]
         frame = pd.concat(frames, ignore_index=True) if frames else PROFILE_SCHEMA.empty_table().to_pandas()
-        # a sounding and its truncated copy share station and time (and so month): the copy is left out
+        # a sounding and its truncated copy share station and time (and so month): the copy is left
+        # out; of copies that a store imported before 0.2 kept side by side, the one with most levels
         frame = frame[frame.accepted & ~frame.profile_id.isin(superseded_ids(frame))].drop_duplicates("profile_id")
-        frame = frame.drop(columns=["accepted", "supersedes"])
+        frame = frame.sort_values(["n_levels", "profile_id"], ascending=[False, True], kind="stable") \
+            .drop_duplicates(["station", "time_utc"])
+        frame = frame.drop(columns=["accepted", "supersedes", "n_levels"])
         return frame.sort_values(["station", "time_utc", "profile_id"], kind="stable").reset_index(drop=True)
 
     def snapshot(self):
@@ -382,7 +387,7 @@ class WindStore:
             (False when it was already stored).
         """
         # imports one after another: each must see what the one before added (a release once)
-        with exclusive_lock(self.root / ".lock", lambda holder: StoreError(
+        with exclusive_lock(self.root / ".lock", lambda holder: StoreBusy(
                 f"{self.root}: another import has held the store for {IMPORT_WAIT_S:.0f} s ({holder}); "
                 "try again when it ends"), wait_s=IMPORT_WAIT_S):
             return self._import_locked(profiles, config)

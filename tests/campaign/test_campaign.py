@@ -16,6 +16,7 @@ from dispersion.campaign.levels import monte_carlo_zone
 from dispersion.stability.zone import DB_PER_NEPER
 from dispersion.campaign import CampaignError, prepare_campaign, run_campaign
 from dispersion.campaign.chunk import chunk_table, run_chunk
+from dispersion.cli.exit_codes import ExitCode
 from dispersion.results import campaign_lock, part_files, part_path
 from dispersion.cli.main import main
 from dispersion.sampling import variates
@@ -171,16 +172,17 @@ def test_another_campaign_under_the_same_name_is_refused(tmp_path, cluster):
 
 
 def test_a_campaign_running_elsewhere_is_not_run_twice(tmp_path, capsys):
-    """While one process holds a campaign, another submit of it is refused (exit 2, one line) and
-    changes nothing; the lock goes with its holder, so the campaign runs once it is released."""
+    """While one process holds a campaign, another submit of it is refused (exit 75, busy, one
+    line) and changes nothing; the lock goes with its holder, so the campaign runs once it is
+    released (two processes at once: tests/campaign/test_concurrency.py)."""
     job, _ = prepare_campaign(RIGID, samples=100, seed=1, results=tmp_path, name="held")
     with campaign_lock(job.directory, job.campaign_id):
         with pytest.raises(CampaignError, match=r"held is already running \(pid \d+ on "):
             run_campaign(RIGID, samples=100, seed=1, results=tmp_path, name="held", progress=False)
         assert main(["submit", str(RIGID), "--samples", "100", "--seed", "1", "--results", str(tmp_path),
-                     "--name", "held", "--quiet"]) == 2
+                     "--name", "held", "--quiet"]) == ExitCode.BUSY
         assert main(["submit", str(RIGID), "--samples", "100", "--seed", "1", "--results", str(tmp_path),
-                     "--name", "held", "--quiet", "--detach"]) == 2
+                     "--name", "held", "--quiet", "--detach"]) == ExitCode.BUSY
         err = capsys.readouterr().err
         assert err.count("already running") == 2 and "Traceback" not in err
         assert not (Path(job.directory) / "manifest.json").exists()

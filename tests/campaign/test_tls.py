@@ -78,11 +78,13 @@ def test_a_campaign_runs_through_a_tls_cluster(tls_cluster, tmp_path):
     import json
     manifest = json.loads((tmp_path / "tls" / "tls" / "manifest.json").read_text())
     assert manifest["status"] == "complete" and manifest["cluster"]["scheduler"] == c["address"]
-    # the same campaign through the environment's settings, and in this process: the same parts, bit for bit
-    env = {"DISPERSION_SCHEDULER": c["address"], "DISPERSION_TLS_CA": c["ca"], "DISPERSION_TLS_CERT": c["cert"],
-           "DISPERSION_TLS_KEY": c["cert"]}
-    assert cli(*args, "--results", str(tmp_path / "env"), env=env).returncode == 0
-    assert cli(*args, "--results", str(tmp_path / "here"), "--workers", "0").returncode == 0
+    # the same campaign through the environment's settings, and on the embedded cluster, which the
+    # same TLS settings leave alone (it listens on the loopback): the same parts, bit for bit
+    tls_env = {"DISPERSION_TLS_CA": c["ca"], "DISPERSION_TLS_CERT": c["cert"], "DISPERSION_TLS_KEY": c["cert"]}
+    assert cli(*args, "--results", str(tmp_path / "env"), env={"DISPERSION_SCHEDULER": c["address"], **tls_env}) \
+        .returncode == 0
+    here = cli(*args, "--results", str(tmp_path / "here"), "--workers", "1", env=tls_env)
+    assert here.returncode == 0, here.stderr
     digests = [[file_sha256(p) for p in part_files(tmp_path / r / "tls")] for r in ("tls", "env", "here")]
     assert len(digests[0]) == 3 and digests[0] == digests[1] == digests[2]
     # every port of that cluster is on the loopback; the worker's comm port too speaks TLS
@@ -105,6 +107,10 @@ def test_clients_without_the_cluster_certificate_are_refused(tls_cluster, tmp_pa
     # only some of the files
     r = cli(*base, "--results", str(tmp_path / "b"), "--tls-ca", c["ca"])
     assert r.returncode == ExitCode.BAD_INPUT and "--tls-cert is missing" in r.stderr
+    # TLS asked for, and a plain tcp:// address
+    r = cli(*base[:-1], c["address"].replace("tls://", "tcp://"), "--results", str(tmp_path / "t"),
+            "--tls-ca", c["ca"], "--tls-cert", c["cert"], "--tls-key", c["cert"])
+    assert r.returncode == ExitCode.BAD_INPUT and "is not a tls:// address, and TLS is asked for" in r.stderr
     # a certificate of another CA: the scheduler ends the handshake
     r = cli(*base, "--results", str(tmp_path / "c"), "--tls-ca", c["ca"], "--tls-cert", c["stranger"],
             "--tls-key", c["stranger"])

@@ -95,4 +95,5 @@ def test_scenario_and_nightly_files_with_control_characters_are_refused(tmp_path
 
 def test_printable_keeps_ordinary_text_and_escapes_the_rest():
     assert printable("Perth Airport 94610, Île-de-France") == "Perth Airport 94610, Île-de-France"
+    assert printable("12\u00a0km\u202fh") == "12\u00a0km\u202fh"                # spaces, even no-break ones
     assert printable("a\tb\nc\x00d\u200be") == "a\\tb\\nc\\x00d\\u200be"

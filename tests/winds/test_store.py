@@ -261,3 +261,12 @@ def test_a_truncated_sounding_never_replaces_or_passes_for_the_complete_one(tmp_
     assert [r["accepted"] for r in both] == [True, True, False]
     assert "another profile of one release" in both[2]["reason"]
     assert list(c.window().profile_id) == [first["profile_id"]]
+    # a store imported before one release was counted once holds both copies, accepted: its window
+    # takes the one with the most levels
+    old = tmp_path / "old"
+    import shutil
+    for store, f in ((tmp_path / "o1", cut), (tmp_path / "o2", full)):
+        import_files([f], WindStore(store))
+        shutil.copytree(store / "imports", old / "imports", dirs_exist_ok=True)
+    assert WindStore(old).profiles().accepted.sum() == 2
+    assert list(WindStore(old).window().profile_id) == [first["profile_id"]]

@@ -60,6 +60,15 @@ def register(sub):
     show.set_defaults(run=run_show)
 
 
+def check_grid(grid_m):
+    """DispersionError unless ``--grid-m`` is within :data:`~dispersion.winds.qc.GRID_M_RANGE`."""
+    from dispersion.errors import DispersionError
+    from dispersion.winds.qc import GRID_M_RANGE
+    lo, hi = GRID_M_RANGE
+    if not lo <= grid_m <= hi:                                          # NaN fails too
+        raise DispersionError(f"--grid-m must be between {lo:g} and {hi:,g} m, got {grid_m:g}")
+
+
 def run_import(args):
     from dispersion.errors import DispersionError
     from dispersion.campaign.progress import Steps
@@ -67,8 +76,9 @@ def run_import(args):
     from dispersion.winds.qc import QCConfig
     from dispersion.winds.store import WindStore, import_files, profile_files
 
-    if not all(x > 0 for x in (args.min_top_km, args.max_gap_km, args.grid_m)):      # NaN fails too
-        raise DispersionError("--min-top-km, --max-gap-km and --grid-m must be positive")
+    if not all(x > 0 for x in (args.min_top_km, args.max_gap_km)):      # NaN fails too
+        raise DispersionError("--min-top-km and --max-gap-km must be positive")
+    check_grid(args.grid_m)
     config = QCConfig(min_top_m=1000 * args.min_top_km, max_gap_m=1000 * args.max_gap_km, grid_m=args.grid_m)
     if not (0 < args.max_file_mb <= 2**20 and args.max_file_lines > 0):
         raise DispersionError("--max-file-mb and --max-file-lines must be positive (--max-file-mb at most 1048576)")
@@ -176,8 +186,9 @@ def run_generate(args):
         raise DispersionError(f"--count must be between 1 and {LIMITS['profiles_per_month']:,} profiles a month")
     if not 1 <= args.year <= 9999:
         raise DispersionError("--year must be between 1 and 9999")
-    if not args.grid_m > 0:
-        raise DispersionError("--grid-m must be positive")
+    if args.seed < 0:
+        raise DispersionError(f"--seed must be a non-negative integer, got {args.seed}")
+    check_grid(args.grid_m)
     grid = "" if args.grid_m == 50 else f" --grid-m {args.grid_m:g}"
     months = [args.month] if args.month else list(range(1, 13))
     if args.rra:

@@ -9,6 +9,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 
+#: the altitude grids a store may have [m]: finer than a metre resolves nothing a sounding holds,
+#: and makes an array of 30 km / step points per profile (a fuzzed --grid-m 1e-94 asked for 1e98)
+GRID_M_RANGE = (1.0, 5000.0)
+
+
 @dataclass(frozen=True)
 class QCConfig:
     """Acceptance criteria (defaults suit ascent through max-q of a large launch vehicle).

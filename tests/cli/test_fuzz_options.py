@@ -95,7 +95,8 @@ def test_sensible_values_reach_the_work_and_bad_ones_are_refused():
         stand_in = mock.Mock(side_effect=Reached("every option was taken"))
         assert taken_or_refused(command, picks, values, stand_in) == 0 and stand_in.called, (base, values)
     bad = [(0, [0], ["0"]), (0, [0], ["1e12"]), (0, [3], ["1000"]), (1, [1], ["1.5"]), (1, [2], ["nan"]),
-           (2, [0], ["inf"]), (4, [2], ["nan"]), (4, [3], ["-1"]), (5, [0], ["0"]), (5, [2], ["13"])]
+           (2, [0], ["inf"]), (4, [2], ["nan"]), (4, [3], ["-1"]), (5, [0], ["0"]), (5, [2], ["13"]),
+           (5, [4], ["1e-94"]), (5, [1], ["-1"]), (4, [2], ["0.5"])]     # the first two found by the property
     for command, picks, values in bad:
         base, options, work = COMMANDS[command]
         stand_in = mock.Mock(side_effect=Reached("reached"))

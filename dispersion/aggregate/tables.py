@@ -102,10 +102,10 @@ def read_table(parts, columns, filter=None, schema=None):
     return pa.concat_tables(tables)
 
 
-def read_columns(parts, columns, filter=None):
+def read_columns(parts, columns):
     """``columns`` of every part, with the sweep index, a pandas DataFrame in chunk order
     (:func:`read_table`)."""
-    return read_table(parts, ["sweep", *columns], filter).to_pandas()
+    return read_table(parts, ["sweep", *columns]).to_pandas()
 
 
 def summary(path, memory_mb=128, nominal=None):

@@ -88,7 +88,7 @@ def quality_control(profile, config=QCConfig()):
     bad = ~(np.isfinite(raw[0]) & np.isfinite(raw[1]) & np.isfinite(raw[2]))
     if bad.any():
         return QCResult(False, [f"non-finite altitude or wind at level {int(np.argmax(bad)) + 1}"], profile=profile)
-    notes = ["truncated: the file ends inside this sounding's table"] if getattr(profile, "truncated", False) else []
+    notes = ["truncated: the file ends inside this sounding's table"] if profile.truncated else []
     z, u, v, merged = repair_reversals(*raw, config.max_reversal_m)
     if merged:
         notes.append(f"{len(merged)} height reversal(s) of at most {config.max_reversal_m:g} m repaired by "

@@ -187,11 +187,12 @@ class _Soundings:
     :meth:`admit` checks a profile that passed quality control against those of its release.
     """
 
-    def __init__(self, store, keys):
+    def __init__(self, store, frame, keys):
+        """``frame``: the store's profile table (``profile_id``, ``station``, ``time_utc``,
+        ``accepted``, ``supersedes``); ``keys``: the (station, time) of the profiles to admit."""
         self.store, self.held = store, {}
         if not keys:
             return
-        frame = store.profiles(columns=["profile_id", "station", "time_utc", "accepted", "supersedes"])
         frame = frame[frame.accepted & ~frame.profile_id.isin(superseded_ids(frame))]
         seconds = pd.DatetimeIndex(frame.time_utc).as_unit("s").asi8
         wanted = {self.key(s, t) for s, t in keys}
@@ -393,12 +394,13 @@ class WindStore:
             return self._import_locked(profiles, config)
 
     def _import_locked(self, profiles, config):
-        known = set(self.profiles(columns=["profile_id"]).profile_id)
+        stored = self.profiles(columns=["profile_id", "station", "time_utc", "accepted", "supersedes"])
+        known = set(stored.profile_id)
         # the import id is a hash of what it adds: the same data imported into an empty store
         # gives the same layout and snapshot
         fresh = sorted({p.profile_id for p in profiles} - known)
         import_id = hashlib.sha256("\n".join(fresh).encode()).hexdigest()[:12]
-        soundings = _Soundings(self, {(p.station, p.time_utc) for p in profiles if p.profile_id not in known})
+        soundings = _Soundings(self, stored, {(p.station, p.time_utc) for p in profiles if p.profile_id not in known})
         report, rows, levels = [], [], []
         for p in profiles:
             pid = p.profile_id

@@ -17,7 +17,7 @@ from dispersion.winds.store import WindStore
 
 ROOT = Path(__file__).resolve().parents[2]
 RIGID = str(ROOT / "scenarios" / "seed_rigid_maxq.toml")
-SOUNDING = ROOT / "tests" / "data" / "uwyo_text" / "94610.2010032200.txt"
+SOUNDING = ROOT / "tests" / "data" / "uwyo_perth" / "94610_2014020300.html"
 
 
 def start(*args, cwd=None):

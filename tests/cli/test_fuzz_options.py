@@ -16,7 +16,7 @@ from dispersion.errors import DispersionError
 ROOT = Path(__file__).resolve().parents[2]
 RIGID = str(ROOT / "scenarios" / "seed_rigid_maxq.toml")
 ATLAS = str(ROOT / "scenarios" / "atlas_centaur_ascent.toml")
-SOUNDING = str(ROOT / "tests" / "data" / "uwyo_text" / "94610.2010032200.txt")
+SOUNDING = str(ROOT / "tests" / "data" / "uwyo_perth" / "94610_2014020300.html")
 
 
 class Reached(DispersionError):

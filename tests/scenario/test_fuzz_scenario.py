@@ -61,18 +61,24 @@ def edited(text, edits):
     return "\n".join(lines) + "\n"
 
 
-def validates_or_refuses(text):
+def validate(text):
+    """``dispersion validate`` of a scenario file holding ``text``: its exit status and standard error."""
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "scenario.toml"
         path.write_text(text)
         err = io.StringIO()
         with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
             status = main(["validate", str(path)])
-        assert status in (ExitCode.OK, ExitCode.BAD_INPUT), err.getvalue()
-        if status == ExitCode.BAD_INPUT:
-            assert err.getvalue().startswith("dispersion: error: ") and len(err.getvalue().splitlines()) == 1
-        else:
-            tomllib.loads(text)                                  # it was a TOML file
+    return status, err.getvalue()
+
+
+def validates_or_refuses(text):
+    status, err = validate(text)
+    assert status in (ExitCode.OK, ExitCode.BAD_INPUT), err
+    if status == ExitCode.BAD_INPUT:
+        assert err.startswith("dispersion: error: ") and len(err.splitlines()) == 1
+    else:
+        tomllib.loads(text)                                  # it was a TOML file
 
 
 def test_any_value_of_any_key(fuzz):
@@ -97,11 +103,6 @@ def test_what_the_fuzzing_found():
         (rigid.replace(line(rigid, "M"), "M = 5e-324"), "M: must be 0 or of magnitude"),
     ]
     for text, refusal in found:
-        with tempfile.TemporaryDirectory() as tmp:
-            path = Path(tmp) / "scenario.toml"
-            path.write_text(text)
-            err = io.StringIO()
-            with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-                status = main(["validate", str(path)])
-        assert status == (ExitCode.OK if refusal is None else ExitCode.BAD_INPUT), err.getvalue()
-        assert refusal is None or refusal in err.getvalue(), err.getvalue()
+        status, err = validate(text)
+        assert status == (ExitCode.OK if refusal is None else ExitCode.BAD_INPUT), err
+        assert refusal is None or refusal in err, err

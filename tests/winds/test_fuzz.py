@@ -3,6 +3,7 @@ whatever a file holds, it is read, or refused with a WindFormatError naming it, 
 either adds its profiles whole or leaves the store as it was: never a traceback, never a
 partial write. The files are real soundings (tests/data) cut, spliced and garbled at random."""
 import gzip
+import re
 import tempfile
 from pathlib import Path
 
@@ -29,16 +30,16 @@ def uwyo_csv(listed):
 def plain_csv(listed):
     rows = [",".join([line[7:14].strip(), line[49:56].strip(), line[42:49].strip()]) for line in listed.splitlines()
             if line[:7].strip().replace(".", "").isdigit() and line[42:56].split()]
-    return ("# station: 94610\n# time_utc: 2010-03-22T00:00:00Z\n# latitude: -31.93\n# altitude: geopotential\n"
+    return ("# station: 94610\n# time_utc: 2014-02-03T00:00:00Z\n# latitude: -31.93\n# altitude: geopotential\n"
             "altitude_m,speed_kt,direction_deg\n" + "\n".join(rows) + "\n")
 
 
-LISTED = (DATA / "uwyo_text" / "94610.2010032200.txt").read_text()
+LISTED = (DATA / "uwyo_perth" / "94610_2014020300.html").read_text()
 #: (file name, text, the reader that reads it): one real sounding per reader
 SEEDS = [
-    ("94610.2010032200.txt", LISTED, "uwyo_list"),
-    ("94610_2014020300.html", (DATA / "uwyo_perth" / "94610_2014020300.html").read_text(), "uwyo_list"),
-    ("94610.2010032200.csv", uwyo_csv(LISTED), "uwyo_csv"),
+    ("94610_2014020300.html", LISTED, "uwyo_list"),
+    ("94610.2014020300.txt", re.sub(r"<[^>]*>", "", LISTED), "uwyo_list"),      # the page, HTML stripped
+    ("94610.2014020300.csv", uwyo_csv(LISTED), "uwyo_csv"),
     ("perth.csv", plain_csv(LISTED), "csv"),
     ("USM00074794-data.txt", (DATA / "igra2" / "USM00074794-1950-02-04.txt").read_text(), "igra2"),
     ("03040922.XMR", (DATA / "sharppy" / "03040922.XMR").read_text(), "sharppy"),

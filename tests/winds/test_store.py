@@ -233,15 +233,15 @@ def _cut(src, dst, lines):
 
 
 def test_a_truncated_sounding_never_replaces_or_passes_for_the_complete_one(tmp_path):
-    full = TESTDATA / "uwyo_text" / "94610.2010032200.txt"
-    cut = _cut(full, tmp_path / "cut.txt", 60)               # 53 of its 96 wind levels, past 18 km
-    changed = tmp_path / "changed.txt"
-    changed.write_text(full.read_text().replace("    100     10  293.8", "    110     10  293.8", 1))
+    full = TESTDATA / "uwyo_perth" / "94610_2014020300.html"
+    cut = _cut(full, tmp_path / "cut.html", 80)              # 70 of its 102 wind levels, past 18 km
+    changed = tmp_path / "changed.html"
+    changed.write_text(full.read_text().replace("     28      7  303.8", "     38      7  303.8", 1))
     # complete first: the truncated copy is rejected as such
     a = WindStore(tmp_path / "a")
     first = import_files([full], a)["profiles"][0]
     second = import_files([cut], a)["profiles"][0]
-    assert not second["accepted"] and second["reason"].startswith("truncated copy: its 53 levels are the first of the 96")
+    assert not second["accepted"] and second["reason"].startswith("truncated copy: its 70 levels are the first of the 102")
     assert "truncated: the file ends inside this sounding's table" in second["notes"]
     assert list(a.window().profile_id) == [first["profile_id"]]
     # truncated first: it is accepted, flagged, then superseded by the complete one
@@ -254,7 +254,7 @@ def test_a_truncated_sounding_never_replaces_or_passes_for_the_complete_one(tmp_
     assert a.snapshot() == b.snapshot()                     # the same imports, whatever the order
     listed = subprocess.run([sys.executable, "-m", "dispersion", "winds", "list", "--store", str(tmp_path / "b")],
                             capture_output=True, text=True, check=True).stdout.split("\n")[-2].split()
-    assert listed == ["94610", "3", "2", "1", "1", "0"]     # profiles, accepted, superseded, rejected
+    assert listed == ["94610", "2", "2", "1", "1", "0"]     # profiles, accepted, superseded, rejected
     # both in one import, and other levels for the same release: counted once
     c = WindStore(tmp_path / "c")
     both = import_files([cut, full, changed], c)["profiles"]
